@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from bldcsim.cli import main
+from bldcsim.cli import EXIT_FAILED_RUN, main
 
 SHORT = ["--set", "simulation.duration=0.05", "--quiet"]
 
@@ -76,10 +76,13 @@ def test_unknown_controller(capsys, tmp_path):
 
 
 def test_run_writes_the_run_folder(capsys, tmp_path):
-    out = tmp_path / "run"
-    assert main(["run", "--out", str(out), *SHORT]) == 0
-    assert "report:" in capsys.readouterr().out
+    out = tmp_path / "run"  # 0.05 s is too short for the start-up: the verdict says so
+    assert main(["run", "--out", str(out), *SHORT]) == EXIT_FAILED_RUN
+    printed = capsys.readouterr()
+    assert "report:" in printed.out
+    assert "bldcsim: case 'pi' start_failed: the start-up had not handed over" in printed.err
     metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["verdicts"]["mmras"]["status"] == "start_failed"
     assert metrics["scenario"] == "paper"
     assert set(metrics["cases"]) == {"pi", "mmras"}
     frame = pd.read_parquet(out / "timeseries-pi.parquet")
@@ -94,7 +97,7 @@ def test_run_writes_the_run_folder(capsys, tmp_path):
                                                             "commutation.png"}
     # The resolved config re-runs to the same result.
     again = tmp_path / "again"
-    assert main(["run", str(out / "config.toml"), "--out", str(again), "--quiet"]) == 0
+    assert main(["run", str(out / "config.toml"), "--out", str(again), "--quiet"]) == EXIT_FAILED_RUN
     rerun = pd.read_parquet(again / "timeseries-pi.parquet")
     pd.testing.assert_frame_equal(frame, rerun)
 

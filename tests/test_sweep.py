@@ -12,7 +12,7 @@ from bldcsim.cli import main
 from bldcsim.tuning.cases import Range, grid, monte_carlo, parse_vary
 from bldcsim.tuning.sweep import CaseTask, run_case
 
-SHORT = ["--set", "control.sensorless=false", "--set", "simulation.duration=0.2",
+SHORT = ["--set", "control.sensorless=false", "--set", "simulation.duration=0.3",
          "--set", "load.time=0.1", "--set", "sensors.current_noise=0.05", "--quiet"]
 VARY = ["--vary", "motor.inertia=0.003:0.006", "--vary", "sensors.seed=0:9", "--n", "4"]
 KEYS = ["motor.inertia", "sensors.seed"]

@@ -86,8 +86,8 @@ def test_a_failed_evaluation_is_recorded_never_raised():
 def test_an_evaluation_that_misses_its_speed_fails():
     settings = bldcsim.load_config("paper", evaluation_overrides(0.6))
     outcome = evaluate_gains(GainsTask(settings, ObserverGains(2e3, 2.0, 0.3), 0.05))
-    assert outcome["status"] == "off-speed"  # about 1150 rpm: the estimate lags too much
-    assert outcome["reason"].startswith("noiseless run: final speed")
+    assert outcome["status"] == "not_tracking"  # about 1150 rpm: the estimate lags too much
+    assert outcome["reason"].startswith("noiseless run: at t = ")
     assert outcome["emf_error_pct"] == PENALTY
 
 
@@ -170,7 +170,7 @@ def test_a_search_without_a_usable_point_still_writes_its_outputs(tmp_path, caps
     argv = ["tune", "--pop", "2", "--gen", "1", "--duration", "0.1", "--quiet", "--out", str(out)]
     assert main(argv) == 0
     assert "0 on the Pareto front" in capsys.readouterr().out
-    assert (pd.read_parquet(out / "evaluations.parquet").status == "off-speed").all()
+    assert (pd.read_parquet(out / "evaluations.parquet").status == "start_failed").all()
     assert len(pd.read_csv(out / "pareto.csv")) == 0
     assert (out / "pareto.png").exists()
     best = tomllib.loads((out / "best.toml").read_text())["observer"]

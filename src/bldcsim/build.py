@@ -1,6 +1,7 @@
 """Turn validated settings into the numeric records of :mod:`bldcsim.params`."""
 
 import math
+import os
 
 import numpy as np
 
@@ -9,6 +10,7 @@ from bldcsim.control.emf_position import angle_table, identity_angle_table, unit
 from bldcsim.control.mmras import model_natural_frequency
 from bldcsim.control.smo import default_boundary_layer, observer_gains
 from bldcsim.control.speed_pi import pi_gains
+from bldcsim.engine import COLUMNS
 from bldcsim.model.backemf import SHAPE_SINUSOIDAL, SHAPE_TRAPEZOIDAL
 from bldcsim.params import (
     LOAD_KINDS,
@@ -65,6 +67,8 @@ def plant_params(settings: Settings) -> PlantParams:
         dc_voltage=inv.dc_voltage,
         diode_drop=inv.diode_drop,
         dead_time_steps=int(round(inv.dead_time / settings.simulation.step)),
+        current_limit=inv.current_limit or math.inf,
+        shaft_locked=settings.load.kind == "locked",
     )
 
 
@@ -309,6 +313,7 @@ def controller_params(settings: Settings) -> ControllerParams:
                                 "control.control_period"),
         torque_band=c.torque_band,
         torque_limit=c.torque_limit,
+        trip_current=settings.protection.trip_current or math.inf,
         kp=c.pi.kp if c.pi.kp is not None else kp,
         ki=c.pi.ki if c.pi.ki is not None else ki,
         anti_windup=c.anti_windup,
@@ -346,14 +351,47 @@ def check_buildable(settings: Settings) -> None:
 
 
 def simulation_params(settings: Settings) -> SimulationParams:
-    """The loop's rates and initial state."""
+    """The loop's rates and initial state (a locked shaft starts, and stays, at rest)."""
     s, c = settings.simulation, settings.control
+    control_steps = int(math.floor(s.duration / c.control_period + 1e-9))
+    substeps = whole_ratio(c.control_period, s.step, "control.control_period",
+                           "simulation.step")
+    locked = settings.load.kind == "locked"
     return SimulationParams(
         step=s.step,
-        substeps=whole_ratio(c.control_period, s.step, "control.control_period",
-                             "simulation.step"),
-        control_steps=int(math.floor(s.duration / c.control_period + 1e-9)),
-        log_every=whole_ratio(s.log_period, s.step, "simulation.log_period", "simulation.step"),
+        substeps=substeps,
+        control_steps=control_steps,
+        log_every=recording_steps(settings, control_steps * substeps),
         initial_angle_m=math.radians(s.initial_angle_deg),
-        initial_speed_m=s.initial_speed_rpm * RPM_TO_RAD_S,
+        initial_speed_m=0.0 if locked else s.initial_speed_rpm * RPM_TO_RAD_S,
     )
+
+
+def recording_steps(settings: Settings, total_substeps: int) -> int:
+    """Plant sub-steps between logged samples.
+
+    ``simulation.log_period``, or its smallest whole multiple that keeps the record (every
+    signal of :data:`bldcsim.engine.COLUMNS`, 8 bytes a sample) within
+    ``simulation.max_record_mb``: a long run is logged more sparsely instead of running out of
+    memory.
+
+    Raises
+    ------
+    ConfigError
+        If ``simulation.max_record_mb`` is more than half of this machine's memory.
+    """
+    s = settings.simulation
+    budget = s.max_record_mb * 1e6
+    if budget > 0.5 * physical_memory_bytes():
+        raise ConfigError(
+            f"simulation.max_record_mb: {s.max_record_mb:g} MB is more than half of this "
+            f"machine's memory ({physical_memory_bytes() / 1e6:.0f} MB)")
+    log_every = whole_ratio(s.log_period, s.step, "simulation.log_period", "simulation.step")
+    max_samples = max(1, int(budget // (8 * len(COLUMNS))))
+    factor = max(1, math.ceil(math.ceil(total_substeps / log_every) / max_samples))
+    return log_every * factor
+
+
+def physical_memory_bytes() -> int:
+    """This machine's physical memory, bytes."""
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")

@@ -1,8 +1,9 @@
 """Command line: ``bldcsim run [SCENARIO] [--out DIR] [--set key=value …] [--controller pi,mmras]``,
 ``bldcsim tune …`` and ``bldcsim sweep …`` (see :mod:`bldcsim.tuning.commands`).
 
-Exit code 0 on success, 2 on bad input with one line on stderr that names the setting and what
-is wrong, 1 when a case diverged (its results are written up to that point).
+Exit code 0 when every case's verdict is ok, 2 on bad input with one line on stderr that names
+the setting and what is wrong, 1 when a case's verdict is not ok (one line on stderr per such
+case, with its reason; its results are written all the same).
 """
 
 import argparse
@@ -60,13 +61,12 @@ def _run(args: argparse.Namespace) -> int:
     failed = [case for case, result in results.items() if result.status != "ok"]
     for case, result in results.items():
         m = result.metrics
-        print(f"{case}: final speed {m['final_speed_rpm']:.1f} rpm, overshoot "
+        print(f"{case}: {result.status}, final speed {m['final_speed_rpm']:.1f} rpm, overshoot "
               f"{m['overshoot_pct']:.2f} %, torque ripple {m['torque_ripple_pp_nm']:.2f} N·m "
-              f"({result.status}, {m['simulated_time_s']:.2f} s simulated in "
-              f"{m['wall_time_s']:.2f} s)")
+              f"({m['simulated_time_s']:.2f} s simulated in {m['wall_time_s']:.2f} s)")
     print(f"report: {written.report}")
     for case in failed:
-        print(f"bldcsim: case '{case}' {results[case].status}: its results stop there",
+        print(f"bldcsim: case '{case}' {results[case].status}: {results[case].reason}",
               file=sys.stderr)
     return EXIT_FAILED_RUN if failed else 0
 

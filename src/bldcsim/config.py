@@ -32,12 +32,14 @@ __all__ = [
     "MotorSettings",
     "ObserverSettings",
     "PISettings",
+    "ProtectionSettings",
     "RLSSettings",
     "ReferenceSettings",
     "SensorSettings",
     "Settings",
     "SimulationSettings",
     "StartupSettings",
+    "VerdictSettings",
     "load_config",
     "parse_set_options",
     "preset_names",
@@ -97,6 +99,10 @@ class InverterSettings(_Section):
     dc_voltage: float = Field(300.0, gt=0, description="DC-link voltage Vdc [V]")
     dead_time: float = Field(0.0, ge=0, description="switch dead time [s], < control period")
     diode_drop: float = Field(0.0, ge=0, description="switch and diode forward drop [V]")
+    current_limit: float | None = Field(
+        None, gt=0, description="cycle-by-cycle current limit [A]: once a phase current reaches "
+        "it, every leg opens for the rest of the control period; None: no limit"
+    )
 
 
 class SensorSettings(_Section):
@@ -116,8 +122,9 @@ class SensorSettings(_Section):
 class LoadSettings(_Section):
     """Load torque; positive torque brakes forward (positive) rotation."""
 
-    kind: Literal["none", "constant", "step", "ramp", "fan", "table"] = Field(
-        "step", description="load profile; fan: torque*(w/w_fan)*|w/w_fan|"
+    kind: Literal["none", "constant", "step", "ramp", "fan", "table", "locked"] = Field(
+        "step", description="load profile; fan: torque*(w/w_fan)*|w/w_fan|; locked: a brake "
+        "holds the rotor at standstill (the stall test)"
     )
     torque: float = Field(
         3.0,
@@ -312,9 +319,38 @@ class SimulationSettings(_Section):
 
     duration: float = Field(1.0, gt=0, description="simulated time [s]")
     step: float = Field(1e-6, gt=0, description="plant integration sub-step [s]")
-    log_period: float = Field(20e-6, gt=0, description="recording period [s]")
+    log_period: float = Field(
+        20e-6, gt=0, description="recording period [s]; lengthened for a run whose record "
+        "would exceed max_record_mb (see bldcsim.build.recording_steps)"
+    )
+    max_record_mb: float = Field(
+        200.0, gt=0, description="largest record kept in memory [MB]: a longer run is logged "
+        "at the smallest multiple of log_period that keeps its record within this"
+    )
     initial_angle_deg: float = Field(0.0, description="initial rotor angle [mechanical degrees]")
     initial_speed_rpm: float = Field(0.0, description="initial rotor speed [rpm]")
+
+
+class ProtectionSettings(_Section):
+    """The drive's own protections: they see measurements only, like the rest of the controller."""
+
+    trip_current: float | None = Field(
+        None, gt=0, description="latched over-current trip [A]: a measured phase current above "
+        "it opens every leg for good; None: no trip"
+    )
+
+
+class VerdictSettings(_Section):
+    """How a run's verdict judges tracking (see bldcsim.analysis.verdict)."""
+
+    speed_tolerance_pct: float = Field(
+        1.0, gt=0, description="band of the real speed around a held reference [% of it]"
+    )
+    settling_time: float | None = Field(
+        None, gt=0, description="time after each change of the reference or the load (or a "
+        "hand-over) before the band applies [s]; None: J*|dw|/T_max + the speed law's settling "
+        "time + 0.02 s"
+    )
 
 
 class Settings(_Section):
@@ -334,6 +370,8 @@ class Settings(_Section):
     observer: ObserverSettings = Field(ObserverSettings(), description="sensorless estimation")
     startup: StartupSettings = Field(StartupSettings(), description="sensorless start-up")
     simulation: SimulationSettings = Field(SimulationSettings(), description="time grid")
+    protection: ProtectionSettings = Field(ProtectionSettings(), description="protections")
+    verdict: VerdictSettings = Field(VerdictSettings(), description="how a run is judged")
 
     @model_validator(mode="after")
     def _cross_checks(self) -> Settings:
@@ -343,6 +381,13 @@ class Settings(_Section):
             ctl.speed_period, ctl.control_period, "control.speed_period", "control.control_period"
         )
         whole_ratio(sim.log_period, sim.step, "simulation.log_period", "simulation.step")
+        _require(
+            sim.log_period <= sim.duration,
+            "simulation.log_period",
+            "<= simulation.duration (a record needs samples)",
+            sim.log_period,
+            sim.duration,
+        )
         _require(
             sim.duration >= ctl.speed_period,
             "simulation.duration",

@@ -17,6 +17,8 @@ from numba import njit
 from bldcsim.control.clarke import clarke
 from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
+from bldcsim.control.protection import PROTECTION_NONE, open_all_legs, over_current_trip
+from bldcsim.model.inverter import current_limit_reached
 from bldcsim.model.machine import plant_substep
 from bldcsim.model.mechanics import load_torque
 from bldcsim.model.sensors import measure
@@ -67,6 +69,7 @@ C_DAMPING_EST = 31
 C_MMRAS_THETA1 = 32
 C_MMRAS_THETA2 = 33
 C_MODE = 34
+C_PROTECTION = 35
 COLUMNS = (
     "t",
     "speed_rpm",
@@ -103,11 +106,12 @@ COLUMNS = (
     "mmras_theta1",
     "mmras_theta2",
     "mode",
+    "protection",
 )
-INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode")
+INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
 
 # Layout of the loop's integer counters.
-NEXT_CONTROL_STEP, SUBSTEP_COUNT, ROWS, SWITCH_EVENTS, LAST_VECTOR = range(5)
+NEXT_CONTROL_STEP, SUBSTEP_COUNT, ROWS, SWITCH_EVENTS, LAST_VECTOR, PROTECTION = range(6)
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -132,7 +136,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState) -> LoopSt
     plant[3] = sim.initial_speed_m
     plant[4] = sim.initial_angle_m
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
-                     np.zeros(3, np.int64), np.zeros(3), np.zeros(5, np.int64))
+                     np.zeros(3, np.int64), np.zeros(3), np.zeros(6, np.int64))
 
 
 @njit(cache=True, nogil=True)  # lets other threads (a dask worker's event loop) run alongside
@@ -162,14 +166,24 @@ def run_chunk(
         meas = measure(state, v_sum, period, plant.dc_voltage, plant.pole_pairs, sensors)
         v_sum = (0.0, 0.0, 0.0)
         out = controller_step(k, meas, control, tables, controller, legs_command)
+        if counters[PROTECTION] == PROTECTION_NONE:
+            counters[PROTECTION] = over_current_trip(meas.currents, control.trip_current)
+        if counters[PROTECTION] != PROTECTION_NONE:
+            open_all_legs(legs_command)
         if k > 0 and out.vector != counters[LAST_VECTOR]:
             counters[SWITCH_EVENTS] += 1
         counters[LAST_VECTOR] = out.vector
         _apply_dead_time(legs_command, legs_applied, dead_time_left, plant.dead_time_steps)
         legs = (legs_applied[0], legs_applied[1], legs_applied[2])
         torque_load = load_torque(k * period, state[3], load)
+        limited = False
         for _ in range(sim.substeps):
-            if plant.dead_time_steps > 0:
+            if not limited and current_limit_reached(state, plant.current_limit):
+                limited = True  # the comparator opens every leg until the next period
+                open_all_legs(legs_applied)
+                open_all_legs(dead_time_left)
+                legs = (0, 0, 0)
+            if plant.dead_time_steps > 0 and not limited:
                 _release_dead_time(legs_command, legs_applied, dead_time_left)
                 legs = (legs_applied[0], legs_applied[1], legs_applied[2])
             n = counters[SUBSTEP_COUNT]
@@ -177,7 +191,7 @@ def run_chunk(
             step = plant_substep(state, legs, plant, torque_load, h, decay)
             if n % sim.log_every == 0 and counters[ROWS] < record.shape[1]:
                 _record_row(record, counters[ROWS], t, state, step, torque_load, plant, out,
-                            counters[SWITCH_EVENTS])
+                            counters[SWITCH_EVENTS], counters[PROTECTION])
                 counters[ROWS] += 1
             state = step.state
             v_sum = (v_sum[0] + step.v_integral[0], v_sum[1] + step.v_integral[1],
@@ -221,7 +235,8 @@ def _release_dead_time(command, legs, dead_time_left) -> None:
 
 
 @njit(cache=True)
-def _record_row(record, row, t, start, step, torque_load, plant, out, switch_events) -> None:
+def _record_row(record, row, t, start, step, torque_load, plant, out, switch_events,
+                protection) -> None:
     """Write one logged sample: the plant's truth beside the controller's view.
 
     ``record`` holds one row per signal (so that each signal is contiguous) and one column per
@@ -259,3 +274,4 @@ def _record_row(record, row, t, start, step, torque_load, plant, out, switch_eve
     record[C_MMRAS_THETA1, row] = out.theta1
     record[C_MMRAS_THETA2, row] = out.theta2
     record[C_MODE, row] = out.mode
+    record[C_PROTECTION, row] = protection

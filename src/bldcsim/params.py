@@ -28,6 +28,8 @@ class PlantParams(NamedTuple):
     dc_voltage: float  # V
     diode_drop: float  # V
     dead_time_steps: int  # sub-steps with both switches of a reversing leg off
+    current_limit: float  # A, cycle-by-cycle limit of the inverter (inf: none)
+    shaft_locked: bool  # a brake holds the rotor at standstill
 
 
 class LoadParams(NamedTuple):
@@ -139,6 +141,7 @@ class ControllerParams(NamedTuple):
     speed_steps: int  # control periods per speed-loop period
     torque_band: float  # N·m, hysteresis half-band h
     torque_limit: float  # N·m
+    trip_current: float  # A, latched over-current trip on the measured currents (inf: none)
     kp: float  # N·m·s/rad
     ki: float  # N·m/rad
     anti_windup: bool
@@ -172,8 +175,9 @@ class SimulationParams(NamedTuple):
     initial_speed_m: float  # rad/s
 
 
-LOAD_NONE, LOAD_CONSTANT, LOAD_STEP, LOAD_RAMP, LOAD_FAN, LOAD_TABLE = range(6)
-LOAD_KINDS = {"none": 0, "constant": 1, "step": 2, "ramp": 3, "fan": 4, "table": 5}
+LOAD_NONE, LOAD_CONSTANT, LOAD_STEP, LOAD_RAMP, LOAD_FAN, LOAD_TABLE, LOAD_LOCKED = range(7)
+LOAD_KINDS = {"none": 0, "constant": 1, "step": 2, "ramp": 3, "fan": 4, "table": 5,
+              "locked": 6}
 REFERENCE_STEP, REFERENCE_RAMP, REFERENCE_TABLE = range(3)
 REFERENCE_KINDS = {"step": 0, "ramp": 1, "table": 2}
 POSITION_ENCODER, POSITION_HALL, POSITION_NONE = range(3)

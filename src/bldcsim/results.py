@@ -24,7 +24,10 @@ class Result:
     metrics : dict
         Metric name to value (see :func:`bldcsim.analysis.metrics.compute_metrics`).
     status : str
-        ``"ok"`` or the reason the run stopped early.
+        The verdict: ``"ok"``, ``"not_tracking"``, ``"start_failed"``, ``"tripped"`` or
+        ``"diverged"`` (see :mod:`bldcsim.analysis.verdict`).
+    reason : str
+        What went wrong, in plain words; empty when ok.
     """
 
     case: str
@@ -32,6 +35,7 @@ class Result:
     frame: pd.DataFrame = field(repr=False)
     metrics: dict[str, float]
     status: str = "ok"
+    reason: str = ""
 
     def save_timeseries(self, folder: Path) -> Path:
         """Write ``timeseries-<case>.parquet`` atomically into ``folder``."""

@@ -2,8 +2,9 @@
 
 Layout (architecture): ``config.toml`` (fully resolved, re-runnable), ``metrics.json``
 (``{"scenario": …, "cases": {case: {metric: value}}}``), ``timeseries-<case>.parquet``,
-``figures/*.png`` and ``report.html``. Every file is written atomically; an existing non-empty
-folder is never written into, so no earlier run is overwritten.
+``figures/*.png`` and ``report.html``; ``metrics.json`` also carries each case's verdict,
+``"verdicts": {case: {"status": …, "reason": …}}``. Every file is written atomically; an
+existing non-empty folder is never written into, so no earlier run is overwritten.
 """
 
 import json
@@ -12,8 +13,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-
-from tqdm import tqdm
 
 from bldcsim.analysis.criteria import paper_criteria
 from bldcsim.analysis.departures import DEPARTURES
@@ -29,6 +28,7 @@ from bldcsim.analysis.paper_figures import MMRAS_CASE, PI_CASE, paper_figures
 from bldcsim.analysis.report import write_report
 from bldcsim.config import ConfigError, Settings, settings_to_toml
 from bldcsim.files import write_text_atomic
+from bldcsim.progress import progress_bar
 from bldcsim.results import Result
 from bldcsim.simulation import scenario_timing, simulate
 
@@ -65,9 +65,10 @@ def run_cases(settings: Settings, controllers: Sequence[str], show_progress: boo
     results = {}
     for controller in controllers:
         case_settings = with_controller(settings, controller)
-        with tqdm(total=case_settings.simulation.duration, unit="sim-s", delay=PROGRESS_DELAY_S,
-                  desc=controller, disable=not show_progress, leave=False) as bar:
-            def progress(done: float, _total: float, bar: tqdm = bar) -> None:
+        with progress_bar(total=case_settings.simulation.duration, unit="sim-s",
+                          delay=PROGRESS_DELAY_S, desc=controller, disable=not show_progress,
+                          leave=False) as bar:
+            def progress(done: float, _total: float, bar=bar) -> None:
                 bar.update(done - bar.n)
 
             results[controller] = simulate(case_settings, progress)
@@ -87,8 +88,9 @@ def write_run(settings: Settings, results: dict[str, Result], folder: Path) -> R
     settings_toml = settings_to_toml(settings)
     write_text_atomic(folder / "config.toml", settings_toml)
     metrics = {case: result.metrics for case, result in results.items()}
-    document = {"scenario": settings.name, "cases": metrics,
-                "status": {case: result.status for case, result in results.items()}}
+    verdicts = {case: {"status": result.status, "reason": result.reason}
+                for case, result in results.items()}
+    document = {"scenario": settings.name, "cases": metrics, "verdicts": verdicts}
     write_text_atomic(folder / "metrics.json", json.dumps(_json_safe(document), indent=2) + "\n")
     for result in results.values():
         result.save_timeseries(folder)
@@ -104,6 +106,7 @@ def write_run(settings: Settings, results: dict[str, Result], folder: Path) -> R
         figures={_caption(path.stem): path for path in paths},
         criteria=criteria,
         departures=DEPARTURES,
+        verdicts=verdicts,
     )
     return RunFolder(folder, report, results)
 

@@ -9,6 +9,7 @@ import pandas as pd
 
 from bldcsim.analysis.metrics import ScenarioTiming, compute_metrics
 from bldcsim.analysis.observer_metrics import observer_metrics
+from bldcsim.analysis.verdict import judge
 from bldcsim.build import (
     controller_params,
     controller_tables,
@@ -89,12 +90,15 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     metrics = compute_metrics(frame, timing, simulated_time_s=simulated, wall_time_s=wall)
     metrics.update(observer_metrics(frame, timing, inertia=settings.motor.inertia,
                                     damping=settings.motor.damping))
+    metrics["log_period_s"] = sim.log_every * sim.step
+    verdict = judge(frame, settings, diverged=status != STATUS_OK)
     return Result(
         case=settings.control.speed_controller,
         settings=settings,
         frame=frame,
         metrics=metrics,
-        status="ok" if status == STATUS_OK else "diverged",
+        status=verdict.status,
+        reason=verdict.reason,
     )
 
 

@@ -44,6 +44,8 @@ th { background: #eee; text-align: left; }
 td.number { text-align: right; font-variant-numeric: tabular-nums; }
 td.pass { background: #d8f0d8; font-weight: bold; }
 td.fail { background: #f6d2d2; font-weight: bold; }
+span.pass { background: #d8f0d8; font-weight: bold; }
+span.fail { background: #f6d2d2; font-weight: bold; }
 figure { margin: 1.5em 0; }
 figure img { max-width: 100%; }
 pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
@@ -113,6 +115,7 @@ def write_report(
     figures: Mapping[str, Path],
     criteria: Sequence[Criterion] = (),
     departures: Sequence[str] = (),
+    verdicts: Mapping[str, Mapping[str, str]] | None = None,
 ) -> Path:
     """Write the HTML report of a run, atomically.
 
@@ -132,6 +135,8 @@ def write_report(
         Acceptance criteria to tabulate with pass/fail.
     departures
         Departures of this implementation from the printed paper, one sentence each.
+    verdicts
+        Each case's verdict, ``{case: {"status": …, "reason": …}}``, said first.
 
     Returns
     -------
@@ -141,6 +146,7 @@ def write_report(
     path = Path(path)
     body = [
         f"<h1>bldcsim report: {html.escape(scenario)}</h1>",
+        _verdict_section(verdicts or {}),
         _scenario_section(scenario, metrics),
         _metrics_section(metrics),
         _criteria_section(criteria),
@@ -162,6 +168,34 @@ def _page(title: str, body: str) -> str:
         f"<title>{html.escape(title)}</title>\n<style>{_STYLE}</style>\n</head>\n"
         f"<body>\n{body}\n</body>\n</html>\n"
     )
+
+
+VERDICT_WORDS: Mapping[str, str] = {
+    "ok": "did its job: it started and held its reference within the tolerance",
+    "not_tracking": "did not hold its speed reference",
+    "start_failed": "failed to start",
+    "tripped": "tripped a protection",
+    "diverged": "stopped early: the simulation diverged",
+}
+"""A verdict's status in plain words."""
+
+
+def _verdict_section(verdicts: Mapping[str, Mapping[str, str]]) -> str:
+    """Whether each case's drive did its job, in plain words, before anything else."""
+    if not verdicts:
+        return ""
+    items = []
+    for case, verdict in verdicts.items():
+        status = verdict["status"]
+        words = VERDICT_WORDS.get(status, status)
+        reason = f": {verdict['reason']}" if verdict.get("reason") else "."
+        css = "pass" if status == "ok" else "fail"
+        items.append(f'<li><span class="{css}"><code>{html.escape(case)}</code> '
+                     f"({html.escape(status)})</span> {html.escape(words + reason)}</li>")
+    failed = sum(verdict["status"] != "ok" for verdict in verdicts.values())
+    summary = ("Every case's drive did its job." if not failed
+               else f"{failed} of {len(verdicts)} cases failed.")
+    return f"<h2>Verdict</h2>\n<p>{summary}</p>\n<ul>\n" + "\n".join(items) + "\n</ul>"
 
 
 def _scenario_section(scenario: str, metrics: Mapping[str, Mapping[str, float]]) -> str:

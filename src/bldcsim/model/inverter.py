@@ -65,6 +65,13 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float)
 
 
 @njit(cache=True)
+def current_limit_reached(state, current_limit: float) -> bool:
+    """The cycle-by-cycle comparator: True once a phase current of the plant state
+    ``(i_a, i_b, i_c, …)`` reaches ``current_limit`` (A) in magnitude."""
+    return max(abs(state[0]), abs(state[1]), abs(state[2])) >= current_limit
+
+
+@njit(cache=True)
 def _leg_voltage(leg: int, current: float, dc_voltage: float, upper: float, lower: float):
     """Voltage a leg imposes, or ``(0, True)`` if it floats."""
     if leg == LEG_UPPER:

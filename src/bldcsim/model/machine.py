@@ -2,7 +2,8 @@
 
 Per phase ``L_s·di_x/dt = v_xN − v_nN − R·i_x − e_x`` (eq. 1 with ``L_s = L − M`` and the
 neutral voltage made explicit), torque ``Te = Ke·Σ f_x(θ_e)·i_x`` (eq. 2 in the shape-function
-form, regular at standstill) and the shaft of :mod:`bldcsim.model.mechanics`.
+form, regular at standstill) and the shaft of :mod:`bldcsim.model.mechanics`, or a shaft held at
+standstill by a brake (``load.kind = "locked"``).
 
 Between events the driving voltage of each branch is held, so the R–L current is integrated
 exactly: ``i(τ) = i·exp(−R·τ/L_s) + (u/R)·(1 − exp(−R·τ/L_s))``. A freewheeling current that
@@ -103,7 +104,8 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         i_c = _exact_rl(i_c, u_c, r, d)
         if blocked >= 0:
             i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, blocked)
-        alpha = shaft_acceleration(torque, torque_load, omega, plant.inertia, plant.damping)
+        alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
+            torque, torque_load, omega, plant.inertia, plant.damping)
         theta += tau * (omega + 0.5 * tau * alpha)
         omega += tau * alpha
         s_a += v_term[0] * tau

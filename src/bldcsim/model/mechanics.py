@@ -19,7 +19,8 @@ def load_torque(t: float, omega_m: float, load: LoadParams) -> float:
     """Load torque ``T_L`` in N·m at time ``t`` and speed ``omega_m`` (rad/s).
 
     Positive torque brakes forward rotation. A fan load is ``torque·(ω/ω_fan)·|ω/ω_fan|``, so it
-    always opposes motion; the other kinds are active torques that do not depend on speed.
+    always opposes motion; the other kinds are active torques that do not depend on speed. A
+    locked shaft is held by its brake in the plant, and has no load torque here.
     """
     kind = load.kind
     if kind == LOAD_NONE:

@@ -138,8 +138,11 @@ def _sweep(args: argparse.Namespace) -> int:
         return _interrupted(folder)
     results = write_sweep_outputs(folder, result.records, keys)
     ok = int((results["status"] == "ok").sum())
+    failed = ", ".join(f"{count} {status}" for status, count
+                       in results["status"].value_counts().items() if status != "ok")
     print(f"sweep: {len(results)} cases ({result.simulated} simulated, "
-          f"{len(results) - result.simulated} read back), {ok} ok, {len(results) - ok} failed")
+          f"{len(results) - result.simulated} read back), {ok} ok, {len(results) - ok} failed"
+          + (f" ({failed})" if failed else ""))
     print(f"results: {folder / 'results.parquet'}")
     return 0
 

@@ -9,9 +9,9 @@ The estimate drives the commutation in both runs, so gains that lose synchronism
    (``mode == 3``), V. Without noise it is the EMF's own rotation (≈ 0.25 V per 20 µs on the
    paper's motor); what the noise adds on top is the chatter a speed estimate inherits.
 
-Runs in a worker process: it never raises. A run that diverges or misses its speed
-(:data:`SPEED_TOLERANCE`), or an exception, gives :data:`PENALTY` for both objectives and a
-status and reason saying why.
+Runs in a worker process: it never raises. A run whose verdict is not ``ok`` (it diverged,
+failed to start or did not hold its speed: :mod:`bldcsim.analysis.verdict`), or an exception,
+gives :data:`PENALTY` for both objectives and a status and reason saying why.
 """
 
 import math
@@ -33,11 +33,6 @@ from bldcsim.tuning.values import with_values
 DEFAULT_DURATION_S = 0.6
 """Simulated time of an evaluation run: on the paper's motor the sensorless start-up takes
 about 0.35 s and the speed step 0.1 s; the steady window is the last 30 %."""
-
-SPEED_TOLERANCE = 0.05
-"""A run fails unless its final speed is within this share of rated speed of its reference:
-the objectives mean something only at the operating point (a run that lost speed has a
-smaller EMF, so a smaller ê change)."""
 
 PENALTY = 1e6
 """Objective values of a failed evaluation."""
@@ -80,7 +75,7 @@ def evaluate_gains(task: GainsTask) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``status`` (``"ok"``, a simulation status such as ``"diverged"``, ``"off-speed"``,
+        ``status`` (``"ok"``, a run's verdict such as ``"not_tracking"`` or ``"diverged"``,
         ``"no-steady-state"`` or ``"error"``), ``reason`` (empty if ok), the
         :data:`OBJECTIVE_NAMES`, ``emf_error_noisy_pct`` (the EMF error of the noisy run), the
         :data:`REPORTED_METRICS` and ``wall_time_s``.
@@ -119,14 +114,11 @@ def _evaluate(task: GainsTask) -> dict[str, Any]:
 
 
 def _failure(result: Result) -> tuple[str, str] | None:
-    """``(status, reason)`` if a run diverged or missed its speed, else None."""
+    """``(status, reason)`` of a run whose verdict is not ok (the objectives mean something
+    only at the operating point: a run that lost speed has a smaller EMF, so a smaller ê
+    change), else None."""
     if result.status != "ok":
-        return result.status, result.status
-    settings = result.settings
-    reference = scenario_timing(settings).speed_final_rpm
-    final = result.metrics["final_speed_rpm"]
-    if not abs(final - reference) <= SPEED_TOLERANCE * settings.motor.rated_speed_rpm:
-        return "off-speed", f"final speed {final:.0f} rpm, reference {reference:.0f} rpm"
+        return result.status, result.reason
     return None
 
 

@@ -21,9 +21,9 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.evaluator import Evaluator
 from pymoo.core.problem import Problem
 from pymoo.problems.static import StaticProblem
-from tqdm import tqdm
 
 from bldcsim.config import ConfigError, Settings
+from bldcsim.progress import progress_bar
 from bldcsim.tuning.evaluation import OBJECTIVE_NAMES, GainsTask, evaluate_gains
 from bldcsim.tuning.execution import BatchExecutor
 from bldcsim.tuning.gains import (
@@ -150,7 +150,7 @@ class _Batch:
         todo = [c for c in candidates if c.name not in records]
         tasks = [GainsTask(self.settings, ObserverGains.from_log(c.x), self.options.current_noise)
                  for c in todo]
-        with tqdm(total=len(candidates), initial=len(records), desc=label, unit="eval",
+        with progress_bar(total=len(candidates), initial=len(records), desc=label, unit="eval",
                   disable=not self.show_progress) as bar:
             for k, outcome in self.executor.run(evaluate_gains, tasks):
                 record = self._record(todo[k], outcome)

@@ -10,9 +10,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from tqdm import tqdm
-
 from bldcsim.config import ConfigError, Settings
+from bldcsim.progress import progress_bar
 from bldcsim.simulation import simulate
 from bldcsim.tuning.cases import Case
 from bldcsim.tuning.execution import BatchExecutor, error_reason
@@ -42,8 +41,8 @@ def run_case(task: CaseTask) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``status`` (the simulation's, ``"ok"`` or e.g. ``"diverged"``, or ``"error"`` if it
-        raised), ``reason`` (empty if ok) and ``metrics`` (empty after an error).
+        ``status`` (the run's verdict, ``"ok"`` or e.g. ``"not_tracking"``, or ``"error"`` if
+        it raised), ``reason`` (empty if ok) and ``metrics`` (empty after an error).
     """
     started = time.perf_counter()
     try:
@@ -51,8 +50,7 @@ def run_case(task: CaseTask) -> dict[str, Any]:
     except Exception as error:  # a failed case is a result of the sweep, never fatal
         return {"status": "error", "reason": error_reason(error), "metrics": {},
                 "wall_time_s": time.perf_counter() - started}
-    reason = "" if result.status == "ok" else f"simulation {result.status}"
-    return {"status": result.status, "reason": reason, "metrics": result.metrics,
+    return {"status": result.status, "reason": result.reason, "metrics": result.metrics,
             "wall_time_s": time.perf_counter() - started}
 
 
@@ -82,7 +80,7 @@ def run_sweep(settings: Settings, cases: Sequence[Case], store: RecordStore,
         records[k] = record
     todo = [k for k in range(len(cases)) if k not in records]
     tasks = [CaseTask(settings, cases[k]) for k in todo]
-    with tqdm(total=len(cases), initial=len(records), desc="sweep", unit="case",
+    with progress_bar(total=len(cases), initial=len(records), desc="sweep", unit="case",
               disable=not show_progress) as bar:
         for position, outcome in executor.run(run_case, tasks):
             k = todo[position]

@@ -1,0 +1,256 @@
+"""The verdict of a run: did the drive do its job?
+
+Analysis on the record (architecture): judged from the plant's truth logged beside the
+controller's view, never from what the controller believes. In order of precedence:
+
+``diverged``
+    The simulation stopped early: a state became non-finite or the speed estimate ran away.
+``tripped``
+    One of the drive's own protections latched (``protection`` column), named with its time.
+``start_failed``
+    The rotor never reached half of the first non-zero held reference in its sense, or a
+    sensorless start-up never handed over to the observer, or the start-up supervision gave up.
+``not_tracking``
+    In some held stretch of the reference (below), after its settling allowance, the real speed
+    left the band ``±verdict.speed_tolerance_pct`` % of the reference; or the run ends before
+    the allowance of its last stretch is over, so that nothing says the drive got there.
+``ok``
+    None of the above.
+
+Held stretches are the intervals in which neither the speed reference nor the load changes
+(ramps and sloped table segments are changes, not stretches). A stretch with a zero reference is
+not judged: a sensorless drive cannot hold zero speed and coasts there. The settling allowance of
+a stretch, unless ``verdict.settling_time`` gives it, is measured from its start, or from the
+last hand-over to the observer inside it:
+
+    allowance = J·|Δω|/T_max + t_law + SETTLE_MARGIN_S
+
+with ``Δω`` the speed change the stretch asks for (from the reference before it, or from the
+real speed at the hand-over), ``J`` and ``T_max`` the controller's, and ``t_law`` the time in
+which the speed law's closed loop (PI) or reference model (MMRAS), a second-order system of
+natural frequency ω_n and damping ζ, settles into the band: ``(ln(100/tol) + 2)/σ`` with ``σ``
+its slowest pole's real part (``ζ·ω_n`` for ζ ≤ 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import pairwise
+
+import numpy as np
+import pandas as pd
+
+from bldcsim.build import controller_params
+from bldcsim.config import Settings
+from bldcsim.control.protection import PROTECTION_NAMES, PROTECTION_NONE, PROTECTION_STARTUP
+from bldcsim.control.startup import RUNNING
+from bldcsim.params import SPEED_MMRAS, ControllerParams
+
+OK = "ok"
+NOT_TRACKING = "not_tracking"
+START_FAILED = "start_failed"
+TRIPPED = "tripped"
+DIVERGED = "diverged"
+STATUSES = (OK, NOT_TRACKING, START_FAILED, TRIPPED, DIVERGED)
+
+SETTLE_MARGIN_S = 0.02
+"""Added to every derived settling allowance, s."""
+START_SHARE = 0.5
+"""A start succeeded once the real speed reached this share of the reference in its sense."""
+
+RPM_TO_RAD_S = math.pi / 30.0
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """``status`` (one of :data:`STATUSES`) and ``reason`` (empty when ok)."""
+
+    status: str
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class HeldStretch:
+    """An interval ``[start_s, stop_s)`` with a constant reference and no load change.
+
+    ``change_rpm`` is the reference step that begins it (0 after a load change).
+    """
+
+    start_s: float
+    stop_s: float
+    speed_rpm: float
+    change_rpm: float
+
+
+def judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
+    """The verdict of one recorded run (see the module documentation).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The record, with ``t``, ``speed_rpm``, ``speed_est_rpm``, ``mode`` and ``protection``.
+    settings : Settings
+        The settings of the run.
+    diverged : bool
+        Whether the simulation stopped early.
+    """
+    t = frame["t"].to_numpy(dtype=float)
+    if diverged:
+        end = float(t[-1]) if t.size else 0.0
+        return Verdict(DIVERGED, f"the simulation diverged at t = {end:.4g} s (a non-finite "
+                                 "state or a runaway speed estimate); the record stops there")
+    protection = frame["protection"].to_numpy()
+    tripped = np.flatnonzero(protection != PROTECTION_NONE)
+    if tripped.size:
+        code = int(protection[tripped[0]])
+        what = PROTECTION_NAMES.get(code, f"protection {code}")
+        status = START_FAILED if code == PROTECTION_STARTUP else TRIPPED
+        return Verdict(status, f"{what} at t = {t[tripped[0]]:.4g} s")
+    speed = frame["speed_rpm"].to_numpy(dtype=float)
+    end_s = settings.simulation.duration
+    stretches = held_stretches(settings, end_s)
+    failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches)
+    if failed_start:
+        return Verdict(START_FAILED, failed_start)
+    return _tracking(t, speed, frame, settings, stretches)
+
+
+def held_stretches(settings: Settings, end_s: float) -> list[HeldStretch]:
+    """The held stretches of the speed reference and the load within ``[0, end_s)``."""
+    changes = _reference_changes(settings) + _load_changes(settings)
+    changes = sorted((a, b) for a, b in changes if a < end_s)
+    stretches = []
+    start = 0.0
+    for a, b in [*changes, (end_s, end_s)]:
+        if a > start:
+            value = reference_rpm(settings, start)
+            before = (reference_rpm(settings, start - 1e-9) if start > 0.0
+                      else settings.simulation.initial_speed_rpm)
+            stretches.append(HeldStretch(start, a, value, value - before))
+        start = max(start, b)
+    return stretches
+
+
+def reference_rpm(settings: Settings, t: float) -> float:
+    """The speed reference at ``t``, rpm (the profile of :mod:`bldcsim.profiles`)."""
+    ref = settings.reference
+    if ref.kind == "table":
+        return float(np.interp(t, ref.table_time, ref.table_speed_rpm))
+    if t < ref.time:
+        return ref.initial_speed_rpm
+    if ref.kind == "ramp" and t < ref.time + ref.ramp_duration:
+        share = (t - ref.time) / ref.ramp_duration
+        return ref.initial_speed_rpm + share * (ref.speed_rpm - ref.initial_speed_rpm)
+    return ref.speed_rpm
+
+
+def _reference_changes(settings: Settings) -> list[tuple[float, float]]:
+    """Intervals ``(a, b)`` in which the reference changes (``a == b`` for a step)."""
+    ref = settings.reference
+    if ref.kind == "table":
+        return _sloped_segments(ref.table_time, ref.table_speed_rpm)
+    if ref.speed_rpm == ref.initial_speed_rpm or ref.time <= 0.0 and ref.kind == "step":
+        return []
+    return [(ref.time, ref.time + (ref.ramp_duration if ref.kind == "ramp" else 0.0))]
+
+
+def _load_changes(settings: Settings) -> list[tuple[float, float]]:
+    """Intervals in which the load torque changes (speed-dependent loads do not count)."""
+    load = settings.load
+    if load.kind == "table":
+        return _sloped_segments(load.table_time, load.table_torque)
+    if load.kind in ("step", "ramp") and load.torque != load.initial_torque:
+        return [(load.time, load.time + (load.ramp_duration if load.kind == "ramp" else 0.0))]
+    return []
+
+
+def _sloped_segments(times: list[float], values: list[float]) -> list[tuple[float, float]]:
+    """The segments of a piecewise-linear table along which its value changes."""
+    points = list(zip(times, values, strict=True))
+    return [(t0, t1) for (t0, v0), (t1, v1) in pairwise(points) if v0 != v1]
+
+
+def _start_failure(t, speed, mode, stretches: list[HeldStretch]) -> str:
+    """Why the drive failed to start, or an empty string."""
+    first = next((s for s in stretches if s.speed_rpm != 0.0), None)
+    if first is None:
+        return ""
+    after = t >= first.start_s
+    sense = math.copysign(1.0, first.speed_rpm)
+    if not np.any(mode[after] == RUNNING):
+        return (f"the start-up had not handed over to the observer by the end of the run at "
+                f"{t[-1]:.4g} s (reference {first.speed_rpm:+.0f} rpm from "
+                f"t = {first.start_s:.4g} s)")
+    peak = float(np.max(sense * speed[after])) if np.any(after) else 0.0
+    if peak < START_SHARE * abs(first.speed_rpm):
+        return (f"the rotor never started: it reached {sense * peak:+.1f} rpm at most against "
+                f"the reference {first.speed_rpm:+.0f} rpm from t = {first.start_s:.4g} s")
+    return ""
+
+
+def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch]) -> Verdict:
+    """Whether the real speed stays in the band over every judged stretch."""
+    tolerance = settings.verdict.speed_tolerance_pct
+    mode = frame["mode"].to_numpy()
+    estimate = frame["speed_est_rpm"].to_numpy(dtype=float)
+    control = controller_params(settings)
+    law = _law_settling_time(control, tolerance)
+    judged = [s for s in stretches if s.speed_rpm != 0.0]
+    for stretch in judged:
+        inside = (t >= stretch.start_s) & (t < stretch.stop_s)
+        start, change = _settle_from(t, speed, mode, inside, stretch)
+        allowance = settings.verdict.settling_time
+        if allowance is None:
+            allowance = (control.inertia * abs(change) * RPM_TO_RAD_S / control.torque_limit
+                         + law + SETTLE_MARGIN_S)
+        window = inside & (t >= start + allowance)
+        if not np.any(window):
+            if stretch is judged[-1] and stretch.stop_s >= settings.simulation.duration:
+                return Verdict(NOT_TRACKING, (
+                    f"the run ends at {stretch.stop_s:.4g} s, before the settling allowance of "
+                    f"{allowance:.3g} s from t = {start:.4g} s is over: nothing shows the drive "
+                    "reached its reference (lengthen simulation.duration or set "
+                    "verdict.settling_time)"))
+            continue
+        band = tolerance / 100.0 * abs(stretch.speed_rpm)
+        error = speed[window] - stretch.speed_rpm
+        worst = int(np.argmax(np.abs(error)))
+        if abs(error[worst]) > band:
+            at = t[window][worst]
+            return Verdict(NOT_TRACKING, (
+                f"at t = {at:.4g} s the rotor turned at {speed[window][worst]:.1f} rpm against "
+                f"the reference {stretch.speed_rpm:.0f} rpm ± {tolerance:g} % (judged from "
+                f"{start + allowance:.4g} s to {stretch.stop_s:.4g} s); the controller's "
+                f"estimate was {estimate[window][worst]:.1f} rpm; at the end of the stretch "
+                f"the rotor turned at {speed[window][-1]:.1f} rpm"))
+    return Verdict(OK)
+
+
+def _settle_from(t, speed, mode, inside, stretch: HeldStretch) -> tuple[float, float]:
+    """Where the allowance of a stretch starts and the speed change it covers, rpm.
+
+    From the last hand-over to the observer inside the stretch, if there is one, with the
+    change from the real speed there; else from the stretch's start and its reference step.
+    """
+    index = np.flatnonzero(inside)
+    running = mode[index] == RUNNING
+    entries = index[1:][running[1:] & ~running[:-1]] if index.size > 1 else index[:0]
+    if entries.size:
+        last = int(entries[-1])
+        return float(t[last]), stretch.speed_rpm - float(speed[last])
+    return stretch.start_s, stretch.change_rpm
+
+
+def _law_settling_time(control: ControllerParams, tolerance_pct: float) -> float:
+    """Time in which the speed law's second-order response settles into ``tolerance_pct``, s."""
+    if control.speed_controller == SPEED_MMRAS:
+        natural, zeta = control.mmras.natural_frequency, control.mmras.damping
+    else:
+        if control.ki <= 0.0:
+            pole = (control.kp + control.damping) / control.inertia
+            return math.log(100.0 / tolerance_pct) / pole
+        natural = math.sqrt(control.ki / control.inertia)
+        zeta = (control.kp + control.damping) / (2.0 * natural * control.inertia)
+    sigma = zeta * natural if zeta <= 1.0 else natural * (zeta - math.sqrt(zeta**2 - 1.0))
+    return (math.log(100.0 / tolerance_pct) + 2.0) / sigma

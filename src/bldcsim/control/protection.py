@@ -1,0 +1,35 @@
+"""The drive's own protections, from measurements only (methods.md §7).
+
+A protection that latches opens every leg for good; the engine records its code in the
+``protection`` column, where the verdict reads it. The cycle-by-cycle current limit is the
+inverter's comparator, not the controller's, and lives in :mod:`bldcsim.model.inverter`.
+"""
+
+from numba import njit
+
+PROTECTION_NONE = 0
+PROTECTION_OVERCURRENT = 1
+PROTECTION_STARTUP = 2
+PROTECTION_NAMES = {
+    PROTECTION_OVERCURRENT: "over-current trip (protection.trip_current)",
+    PROTECTION_STARTUP: "start-up supervision: no hand-over after the retries "
+                        "(startup.timeout, startup.retries)",
+}
+"""What each nonzero code of the ``protection`` column means."""
+
+
+@njit(cache=True)
+def over_current_trip(currents, trip_current: float) -> int:
+    """:data:`PROTECTION_OVERCURRENT` if a measured phase current exceeds ``trip_current``
+    (A), else :data:`PROTECTION_NONE`."""
+    for x in range(3):
+        if abs(currents[x]) > trip_current:
+            return PROTECTION_OVERCURRENT
+    return PROTECTION_NONE
+
+
+@njit(cache=True)
+def open_all_legs(legs) -> None:
+    """Both switches of every leg off (in place)."""
+    for x in range(3):
+        legs[x] = 0
