@@ -97,7 +97,8 @@ def test_run_writes_the_run_folder(capsys, tmp_path):
                                                             "commutation.png"}
     # The resolved config re-runs to the same result.
     again = tmp_path / "again"
-    assert main(["run", str(out / "config.toml"), "--out", str(again), "--quiet"]) == EXIT_FAILED_RUN
+    rerun_argv = ["run", str(out / "config.toml"), "--out", str(again), "--quiet"]
+    assert main(rerun_argv) == EXIT_FAILED_RUN
     rerun = pd.read_parquet(again / "timeseries-pi.parquet")
     pd.testing.assert_frame_equal(frame, rerun)
 

@@ -96,8 +96,7 @@ def write_run(settings: Settings, results: dict[str, Result], folder: Path) -> R
         result.save_timeseries(folder)
     figures = _figures(settings, results)
     paths = save_figures(figures, folder / "figures")
-    criteria = (paper_criteria(metrics, settings.control.sensorless)
-                if settings.name == "paper" else [])
+    criteria = paper_criteria(metrics, settings)
     report = write_report(
         folder / "report.html",
         scenario=settings.name,

@@ -67,17 +67,20 @@ class Criterion:
     limit_text
         The limit as text, e.g. ``"<= 0.5 %"``.
     passed
-        Whether the case met the limit.
+        Whether the case met the limit; None where the criterion does not apply.
     value
         The value of the metric.
+    window
+        Over which part of the run the metric is taken, or why the criterion does not apply.
     """
 
     case: str
     name: str
     metric: str
     limit_text: str
-    passed: bool
+    passed: bool | None
     value: float
+    window: str = ""
 
 
 def unit_of(metric: str) -> str:
@@ -235,28 +238,32 @@ def _metric_cell(values: Mapping[str, float], name: str) -> str:
 def _criteria_section(criteria: Sequence[Criterion]) -> str:
     """Criteria table with a pass/fail column and a count of the passes."""
     if not criteria:
-        return "<h2>Criteria</h2>\n<p>No acceptance criteria were given.</p>"
-    passed = sum(criterion.passed for criterion in criteria)
+        return "<h2>Criteria</h2>\n<p>No acceptance criteria apply to this scenario.</p>"
+    applicable = [criterion for criterion in criteria if criterion.passed is not None]
+    passed = sum(bool(criterion.passed) for criterion in applicable)
+    skipped = len(criteria) - len(applicable)
     rows = "\n".join(_criterion_row(criterion) for criterion in criteria)
     return (
-        f"<h2>Criteria</h2>\n<p>{passed} of {len(criteria)} criteria passed.</p>\n"
+        f"<h2>Criteria</h2>\n<p>{passed} of {len(applicable)} applicable criteria passed"
+        + (f"; {skipped} do not apply to these settings" if skipped else "") + ".</p>\n"
         '<table class="criteria">\n<thead><tr><th>case</th><th>criterion</th><th>metric</th>'
-        "<th>limit</th><th>value</th><th>unit</th><th>result</th></tr></thead>\n"
+        "<th>window</th><th>limit</th><th>value</th><th>unit</th><th>result</th></tr></thead>\n"
         f"<tbody>\n{rows}\n</tbody>\n</table>"
     )
 
 
 def _criterion_row(criterion: Criterion) -> str:
     """Table row of one criterion."""
-    verdict = "pass" if criterion.passed else "fail"
+    verdict = {True: "pass", False: "fail", None: "n/a"}[criterion.passed]
     cells = (
         f"<td>{html.escape(criterion.case)}</td>",
         f"<td>{html.escape(criterion.name)}</td>",
         f"<td><code>{html.escape(criterion.metric)}</code></td>",
+        f"<td>{html.escape(criterion.window)}</td>",
         f"<td>{html.escape(criterion.limit_text)}</td>",
         f'<td class="number">{html.escape(format_value(criterion.value))}</td>',
         f"<td>{html.escape(unit_of(criterion.metric))}</td>",
-        f'<td class="{verdict}">{verdict.upper()}</td>',
+        f'<td class="{verdict.replace("/", "")}">{verdict.upper()}</td>',
     )
     return f"<tr>{''.join(cells)}</tr>"
 

@@ -121,13 +121,13 @@ def held_stretches(settings: Settings, end_s: float) -> list[HeldStretch]:
     changes = _reference_changes(settings) + _load_changes(settings)
     changes = sorted((a, b) for a, b in changes if a < end_s)
     stretches = []
-    start = 0.0
+    start, before = 0.0, settings.simulation.initial_speed_rpm
     for a, b in [*changes, (end_s, end_s)]:
         if a > start:
             value = reference_rpm(settings, start)
-            before = (reference_rpm(settings, start - 1e-9) if start > 0.0
-                      else settings.simulation.initial_speed_rpm)
             stretches.append(HeldStretch(start, a, value, value - before))
+        if b > start:  # the reference before this change, for the stretch after it
+            before = reference_rpm(settings, a - 1e-9) if a > 0.0 else before
         start = max(start, b)
     return stretches
 

@@ -81,8 +81,8 @@ class ControllerOutputs(NamedTuple):
     speed_emf: float  # mechanical rad/s, from |ê| (sensorless; NaN sensored)
     e_alpha: float  # V, estimated
     e_beta: float  # V, estimated
-    inertia: float  # kg·m², estimated
-    damping: float  # N·m·s/rad, estimated
+    inertia: float  # kg·m², identified by the RLS (NaN until it runs)
+    damping: float  # N·m·s/rad, identified by the RLS (NaN until it runs)
     load_torque: float  # N·m, estimated
     mode: int  # start-up mode (startup.RUNNING once running)
     model_speed: float  # mechanical rad/s, the MMRAS reference model's output (NaN for PI)
@@ -221,9 +221,12 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
     _accumulate_for_rls(k, params, loop, state.rls, torque_est, speed_emf, emf, running,
                         running and so.is_locked(observer, params.startup.direction))
     model_speed, theta1, theta2 = _mmras_outputs(params.speed_controller, mmras)
+    identified = params.rls.enabled and state.rls[STARTED] > 0.0
     return ControllerOutputs(vector, sector, theta_e, torque_est, loop[TORQUE_REF],
                              loop[SPEED_REF], loop[SPEED_EST], speed_emf, e_alpha, e_beta,
-                             inertia, damping, load, mode, model_speed, theta1, theta2)
+                             inertia if identified else math.nan,
+                             damping if identified else math.nan, load, mode, model_speed,
+                             theta1, theta2)
 
 
 @njit(cache=True, inline="always")

@@ -1,0 +1,139 @@
+"""Verdicts: a run says whether the drive did its job, from the plant's truth in the record."""
+
+import math
+
+import numpy as np
+import pytest
+
+import bldcsim
+from bldcsim.analysis.verdict import HeldStretch, held_stretches
+from bldcsim.build import check_buildable, simulation_params
+from bldcsim.config import ConfigError
+from bldcsim.engine import COLUMNS
+
+
+@pytest.mark.parametrize("controller", ["pi", "mmras"])
+def test_the_paper_drive_is_ok(run_paper, run_sensored, controller):
+    for run in (run_paper, run_sensored):
+        result = run(control__speed_controller=controller)
+        assert (result.status, result.reason) == ("ok", "")
+
+
+@pytest.mark.parametrize("preset", ["maxon_ec45_flat_24v", "maxon_ec4pole32_48v"])
+def test_the_other_presets_are_ok(preset):
+    result = bldcsim.simulate(bldcsim.load_config(preset))
+    assert (result.status, result.reason) == ("ok", "")
+
+
+def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
+    # The plant's L 20 % below the controller's: the rotor ends at about -55 rpm.
+    result = run_paper(motor__inductance=0.0104, control__motor__inductance=0.013)
+    assert result.metrics["final_speed_rpm"] < 0.0
+    assert result.status in ("start_failed", "not_tracking")
+    assert "1500 rpm" in result.reason
+
+
+def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller_believed(
+        run_paper):
+    result = run_paper(motor__inductance=0.0156, control__motor__inductance=0.013)
+    assert result.status == "not_tracking"
+    assert "against the reference 1500 rpm ± 1 %" in result.reason
+    assert "the controller's estimate was" in result.reason
+
+
+def test_a_motor_that_never_starts_is_start_failed(run_paper):
+    result = run_paper(motor__poles=400)
+    assert result.status == "start_failed"
+    assert "handed over" in result.reason or "never started" in result.reason
+
+
+def test_a_run_too_short_to_settle_is_not_called_ok(run_sensored):
+    result = run_sensored(simulation__duration=0.05)
+    assert result.status == "not_tracking"
+    assert "before the settling allowance" in result.reason
+
+
+def test_the_tolerance_decides(run_sensored):
+    # 3 N·m of load on the sensored PI: within 1 % after its allowance, not within 0.001 %.
+    assert run_sensored().status == "ok"
+    strict = run_sensored(verdict__speed_tolerance_pct=0.001)
+    assert strict.status == "not_tracking"
+    assert "± 0.001 %" in strict.reason
+
+
+def test_held_stretches_split_at_reference_and_load_changes():
+    settings = bldcsim.load_config("paper", {
+        "reference.kind": "table", "reference.table_time": [0.0, 1.0, 1.2, 3.0],
+        "reference.table_speed_rpm": [1500.0, 1500.0, -1500.0, -1500.0],
+        "load.time": 2.0, "simulation.duration": 3.0})
+    assert held_stretches(settings, 3.0) == [
+        HeldStretch(0.0, 1.0, 1500.0, 1500.0),
+        HeldStretch(1.2, 2.0, -1500.0, -3000.0),
+        HeldStretch(2.0, 3.0, -1500.0, 0.0),
+    ]
+
+
+def test_a_log_period_longer_than_the_run_is_refused():
+    with pytest.raises(ConfigError, match=r"^simulation\.log_period: must be <= simulation\."
+                                          r"duration"):
+        bldcsim.load_config("paper", {"simulation.log_period": 10})
+
+
+def test_a_long_run_keeps_its_record_within_the_budget():
+    settings = bldcsim.load_config("paper", {"simulation.duration": 100000})
+    check_buildable(settings)
+    sim = simulation_params(settings)
+    rows = math.ceil(sim.control_steps * sim.substeps / sim.log_every)
+    assert rows * len(COLUMNS) * 8 <= settings.simulation.max_record_mb * 1e6
+    assert sim.log_every % 20 == 0  # a whole multiple of the 20 µs log period
+
+
+def test_a_record_budget_beyond_the_machine_is_refused():
+    settings = bldcsim.load_config("paper", {"simulation.max_record_mb": 1e9})
+    with pytest.raises(ConfigError, match=r"^simulation\.max_record_mb: .* half of this "
+                                          "machine's memory"):
+        check_buildable(settings)
+
+
+@pytest.mark.parametrize("controller", ["pi", "mmras"])
+def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
+    full = run_paper(control__speed_controller=controller)
+    sparse = run_paper(control__speed_controller=controller, simulation__max_record_mb=1.0)
+    assert sparse.metrics["log_period_s"] == pytest.approx(22 * 20e-6)
+    assert sparse.status == full.status == "ok"
+    close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.005,
+             "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 10.0,
+             "emf_rms_error_pct": 0.005, "inertia_error_pct": 1e-9,
+             "speed_est_peak_error_rpm": 0.02, "load_torque_settle_s": 1e-3}
+    for name, tolerance in close.items():
+        assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
+    # A peak-to-peak of samples sees fewer extremes: 6 % less at 22 times fewer samples.
+    assert sparse.metrics["torque_ripple_pp_nm"] == pytest.approx(
+        full.metrics["torque_ripple_pp_nm"], rel=0.1)
+
+
+def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):
+    result = run_paper(load__kind="locked", inverter__current_limit=20.0)
+    frame = result.frame
+    assert np.all(frame.speed_rpm == 0.0)
+    assert frame[["i_a", "i_b", "i_c"]].abs().to_numpy().max() <= 1.1 * 20.0
+    assert result.status == "start_failed"
+
+
+def test_the_cycle_by_cycle_limit_holds_the_current(run_paper):
+    result = run_paper(load__kind="locked", inverter__current_limit=6.0)
+    peak = result.frame[["i_a", "i_b", "i_c"]].abs().to_numpy().max()
+    assert 0.9 * 6.0 <= peak <= 1.1 * 6.0  # reached, and held
+
+
+def test_an_over_current_trip_latches_and_opens_the_legs(run_paper):
+    result = run_paper(protection__trip_current=5.0)
+    assert result.status == "tripped"
+    assert "protection.trip_current" in result.reason
+    frame = result.frame
+    tripped = frame.t[frame.protection > 0].iloc[0]
+    assert float(result.reason.rsplit("t = ", 1)[1].split()[0]) == pytest.approx(tripped,
+                                                                                  abs=1e-4)
+    later = frame[frame.t > tripped + 0.1]
+    assert later[["i_a", "i_b", "i_c"]].abs().to_numpy().max() < 1e-6  # nothing conducts
+    assert (frame.protection.iloc[-1]) == 1
