@@ -76,7 +76,7 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
         t >= (timing.load_step_time_s if timing.load_step_time_s is not None else math.inf)]
     metrics = {
         "emf_q_peak_v": _max(np.abs(window["e_alpha"].to_numpy())),
-        "emf_rms_error_pct": 100.0 * _rms(np.abs(e_est - e_true)) / _max(np.abs(e_true)),
+        "emf_rms_error_pct": 100.0 * _ratio(_rms(np.abs(e_est - e_true)), _max(np.abs(e_true))),
         "emf_lag_deg": math.degrees(_mean(np.angle(e_true * np.conj(e_est))))
         * _direction(window),
         "sector_mismatch_pct": 100.0 * _mean(
@@ -102,6 +102,11 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
 def _direction(window: pd.DataFrame) -> float:
     """+1 turning forward, −1 backward: a lag is counted against the rotation."""
     return 1.0 if window["speed_rpm"].mean() >= 0.0 else -1.0
+
+
+def _ratio(numerator: float, denominator: float) -> float:
+    """``numerator / denominator``; NaN where the denominator is zero (no EMF to compare)."""
+    return numerator / denominator if denominator != 0.0 else math.nan
 
 
 def _rms(values: np.ndarray) -> float:
