@@ -140,7 +140,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> ControllerOutput
         valid = not math.isnan(loop[SPEED_EST])
         if valid and loop[SPEED_VALID] == 0.0:
             loop[SPEED_VALID] = 1.0
-            start_model(mmras, loop[SPEED_EST])
+            start_model(mmras, loop[SPEED_EST], params.mmras)
         _speed_loop(t, params, tables, loop, mmras, valid, params.inertia, params.damping,
                     0.0)
     vector, sector, torque_est = _dtc(theta_e, meas.currents, loop[TORQUE_REF], params,
@@ -206,7 +206,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
         if handover:
             so.start_speed_observer(observer, theta_e, speed_emf)
             loop[INTEGRAL] = 0.0
-            start_model(mmras, speed_emf)
+            start_model(mmras, speed_emf, params.mmras)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
     else:
         vector = su.alignment_legs(startup_state, startup.direction, startup.pwm_steps,

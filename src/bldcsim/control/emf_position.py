@@ -93,7 +93,8 @@ def emf_angle(e_alpha: float, e_beta: float, psi_start: float, theta_of_psi) -> 
 def rotation_sense(state, speed: float, direction: int, period: float) -> float:
     """Sense of rotation for the EMF angle, +1 or −1: the sign of the speed estimate ``speed``
     low-passed over :data:`ROTATION_FILTER_TIME_CONSTANT_S`, the commanded ``direction`` while
-    that is zero. The filter starts on the first call (at the hand-over)."""
+    that is zero. The filter starts on the first call (at the hand-over, see
+    :func:`restart_rotation_sense`)."""
     if state[SPEED_FILTER_STARTED] == 0.0:
         state[SPEED_FILTER_STARTED] = 1.0
         state[SPEED_FILTERED] = speed
@@ -102,6 +103,12 @@ def rotation_sense(state, speed: float, direction: int, period: float) -> float:
     if state[SPEED_FILTERED] == 0.0:
         return 1.0 if direction >= 0 else -1.0
     return 1.0 if state[SPEED_FILTERED] > 0.0 else -1.0
+
+
+@njit(cache=True)
+def restart_rotation_sense(state) -> None:
+    """Let :func:`rotation_sense` start its filter afresh at the next call (the next hand-over)."""
+    state[SPEED_FILTER_STARTED] = 0.0
 
 
 @njit(cache=True)

@@ -49,10 +49,21 @@ def new_mmras_state(params: MMRASParams) -> np.ndarray:
 
 
 @njit(cache=True)
-def start_model(state, speed: float) -> None:
-    """Put the reference model at the present speed, at rest (at the hand-over)."""
+def start_model(state, speed: float, mm: MMRASParams) -> None:
+    """Start the speed law afresh (at each hand-over): the reference model at the present
+    speed, at rest, the sensitivity filters empty and the gains at their initial values.
+
+    Learnt gains are not carried over a hand-back to the start-up: θ₁ holds ``B + T_L/ω*``,
+    which changes with the direction, and a reference that fell to zero had passed ``u_f``
+    through the ~1 rad/s where the normalised θ₁ law is most sensitive (θ₁ went from 0.002 to
+    −0.37 N·m·s/rad, enough to brake at the torque limit when 1500 rpm was asked again).
+    """
+    state[THETA1] = mm.theta1_initial
+    state[THETA2] = mm.theta2_initial
     state[MODEL_SPEED] = speed
     state[MODEL_ACCELERATION] = 0.0
+    state[REFERENCE_FILTERED] = 0.0
+    state[ERROR_FILTERED] = 0.0
 
 
 @njit(cache=True)

@@ -14,7 +14,9 @@ have seen a few time constants of data (STARTED counts the samples); once the sp
 settled on its reference (the speed observer's error, low-passed over half the settle time,
 within the band for the settle time) J and B are frozen (at constant speed B/J and T_L/J are
 collinear, so a later load step would be taken up by B and J) and only T_L/J is tracked, as a
-random walk.
+random walk. After a hand-back to the start-up (:func:`rls_restart`) the estimates are kept
+and the updates start again the same way: the last sample before the hand-back is a start-up
+ago.
 """
 
 import math
@@ -36,7 +38,8 @@ FROZEN = 19
 SETTLED_STEPS = 20
 SPEED_ERROR_FILTERED = 21
 LOCKED_STEPS = 22
-RLS_STATE_SIZE = 23
+RESTARTING = 23  # 1 from a hand-back to the start-up until the observer has locked again
+RLS_STATE_SIZE = 24
 
 
 def new_rls_state(inertia: float, damping: float, torque_limit: float,
@@ -88,10 +91,11 @@ def rls_update(state, speed: float, torque_mean: float, speed_ref: float, speed_
         periods to start.
     rls : RLSParams
     """
-    if state[STARTED] == 0.0:
+    if state[STARTED] == 0.0 or state[RESTARTING] > 0.0:
         state[LOCKED_STEPS] = state[LOCKED_STEPS] + 1.0 if emf > rls.start_emf and locked else 0.0
         if state[LOCKED_STEPS] >= rls.lock_steps:
             state[STARTED] = 1.0
+            state[RESTARTING] = 0.0
             state[SPEED_PREV] = speed
             state[TORQUE_PREV] = torque_mean
         return
@@ -118,6 +122,15 @@ def rls_update(state, speed: float, torque_mean: float, speed_ref: float, speed_
         _full_update(state, rls.forgetting)
     else:
         _load_update(state, rls.load_random_walk / rls.output_noise**2)
+
+
+@njit(cache=True)
+def rls_restart(state) -> None:
+    """After a hand-back to the start-up: keep θ, P and the freeze of J and B, and let
+    :func:`rls_update` wait for the lock, then start its filters and settling test afresh."""
+    state[RESTARTING] = 1.0
+    state[LOCKED_STEPS] = 0.0
+    state[SETTLED_STEPS] = 0.0
 
 
 @njit(cache=True)
