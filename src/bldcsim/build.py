@@ -233,11 +233,7 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     roots = np.roots([nominal.inertia, damping, stiffness])
     align_time = st.align_time or ALIGN_SETTLING / float(np.min(np.abs(roots.real)))
     align_steps = max(2, int(round(align_time / tc)))
-    reference = reference_params(settings)
-    final_speed = (_reference_table_speed(settings)[-1] if reference.kind == REFERENCE_TABLE
-                   else reference.speed)
     return StartupParams(
-        direction=1 if final_speed >= 0.0 else -1,
         first_steps=max(1, align_steps // 3),
         second_steps=max(1, align_steps - align_steps // 3),
         pwm_steps=pwm_steps,

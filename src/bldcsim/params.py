@@ -97,7 +97,6 @@ class RLSParams(NamedTuple):
 class StartupParams(NamedTuple):
     """Two-step alignment, go, hand-over (paper-notes §4)."""
 
-    direction: int  # +1 forward, −1 reverse
     first_steps: int  # control periods of the first alignment step
     second_steps: int  # control periods of the second alignment step
     pwm_steps: int  # control periods per alignment PWM period

@@ -43,7 +43,7 @@ from bldcsim.analysis.metrics import (
     steady_window,
 )
 from bldcsim.analysis.observer_metrics import _startup_time
-from bldcsim.control.startup import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING
+from bldcsim.control.startup import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING
 
 FloatArray = NDArray[np.float64]
 
@@ -69,11 +69,14 @@ MODE_ROW_RATIO = 0.45
 
 MODE_NAMES = {ALIGN_FIRST: "align 1", ALIGN_SECOND: "align 2", GO: "go", RUNNING: "running"}
 """Name of each start-up mode (column ``mode``)."""
+LEGS_OFF_MODE_NAMES = {WAITING: "waiting"}
+"""Name of each mode with the legs off, named on the mode axis only where it occurs."""
 _MODE_COLOURS = {
     ALIGN_FIRST: "tab:purple",
     ALIGN_SECOND: "tab:pink",
     GO: "tab:orange",
     RUNNING: "tab:green",
+    WAITING: "tab:gray",
 }
 
 _REAL = {"color": "C0", "linewidth": 0.9}
@@ -596,13 +599,16 @@ def _load_window(frame: pd.DataFrame) -> tuple[FloatArray, pd.DataFrame]:
 
 
 def _mode_axes(ax: Axes, t: FloatArray, mode: NDArray[Any]) -> None:
-    """Draw the start-up mode as a step line with the mode names as y ticks."""
+    """Draw the start-up mode as a step line with the mode names as y ticks (those of the
+    legs-off modes only if they occur)."""
     runs = _mode_runs(t, mode)
     x = [start for start, _, _ in runs] + [runs[-1][1]]
     y = [value for _, _, value in runs] + [runs[-1][2]]
     ax.step(x, y, where="post", color="k", linewidth=1.2)
-    ax.set_yticks(list(MODE_NAMES), list(MODE_NAMES.values()))
-    ax.set_ylim(min(MODE_NAMES) - 0.5, max(MODE_NAMES) + 0.5)
+    names = MODE_NAMES | {value: name for value, name in LEGS_OFF_MODE_NAMES.items()
+                          if value in y}
+    ax.set_yticks(list(names), list(names.values()))
+    ax.set_ylim(min(names) - 0.5, max(names) + 0.5)
 
 
 def _shade_modes(ax: Axes, t: FloatArray, mode: NDArray[Any]) -> None:

@@ -35,7 +35,7 @@ from bldcsim.control.mmras import (
     start_model,
 )
 from bldcsim.control.position import encoder_speed, hall_position, new_position_state
-from bldcsim.control.rls import STARTED, new_rls_state, rls_estimates, rls_update
+from bldcsim.control.rls import STARTED, new_rls_state, rls_estimates, rls_restart, rls_update
 from bldcsim.control.speed_pi import pi_step
 from bldcsim.model.backemf import phase_shapes
 from bldcsim.model.sensors import Measurements
@@ -84,7 +84,7 @@ class ControllerOutputs(NamedTuple):
     inertia: float  # kg·m², estimated
     damping: float  # N·m·s/rad, estimated
     load_torque: float  # N·m, estimated
-    mode: int  # start-up mode (startup.RUNNING once running)
+    mode: int  # start-up mode (startup.RUNNING once running, WAITING)
     model_speed: float  # mechanical rad/s, the MMRAS reference model's output (NaN for PI)
     theta1: float  # MMRAS θ₁ (NaN for PI)
     theta2: float  # MMRAS θ₂ (NaN for PI)
@@ -154,10 +154,16 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> ControllerOutput
 
 @njit(cache=True, inline="always")
 def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutputs:
-    """Observer, EMF position and speed, RLS and speed observer; start-up, then run."""
+    """Observer, EMF position and speed, RLS and speed observer; start-up, then run.
+
+    The start-up takes its direction from the speed reference now (:func:`su.follow_reference`);
+    running, the drive hands back to it once it has braked below the hand-over speed for a
+    reference that is below that speed or of the other sign.
+    """
     t = k * params.control_period
     tc = params.control_period
     obs = params.observer
+    startup = params.startup
     loop, observer, startup_state = state.speed_loop, state.speed_observer, state.startup
     smo_state, mmras = state.smo, state.mmras
     i_a, i_b, i_c = meas.currents
@@ -167,15 +173,18 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
     e_alpha, e_beta = smo_state[smo.E_ALPHA], smo_state[smo.E_BETA]
     emf = smo.emf_magnitude(smo_state)
     sense = ep.turn_sense(state.emf_position, e_alpha, e_beta, tc)
+    if startup_state[su.MODE] != su.RUNNING:
+        su.follow_reference(startup_state, su.demanded_direction(
+            _reference(t, params, tables), startup.handover_speed))
     mode = int(startup_state[su.MODE])
+    direction = int(startup_state[su.DIRECTION])
     # e = Ke·ω·f(θ): turning backwards the EMF vector points opposite to f(θ). The sign comes
     # from the observed speed once running (low-passed against its noise), from the commanded
     # direction before.
     if mode == su.RUNNING:
-        rotation = ep.rotation_sense(state.emf_position, observer[so.SPEED],
-                                     params.startup.direction, tc)
+        rotation = ep.rotation_sense(state.emf_position, observer[so.SPEED], direction, tc)
     else:
-        rotation = float(params.startup.direction)
+        rotation = float(direction)
     theta_emf = ep.emf_angle(rotation * e_alpha, rotation * e_beta, tables.psi_start,
                              tables.theta_of_psi)
     unit = ep.unit_emf_magnitude(theta_emf, params.shape_kind, params.half_ramp_rad)
@@ -184,7 +193,6 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
     # The observer's EMF lags by 2ζ/ω_o: put that back using the observed speed.
     theta_e = theta_emf + observer[so.SPEED] * params.pole_pairs * obs.lag_time
     inertia, damping, load = _shaft_estimates(params, state.rls, observer)
-    startup = params.startup
     if mode == su.RUNNING:
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, mmras, True, inertia, damping, load)
@@ -194,14 +202,17 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
         so.speed_observer_update(observer, theta_e, torque_est, params.pole_pairs, inertia,
                                  damping, obs.speed_pole, obs.speed_weight, tc)
         loop[SPEED_EST] = observer[so.SPEED]
+        if (su.demanded_direction(loop[SPEED_REF], startup.handover_speed) != direction
+                and abs(observer[so.SPEED]) < startup.handover_speed):
+            _hand_back(loop, startup_state, observer, state.emf_position, state.rls)
     elif mode == su.GO:
-        loop[TORQUE_REF] = startup.direction * startup.go_torque
+        loop[TORQUE_REF] = direction * startup.go_torque
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, mmras, False, inertia, damping, load)
         sector = su.GO_SECTOR
         vector, _, torque_est = _dtc(su.GO_ANGLE_RAD, meas.currents, loop[TORQUE_REF], params,
                                      state.increasing, legs_out)
-        handover = su.ready_to_hand_over(startup_state, emf, sense, startup.direction,
+        handover = su.ready_to_hand_over(startup_state, emf, sense, direction,
                                          startup.handover_emf, startup.handover_hold_steps, tc)
         if handover:
             so.start_speed_observer(observer, theta_e, speed_emf)
@@ -209,21 +220,48 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
             start_model(mmras, speed_emf, params.mmras)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
     else:
-        vector = su.alignment_legs(startup_state, startup.direction, startup.pwm_steps,
-                                   startup.pwm_on_steps, legs_out)
+        if mode == su.WAITING:
+            vector = _legs_off(legs_out)
+        else:
+            vector = su.alignment_legs(startup_state, direction, startup.pwm_steps,
+                                       startup.pwm_on_steps, legs_out)
+            su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
         sector = 0
         torque_est = _torque_estimate(theta_emf, meas.currents, params)
         loop[TORQUE_REF] = 0.0
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, mmras, False, inertia, damping, load)
-        su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
     running = mode == su.RUNNING
     _accumulate_for_rls(k, params, loop, state.rls, torque_est, speed_emf, emf, running,
-                        running and so.is_locked(observer, params.startup.direction))
+                        running and so.is_locked(observer, direction))
     model_speed, theta1, theta2 = _mmras_outputs(params.speed_controller, mmras)
     return ControllerOutputs(vector, sector, theta_e, torque_est, loop[TORQUE_REF],
                              loop[SPEED_REF], loop[SPEED_EST], speed_emf, e_alpha, e_beta,
                              inertia, damping, load, mode, model_speed, theta1, theta2)
+
+
+@njit(cache=True, inline="always")
+def _hand_back(loop, startup_state, observer, emf_position, rls_state) -> None:
+    """From running back to the start-up, which begins again in the reference's direction.
+
+    The speed observer is cleared (the record shows no estimate during a start-up, as at
+    power-up), the sense of rotation is taken afresh at the next hand-over, and the RLS waits
+    for the lock again; the hand-over itself restarts the observer, the PI integrator and the
+    MMRAS (model, filters and gains).
+    """
+    su.hand_back(startup_state)
+    so.start_speed_observer(observer, 0.0, 0.0)
+    ep.restart_rotation_sense(emf_position)
+    rls_restart(rls_state)
+    loop[SPEED_EST] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _legs_off(legs_out) -> int:
+    """Both switches of every leg off (waiting); returns vector 0."""
+    for x in range(3):
+        legs_out[x] = 0
+    return 0
 
 
 @njit(cache=True, inline="always")
@@ -301,10 +339,7 @@ def _accumulate_for_rls(k, params, loop, rls_state, torque_est, speed, emf, runn
 def _speed_loop(t, params, tables, loop, mmras, active: bool, inertia: float, damping: float,
                 load: float) -> None:
     """Speed reference at ``t`` and, when ``active``, the PI or MMRAS torque reference."""
-    ref = params.reference
-    loop[SPEED_REF] = profile_value(t, ref.kind, ref.initial_speed, ref.speed, ref.time,
-                                    ref.ramp_duration, tables.reference_time,
-                                    tables.reference_speed)
+    loop[SPEED_REF] = _reference(t, params, tables)
     if not active:
         return
     period = params.speed_steps * params.control_period
@@ -316,6 +351,14 @@ def _speed_loop(t, params, tables, loop, mmras, active: bool, inertia: float, da
         loop[TORQUE_REF], loop[INTEGRAL] = pi_step(
             loop[INTEGRAL], loop[SPEED_REF] - loop[SPEED_EST], params.kp, params.ki, period,
             params.torque_limit, params.anti_windup)
+
+
+@njit(cache=True, inline="always")
+def _reference(t, params, tables) -> float:
+    """The speed reference at ``t``, mechanical rad/s."""
+    ref = params.reference
+    return profile_value(t, ref.kind, ref.initial_speed, ref.speed, ref.time,
+                         ref.ramp_duration, tables.reference_time, tables.reference_speed)
 
 
 @njit(cache=True, inline="always")

@@ -11,6 +11,13 @@ start of Θ1; the first step moves a rotor away from V6's unstable point (330°)
 Θ1 is held with the torque-increasing vector V2 under torque hysteresis until the low-passed
 ``|ê|`` has stayed above the hand-over level for a while, and the observer takes over.
 Reverse mirrors this: park at 210°, go with V5 (Θ1's torque-decreasing vector).
+
+The direction is the sign of the speed reference when the start-up begins. While the reference
+is below the hand-over speed (zero, in particular) the start-up waits with the legs off: the
+sensorless drive cannot run that slowly. It follows the reference: a start-up whose reference
+falls below the hand-over speed or changes sign is begun again (or left waiting) at once, and
+the running drive hands back to it (:func:`hand_back`) once it has braked below the hand-over
+speed for a reference it cannot follow in its direction.
 """
 
 import math
@@ -20,10 +27,11 @@ from numba import njit
 
 from bldcsim.control.dtc import VECTOR_LEGS
 
-# Modes, in order.
-ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING = range(4)
+# Modes: the start-up's, in order, then legs off waiting for a reference.
+ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING = range(5)
 # Layout of the start-up state array.
-MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD = range(4)
+MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION = range(5)
+STARTUP_STATE_SIZE = 5
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_SECTOR = 1
@@ -33,8 +41,60 @@ REVERSE_VECTORS = (6, 1)
 
 
 def new_startup_state() -> np.ndarray:
-    """Start in the first alignment step."""
-    return np.zeros(4)
+    """Waiting for a reference (:func:`follow_reference` begins the start-up), forward."""
+    state = np.zeros(STARTUP_STATE_SIZE)
+    state[MODE] = WAITING
+    state[DIRECTION] = 1.0
+    return state
+
+
+@njit(cache=True)
+def demanded_direction(speed_ref: float, handover_speed: float) -> int:
+    """+1 or −1, the sign of ``speed_ref``; 0 if ``|speed_ref|`` is below ``handover_speed``
+    (both mechanical rad/s): a speed the sensorless drive cannot hold."""
+    if abs(speed_ref) < handover_speed:
+        return 0
+    return 1 if speed_ref > 0.0 else -1
+
+
+@njit(cache=True)
+def follow_reference(state, demand: int) -> None:
+    """Begin, abandon or turn round the start-up when the demanded direction differs from its
+    own (0 while waiting); the running drive is left alone.
+
+    Parameters
+    ----------
+    state : float array
+        Start-up state, updated in place.
+    demand : int
+        :func:`demanded_direction` of the reference now.
+    """
+    mode = int(state[MODE])
+    if mode == RUNNING:
+        return
+    own = 0 if mode == WAITING else int(state[DIRECTION])
+    if demand == own:
+        return
+    if demand == 0:
+        state[MODE] = WAITING
+        return
+    state[DIRECTION] = demand
+    _begin_alignment(state)
+
+
+@njit(cache=True)
+def hand_back(state) -> None:
+    """From running back to waiting: :func:`follow_reference` begins the start-up again."""
+    state[MODE] = WAITING
+
+
+@njit(cache=True)
+def _begin_alignment(state) -> None:
+    """Enter the first alignment step with the hand-over test at zero."""
+    state[MODE] = ALIGN_FIRST
+    state[MODE_STEPS] = 0.0
+    state[EMF_FILTERED] = 0.0
+    state[HANDOVER_HOLD] = 0.0
 
 
 @njit(cache=True)
