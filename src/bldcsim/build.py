@@ -35,6 +35,7 @@ DEFAULT_OBSERVER_BANDWIDTH_TC = 0.2  # ω_o·Tc: k1·Tc/Φ = 2ζ·ω_o·Tc = 0.4
 OVERSPEED = 1.2  # the observer's reaching condition holds up to this share of rated speed
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
+STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
 RLS_OUTPUT_NOISE_SHARE = 0.02  # default RLS output noise, share of the largest acceleration
 RLS_WARMUP_TIME_CONSTANTS = 3.0  # filter time constants of data before the first RLS update
 RLS_SETTLE_FILTER_SHARE = 0.5  # time constant of the settling test's filter / settle_time
@@ -216,6 +217,15 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     constants of the slowest root of ``J·s² + (B + B_e)·s + K`` unless given. ``B_e`` holds
     while the pair's EMFs differ, away from the parking angle; at the angle itself it vanishes,
     so this time is about right for an over-damped rotor and short for a swinging one.
+
+    An attempt times out, unless told otherwise, after ``STARTUP_TIMEOUT_FACTOR`` times the
+    alignment time plus the time to the hand-over speed at the go torque (no load) and the
+    hand-over hold: 1.08 s for Table 2.
+
+    Raises
+    ------
+    ConfigError
+        If the timeout does not exceed the alignment time, so that no attempt could hand over.
     """
     st, c = settings.startup, settings.control
     tc = c.control_period
@@ -233,15 +243,25 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     roots = np.roots([nominal.inertia, damping, stiffness])
     align_time = st.align_time or ALIGN_SETTLING / float(np.min(np.abs(roots.real)))
     align_steps = max(2, int(round(align_time / tc)))
+    handover_speed = st.handover_emf_fraction * nominal.rated_speed_rpm * RPM_TO_RAD_S
+    go_torque = st.go_torque_fraction * c.torque_limit
+    go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
+    timeout = st.timeout or STARTUP_TIMEOUT_FACTOR * (align_steps * tc + go_time)
+    if timeout <= align_steps * tc:
+        raise ConfigError(
+            f"startup.timeout: must exceed the alignment time ({align_steps * tc:.4g} s; got "
+            f"{timeout:g})")
     return StartupParams(
         first_steps=max(1, align_steps // 3),
         second_steps=max(1, align_steps - align_steps // 3),
         pwm_steps=pwm_steps,
         pwm_on_steps=max(1, int(round(duty * pwm_steps))),
         handover_emf=st.handover_emf_fraction * rated_emf(nominal),
-        handover_speed=st.handover_emf_fraction * nominal.rated_speed_rpm * RPM_TO_RAD_S,
+        handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
-        go_torque=st.go_torque_fraction * c.torque_limit,
+        go_torque=go_torque,
+        timeout_steps=max(1, int(round(timeout / tc))),
+        retries=st.retries,
     )
 
 

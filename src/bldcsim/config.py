@@ -286,6 +286,15 @@ class StartupSettings(_Section):
     go_torque_fraction: float = Field(
         1.0, gt=0, le=1, description="torque reference while going, share of torque_limit [-]"
     )
+    timeout: float | None = Field(
+        None, gt=0, description="an attempt that has not handed over after this long is begun "
+        "again from the alignment [s]; None: 3 times the alignment time plus the time to the "
+        "hand-over speed at the go torque"
+    )
+    retries: int = Field(
+        2, ge=0, description="attempts begun again after a timeout; then the drive trips "
+        "(legs off, protection = 2) [-]"
+    )
 
 
 class ControlSettings(_Section):

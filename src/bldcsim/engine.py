@@ -67,6 +67,7 @@ C_DAMPING_EST = 31
 C_MMRAS_THETA1 = 32
 C_MMRAS_THETA2 = 33
 C_MODE = 34
+C_PROTECTION = 35
 COLUMNS = (
     "t",
     "speed_rpm",
@@ -103,8 +104,9 @@ COLUMNS = (
     "mmras_theta1",
     "mmras_theta2",
     "mode",
+    "protection",
 )
-INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode")
+INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
 
 # Layout of the loop's integer counters.
 NEXT_CONTROL_STEP, SUBSTEP_COUNT, ROWS, SWITCH_EVENTS, LAST_VECTOR = range(5)
@@ -259,3 +261,4 @@ def _record_row(record, row, t, start, step, torque_load, plant, out, switch_eve
     record[C_MMRAS_THETA1, row] = out.theta1
     record[C_MMRAS_THETA2, row] = out.theta2
     record[C_MODE, row] = out.mode
+    record[C_PROTECTION, row] = out.protection

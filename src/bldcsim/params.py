@@ -95,7 +95,7 @@ class RLSParams(NamedTuple):
 
 
 class StartupParams(NamedTuple):
-    """Two-step alignment, go, hand-over (paper-notes §4)."""
+    """Two-step alignment, go, hand-over (paper-notes §4), and its supervision."""
 
     first_steps: int  # control periods of the first alignment step
     second_steps: int  # control periods of the second alignment step
@@ -105,6 +105,8 @@ class StartupParams(NamedTuple):
     handover_speed: float  # mechanical rad/s at which the EMF reaches handover_emf
     handover_hold_steps: int  # control periods the EMF must stay above the hand-over level
     go_torque: float  # N·m
+    timeout_steps: int  # control periods an attempt may take to hand over
+    retries: int  # attempts begun again after a timeout before the drive trips
 
 
 class MMRASParams(NamedTuple):

@@ -43,7 +43,7 @@ from bldcsim.analysis.metrics import (
     steady_window,
 )
 from bldcsim.analysis.observer_metrics import _startup_time
-from bldcsim.control.startup import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING
+from bldcsim.control.startup import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, TRIPPED, WAITING
 
 FloatArray = NDArray[np.float64]
 
@@ -69,7 +69,7 @@ MODE_ROW_RATIO = 0.45
 
 MODE_NAMES = {ALIGN_FIRST: "align 1", ALIGN_SECOND: "align 2", GO: "go", RUNNING: "running"}
 """Name of each start-up mode (column ``mode``)."""
-LEGS_OFF_MODE_NAMES = {WAITING: "waiting"}
+LEGS_OFF_MODE_NAMES = {WAITING: "waiting", TRIPPED: "tripped"}
 """Name of each mode with the legs off, named on the mode axis only where it occurs."""
 _MODE_COLOURS = {
     ALIGN_FIRST: "tab:purple",
@@ -77,6 +77,7 @@ _MODE_COLOURS = {
     GO: "tab:orange",
     RUNNING: "tab:green",
     WAITING: "tab:gray",
+    TRIPPED: "tab:red",
 }
 
 _REAL = {"color": "C0", "linewidth": 0.9}

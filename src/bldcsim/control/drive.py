@@ -84,10 +84,11 @@ class ControllerOutputs(NamedTuple):
     inertia: float  # kg·m², estimated
     damping: float  # N·m·s/rad, estimated
     load_torque: float  # N·m, estimated
-    mode: int  # start-up mode (startup.RUNNING once running, WAITING)
+    mode: int  # start-up mode (startup.RUNNING once running, WAITING, TRIPPED)
     model_speed: float  # mechanical rad/s, the MMRAS reference model's output (NaN for PI)
     theta1: float  # MMRAS θ₁ (NaN for PI)
     theta2: float  # MMRAS θ₂ (NaN for PI)
+    protection: int  # why the drive tripped: 0 none, startup.STARTUP_FAILED
 
 
 def new_controller_state(params: ControllerParams) -> ControllerState:
@@ -149,7 +150,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> ControllerOutput
     return ControllerOutputs(vector, sector, theta_e, torque_est, loop[TORQUE_REF],
                              loop[SPEED_REF], loop[SPEED_EST], math.nan, math.nan, math.nan,
                              math.nan, math.nan, math.nan, su.RUNNING, model_speed, theta1,
-                             theta2)
+                             theta2, su.NO_PROTECTION)
 
 
 @njit(cache=True, inline="always")
@@ -178,6 +179,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
             _reference(t, params, tables), startup.handover_speed))
     mode = int(startup_state[su.MODE])
     direction = int(startup_state[su.DIRECTION])
+    protection = su.protection(startup_state)  # of this period's mode, like the record's
     # e = Ke·ω·f(θ): turning backwards the EMF vector points opposite to f(θ). The sign comes
     # from the observed speed once running (low-passed against its noise), from the commanded
     # direction before.
@@ -219,13 +221,15 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
             loop[INTEGRAL] = 0.0
             start_model(mmras, speed_emf, params.mmras)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
+        su.supervise(startup_state, startup.timeout_steps, startup.retries)
     else:
-        if mode == su.WAITING:
+        if mode == su.WAITING or mode == su.TRIPPED:
             vector = _legs_off(legs_out)
         else:
             vector = su.alignment_legs(startup_state, direction, startup.pwm_steps,
                                        startup.pwm_on_steps, legs_out)
             su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
+            su.supervise(startup_state, startup.timeout_steps, startup.retries)
         sector = 0
         torque_est = _torque_estimate(theta_emf, meas.currents, params)
         loop[TORQUE_REF] = 0.0
@@ -237,7 +241,8 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
     model_speed, theta1, theta2 = _mmras_outputs(params.speed_controller, mmras)
     return ControllerOutputs(vector, sector, theta_e, torque_est, loop[TORQUE_REF],
                              loop[SPEED_REF], loop[SPEED_EST], speed_emf, e_alpha, e_beta,
-                             inertia, damping, load, mode, model_speed, theta1, theta2)
+                             inertia, damping, load, mode, model_speed, theta1, theta2,
+                             protection)
 
 
 @njit(cache=True, inline="always")
@@ -258,7 +263,7 @@ def _hand_back(loop, startup_state, observer, emf_position, rls_state) -> None:
 
 @njit(cache=True, inline="always")
 def _legs_off(legs_out) -> int:
-    """Both switches of every leg off (waiting); returns vector 0."""
+    """Both switches of every leg off (waiting or tripped); returns vector 0."""
     for x in range(3):
         legs_out[x] = 0
     return 0

@@ -18,6 +18,10 @@ sensorless drive cannot run that slowly. It follows the reference: a start-up wh
 falls below the hand-over speed or changes sign is begun again (or left waiting) at once, and
 the running drive hands back to it (:func:`hand_back`) once it has braked below the hand-over
 speed for a reference it cannot follow in its direction.
+
+Supervision: a start-up that has not handed over within ``timeout_steps`` is begun again from
+the alignment, up to ``retries`` times; then the drive trips (:data:`TRIPPED`): legs off for
+good, protection code :data:`STARTUP_FAILED`.
 """
 
 import math
@@ -27,11 +31,14 @@ from numba import njit
 
 from bldcsim.control.dtc import VECTOR_LEGS
 
-# Modes: the start-up's, in order, then legs off waiting for a reference.
-ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING = range(5)
+# Modes: the start-up's, in order, then legs off waiting for a reference, and tripped.
+ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED = range(6)
 # Layout of the start-up state array.
-MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION = range(5)
-STARTUP_STATE_SIZE = 5
+MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED = range(7)
+STARTUP_STATE_SIZE = 7
+# Protection codes (recorded column ``protection``); 1 is kept for an over-current trip.
+NO_PROTECTION = 0
+STARTUP_FAILED = 2
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_SECTOR = 1
@@ -60,7 +67,7 @@ def demanded_direction(speed_ref: float, handover_speed: float) -> int:
 @njit(cache=True)
 def follow_reference(state, demand: int) -> None:
     """Begin, abandon or turn round the start-up when the demanded direction differs from its
-    own (0 while waiting); the running drive is left alone.
+    own (0 while waiting); the running and the tripped drive are left alone.
 
     Parameters
     ----------
@@ -70,7 +77,7 @@ def follow_reference(state, demand: int) -> None:
         :func:`demanded_direction` of the reference now.
     """
     mode = int(state[MODE])
-    if mode == RUNNING:
+    if mode in (RUNNING, TRIPPED):
         return
     own = 0 if mode == WAITING else int(state[DIRECTION])
     if demand == own:
@@ -79,6 +86,7 @@ def follow_reference(state, demand: int) -> None:
         state[MODE] = WAITING
         return
     state[DIRECTION] = demand
+    state[RETRIES_USED] = 0.0
     _begin_alignment(state)
 
 
@@ -89,12 +97,35 @@ def hand_back(state) -> None:
 
 
 @njit(cache=True)
+def supervise(state, timeout_steps: int, retries: int) -> None:
+    """Count the periods of this attempt; past ``timeout_steps`` without a hand-over begin the
+    alignment again, or trip once ``retries`` attempts have been repeated."""
+    if state[MODE] == RUNNING:
+        return
+    state[ATTEMPT_STEPS] += 1.0
+    if state[ATTEMPT_STEPS] < timeout_steps:
+        return
+    if state[RETRIES_USED] < retries:
+        state[RETRIES_USED] += 1.0
+        _begin_alignment(state)
+    else:
+        state[MODE] = TRIPPED
+
+
+@njit(cache=True)
+def protection(state) -> int:
+    """The protection code of the start-up: :data:`STARTUP_FAILED` once tripped, else 0."""
+    return STARTUP_FAILED if state[MODE] == TRIPPED else NO_PROTECTION
+
+
+@njit(cache=True)
 def _begin_alignment(state) -> None:
-    """Enter the first alignment step with the hand-over test at zero."""
+    """Enter the first alignment step with the hand-over test and the attempt timer at zero."""
     state[MODE] = ALIGN_FIRST
     state[MODE_STEPS] = 0.0
     state[EMF_FILTERED] = 0.0
     state[HANDOVER_HOLD] = 0.0
+    state[ATTEMPT_STEPS] = 0.0
 
 
 @njit(cache=True)
