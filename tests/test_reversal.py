@@ -1,0 +1,163 @@
+"""Speed reversal, zero speed and start-up supervision of the sensorless drive."""
+
+import functools
+
+import numpy as np
+import pytest
+
+import bldcsim
+from bldcsim.build import check_buildable, startup_params
+from bldcsim.config import ConfigError
+from bldcsim.control import startup as su
+
+RATED = 1500.0  # rpm
+BAND = 0.01  # the speed must be within 1 % of the reference ...
+DEADLINE_S = 1.5  # ... at most this long after the command
+TC = 20e-6
+
+
+@functools.cache
+def _run(controller: str, times: tuple[float, ...], speeds: tuple[float, ...],
+         duration: float, extra: tuple[tuple[str, object], ...] = ()) -> bldcsim.Result:
+    overrides = {"reference.kind": "table", "reference.table_time": list(times),
+                 "reference.table_speed_rpm": list(speeds), "load.kind": "none",
+                 "simulation.duration": duration, "control.speed_controller": controller}
+    overrides.update(dict(extra))
+    return bldcsim.simulate(bldcsim.load_config("paper", overrides))
+
+
+def _reversal(controller: str) -> bldcsim.Result:
+    return _run(controller, (0.0, 1.0, 1.0001, 4.0), (RATED, RATED, -RATED, -RATED), 3.0)
+
+
+def _through_zero(controller: str) -> bldcsim.Result:
+    return _run(controller, (0.0, 1.0, 1.0001, 2.0, 2.0001, 4.0),
+                (RATED, RATED, 0.0, 0.0, RATED, RATED), 3.5)
+
+
+def _time_to_band(frame, command_time: float, target_rpm: float) -> float:
+    """Time from ``command_time`` after which the real speed stays within :data:`BAND` of
+    ``target_rpm`` to the end of the run (inf if it is outside at the end)."""
+    after = frame[frame.t >= command_time]
+    outside = np.flatnonzero(np.abs(after.speed_rpm.to_numpy() - target_rpm)
+                             > BAND * abs(target_rpm))
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == len(after) - 1:
+        return np.inf
+    return float(after.t.iloc[outside[-1] + 1]) - command_time
+
+
+def _entries(frame, mode: int) -> np.ndarray:
+    """Times at which the recorded mode becomes ``mode``."""
+    modes = frame["mode"].to_numpy()
+    starts = np.flatnonzero((modes[1:] == mode) & (modes[:-1] != mode)) + 1
+    return frame.t.to_numpy()[starts]
+
+
+@pytest.mark.parametrize("controller", ["pi", "mmras"])
+def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(controller):
+    frame = _reversal(controller).frame
+    # Measured: 0.54 s with the PI, 1.02 s with the MMRAS.
+    assert _time_to_band(frame, 1.0, -RATED) <= DEADLINE_S
+    # It braked, handed back to the start-up once and started again, in reverse.
+    assert len(_entries(frame, su.ALIGN_FIRST)) == 1
+    assert 1.0 < _entries(frame, su.ALIGN_FIRST)[0] < 1.2
+    assert frame["mode"].iloc[-1] == su.RUNNING
+    assert not frame.protection.any()
+
+
+@pytest.mark.parametrize("controller", ["pi", "mmras"])
+def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(controller):
+    frame = _through_zero(controller).frame
+    # Measured: 0.48 s with the PI, 0.61 s with the MMRAS.
+    assert _time_to_band(frame, 2.0, RATED) <= DEADLINE_S
+    waiting = frame[frame["mode"] == su.WAITING]
+    assert waiting.t.min() < 1.2 and waiting.t.max() == pytest.approx(2.0, abs=1e-3)
+    assert (waiting.vector == 0).all()
+    coasting = waiting[waiting.t > waiting.t.min() + 0.05]  # the currents have died out
+    assert np.abs(coasting[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
+    assert (coasting.speed_rpm.diff().iloc[1:] <= 0.0).all()  # slowing down, unpowered
+    assert not frame.protection.any()
+
+
+def test_a_negative_step_still_starts_in_reverse(run_paper):
+    result = run_paper(reference__speed_rpm=-RATED, load__kind="none",
+                       simulation__duration=0.8)
+    frame = result.frame
+    assert result.metrics["final_speed_rpm"] == pytest.approx(-RATED, abs=3.0)
+    running = frame[frame["mode"] == su.RUNNING]
+    assert np.all(running.speed_rpm.iloc[50:] < 0.0)
+    assert len(_entries(frame, su.ALIGN_FIRST)) == 0  # one start-up, begun at t = 0
+
+
+def test_a_zero_reference_never_starts():
+    frame = bldcsim.simulate(bldcsim.load_config(
+        "paper", {"reference.speed_rpm": 0.0, "load.kind": "none",
+                  "simulation.duration": 0.2})).frame
+    assert (frame["mode"] == su.WAITING).all()
+    assert (frame.vector == 0).all()
+    assert not frame[["i_a", "i_b", "i_c", "speed_rpm"]].to_numpy().any()
+
+
+@pytest.mark.parametrize("retries", [0, 2])
+def test_a_start_up_that_cannot_hand_over_trips_after_the_retries(retries):
+    # 400 poles: the go vector moves the rotor by 0.3° and no EMF ever builds up.
+    settings = bldcsim.load_config("paper", {"motor.poles": 400, "load.kind": "none",
+                                             "startup.retries": retries,
+                                             "simulation.duration": 0.5})
+    timeout = startup_params(settings, settings.motor).timeout_steps * TC
+    frame = bldcsim.simulate(settings).frame
+    tripped = frame[frame.protection == su.STARTUP_FAILED]
+    assert tripped.t.iloc[0] == pytest.approx((retries + 1) * timeout, abs=2 * TC)
+    assert tripped.t.iloc[-1] == frame.t.iloc[-1]  # for good
+    assert (tripped["mode"] == su.TRIPPED).all() and (tripped.vector == 0).all()
+    assert len(_entries(frame, su.ALIGN_FIRST)) == retries  # begun again after each timeout
+    assert not frame[frame.t < tripped.t.iloc[0]].protection.any()
+    settled = tripped[tripped.t > tripped.t.iloc[0] + 0.05]
+    assert np.abs(settled[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
+
+
+def test_derived_timeout_is_three_alignment_and_go_times():
+    settings = bldcsim.load_config("paper")
+    params = startup_params(settings, settings.motor)
+    align = (params.first_steps + params.second_steps) * TC
+    go = settings.motor.inertia * params.handover_speed / params.go_torque + 1e-3
+    assert params.timeout_steps * TC == pytest.approx(3.0 * (align + go), abs=TC)
+    assert params.retries == 2
+
+
+def test_a_timeout_shorter_than_the_alignment_is_refused():
+    with pytest.raises(ConfigError, match="^startup.timeout: must exceed the alignment time"):
+        check_buildable(bldcsim.load_config("paper", {"startup.timeout": 0.1}))
+
+
+def test_supervision_begins_the_alignment_again_then_trips():
+    state = su.new_startup_state()
+    su.follow_reference(state, 1)
+    for attempt in range(3):
+        state[su.MODE] = su.GO
+        for _ in range(9):
+            su.supervise(state, 10, 2)
+        assert state[su.MODE] == su.GO
+        su.supervise(state, 10, 2)
+        assert state[su.MODE] == (su.ALIGN_FIRST if attempt < 2 else su.TRIPPED)
+    assert su.protection(state) == su.STARTUP_FAILED
+    su.follow_reference(state, -1)  # tripped for good: a new reference changes nothing
+    assert state[su.MODE] == su.TRIPPED
+
+
+def test_the_start_up_follows_the_reference():
+    state = su.new_startup_state()
+    su.follow_reference(state, 0)
+    assert state[su.MODE] == su.WAITING
+    su.follow_reference(state, -1)
+    assert (state[su.MODE], state[su.DIRECTION]) == (su.ALIGN_FIRST, -1.0)
+    state[su.MODE] = su.GO
+    su.follow_reference(state, 1)  # turned round: aligned again, forward
+    assert (state[su.MODE], state[su.DIRECTION], state[su.MODE_STEPS]) == (su.ALIGN_FIRST, 1.0,
+                                                                           0.0)
+    su.follow_reference(state, 0)
+    assert state[su.MODE] == su.WAITING
+    assert su.demanded_direction(-15.0, 15.7) == 0
+    assert su.demanded_direction(-16.0, 15.7) == -1
