@@ -44,7 +44,7 @@ def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller
 def test_a_motor_that_never_starts_is_start_failed(run_paper):
     result = run_paper(motor__poles=400)
     assert result.status == "start_failed"
-    assert "handed over" in result.reason or "never started" in result.reason
+    assert result.reason.startswith("start-up supervision: no hand-over after the retries")
 
 
 def test_a_run_too_short_to_settle_is_not_called_ok(run_sensored):
@@ -113,11 +113,15 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
 
 
 def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):
-    result = run_paper(load__kind="locked", inverter__current_limit=20.0)
+    # Three attempts of 1.08 s each (startup.timeout derived, two retries), then the trip.
+    result = run_paper(load__kind="locked", inverter__current_limit=20.0,
+                       simulation__duration=4.0)
     frame = result.frame
     assert np.all(frame.speed_rpm == 0.0)
     assert frame[["i_a", "i_b", "i_c"]].abs().to_numpy().max() <= 1.1 * 20.0
-    assert result.status == "start_failed"
+    assert result.status == "start_failed"  # after the start-up supervision's retries
+    assert result.reason.startswith("start-up supervision: no hand-over after the retries")
+    assert frame.protection.iloc[-1] == 2
 
 
 def test_the_cycle_by_cycle_limit_holds_the_current(run_paper):

@@ -293,6 +293,15 @@ class StartupSettings(_Section):
     go_torque_fraction: float = Field(
         1.0, gt=0, le=1, description="torque reference while going, share of torque_limit [-]"
     )
+    timeout: float | None = Field(
+        None, gt=0, description="an attempt that has not handed over after this long is begun "
+        "again from the alignment [s]; None: 3 times the alignment time plus the time to the "
+        "hand-over speed at the go torque"
+    )
+    retries: int = Field(
+        2, ge=0, description="attempts begun again after a timeout; then the drive trips "
+        "(legs off, protection = 2) [-]"
+    )
 
 
 class ControlSettings(_Section):
@@ -324,7 +333,7 @@ class SimulationSettings(_Section):
         "would exceed max_record_mb (see bldcsim.build.recording_steps)"
     )
     max_record_mb: float = Field(
-        200.0, gt=0, description="largest record kept in memory [MB]: a longer run is logged "
+        100.0, gt=0, description="largest record kept in memory [MB]: a longer run is logged "
         "at the smallest multiple of log_period that keeps its record within this"
     )
     initial_angle_deg: float = Field(0.0, description="initial rotor angle [mechanical degrees]")

@@ -166,8 +166,9 @@ def run_chunk(
         meas = measure(state, v_sum, period, plant.dc_voltage, plant.pole_pairs, sensors)
         v_sum = (0.0, 0.0, 0.0)
         out = controller_step(k, meas, control, tables, controller, legs_command)
-        if counters[PROTECTION] == PROTECTION_NONE:
-            counters[PROTECTION] = over_current_trip(meas.currents, control.trip_current)
+        if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
+            counters[PROTECTION] = (out.protection if out.protection != PROTECTION_NONE
+                                    else over_current_trip(meas.currents, control.trip_current))
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
         if k > 0 and out.vector != counters[LAST_VECTOR]:

@@ -53,6 +53,10 @@ class Limit:
             return f">= {self.low:g}"
         return f"{self.low:g} … {self.high:g}"
 
+    def contains(self, value: float) -> bool:
+        """Whether ``value`` lies within the limit (NaN does not)."""
+        return not math.isnan(value) and self.low <= value <= self.high
+
     def judge(self, case: str, metrics: Mapping[str, float], scenario: Settings) -> Criterion:
         """Evaluate this limit on one case's metrics (NaN fails; n/a off the paper's drive)."""
         value = float(metrics.get(self.metric, math.nan))
@@ -60,8 +64,7 @@ class Limit:
         if differs:
             return Criterion(case, self.name, self.metric, self.text(), None, value,
                              window=f"n/a: {differs} differs from the paper's")
-        passed = not math.isnan(value) and self.low <= value <= self.high
-        return Criterion(case, self.name, self.metric, self.text(), passed, value,
+        return Criterion(case, self.name, self.metric, self.text(), self.contains(value), value,
                          window=self.window)
 
 

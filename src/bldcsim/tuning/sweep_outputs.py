@@ -60,7 +60,7 @@ def summary_frame(results: pd.DataFrame) -> pd.DataFrame:
             row["max"] = finite.max()
         limit = LIMITS.get(name)
         if limit is not None and finite.size:
-            passed = [limit.judge("", {name: v}).passed for v in values]
+            passed = [limit.contains(float(v)) for v in values]
             row |= {"criterion": f"{limit.name}: {limit.text()}",
                     "pass_pct": 100.0 * float(np.mean(passed))}
         rows.append(row)
