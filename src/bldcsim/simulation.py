@@ -37,10 +37,19 @@ ProgressCallback = Callable[[float, float], None]  # (simulated seconds done, to
 
 
 def scenario_timing(settings: Settings) -> ScenarioTiming:
-    """When the speed step and the load step happen, for the metrics."""
+    """When the speed step and the load step happen, for the metrics.
+
+    A table reference's speed step is its last change: the metrics judge how the drive reached
+    the speed it ends at.
+    """
     ref, load = settings.reference, settings.load
-    if ref.kind == "table" and ref.table_time:
-        initial, final, start = ref.table_speed_rpm[0], ref.table_speed_rpm[-1], ref.table_time[0]
+    if ref.kind == "table":
+        changes = [k for k in range(1, len(ref.table_time))
+                   if ref.table_speed_rpm[k] != ref.table_speed_rpm[k - 1]]
+        last = changes[-1] if changes else 0
+        before = ref.table_speed_rpm[last - 1] if changes else ref.table_speed_rpm[0]
+        initial, final = before, ref.table_speed_rpm[-1]
+        start = ref.table_time[last - 1] if changes else ref.table_time[0]
     else:
         initial, final, start = ref.initial_speed_rpm, ref.speed_rpm, ref.time
     load_step = load.time if load.kind in ("step", "ramp") else None
