@@ -4,8 +4,11 @@ This is the only place that knows the order of the calls and the three rates (ar
 at each control instant the sensors are read, the controller computes leg commands from those
 measurements alone, and the plant is advanced over the control period in sub-steps with the
 commands held (zero-order hold, optional dead time on reversing legs); the load torque is
-evaluated at each control instant and held likewise. Samples are logged every
-``log_every`` sub-steps. The loop runs in chunks so that Python can report progress.
+evaluated at each control instant and held likewise. A protection that has latched (the
+controller's, or the over-current trip on the measured currents) opens every leg; the
+inverter's cycle-by-cycle current limit opens them for the rest of a period once a phase
+current reaches it. Samples are logged every ``log_every`` sub-steps. The loop runs in chunks
+so that Python can report progress.
 """
 
 import math
