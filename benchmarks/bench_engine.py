@@ -81,7 +81,7 @@ def step_sweep(label: str, overrides: dict) -> None:
 @njit
 def _plant_only(state, legs, plant, steps, h, decay):
     for _ in range(steps):
-        state = plant_substep(state, legs, plant, 0.0, h, decay).state
+        state = plant_substep(state, legs, plant, 0.0, h, decay, plant.dc_voltage).state
     return state
 
 

@@ -78,7 +78,8 @@ def test_ti_raises_and_td_lowers_torque_in_every_sector(sector):
     for increase, sign in ((True, 1.0), (False, -1.0)):
         vector = switching_vector(sector, increase)
         legs = tuple(int(v) for v in VECTOR_LEGS[vector - 1])
-        step = plant_substep(state, legs, plant, 0.0, 1e-6, math.exp(-0.4e-6 / 0.013))
+        step = plant_substep(state, legs, plant, 0.0, 1e-6, math.exp(-0.4e-6 / 0.013),
+                             plant.dc_voltage)
         shapes_1, _ = phase_emf(plant, step.state[3], step.state[4])
         torque_1 = electromagnetic_torque(plant.ke, shapes_1, step.state[:3])
         assert sign * (torque_1 - torque_0) > 1e-3

@@ -99,7 +99,9 @@ def test_a_record_budget_beyond_the_machine_is_refused():
 def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     full = run_paper(control__speed_controller=controller)
     sparse = run_paper(control__speed_controller=controller, simulation__max_record_mb=1.0)
-    assert sparse.metrics["log_period_s"] == pytest.approx(22 * 20e-6)
+    factor = math.ceil(75_000 / (1e6 // (8 * len(COLUMNS))))  # 1.5 s at 20 µs into 1 MB
+    assert factor > 20
+    assert sparse.metrics["log_period_s"] == pytest.approx(factor * 20e-6)
     assert sparse.status == full.status == "ok"
     close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.005,
              "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 10.0,
@@ -107,7 +109,7 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
              "speed_est_peak_error_rpm": 0.02, "load_torque_settle_s": 1e-3}
     for name, tolerance in close.items():
         assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
-    # A peak-to-peak of samples sees fewer extremes: 6 % less at 22 times fewer samples.
+    # A peak-to-peak of samples sees fewer extremes: 6 % less at 22–24 times fewer samples.
     assert sparse.metrics["torque_ripple_pp_nm"] == pytest.approx(
         full.metrics["torque_ripple_pp_nm"], rel=0.1)
 

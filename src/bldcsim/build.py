@@ -70,6 +70,11 @@ def plant_params(settings: Settings) -> PlantParams:
         dead_time_steps=int(round(inv.dead_time / settings.simulation.step)),
         current_limit=inv.current_limit or math.inf,
         shaft_locked=settings.load.kind == "locked",
+        dc_capacitance=inv.dc_capacitance or 0.0,
+        supply_conductance=1.0 / inv.supply_resistance,
+        supply_sinks_current=inv.supply_sinks_current,
+        brake_conductance=1.0 / inv.brake_resistance if inv.brake_resistance else 0.0,
+        brake_voltage=inv.brake_voltage or math.inf,
     )
 
 
@@ -330,6 +335,7 @@ def controller_params(settings: Settings) -> ControllerParams:
         torque_band=c.torque_band,
         torque_limit=c.torque_limit,
         trip_current=settings.protection.trip_current or math.inf,
+        overvoltage=settings.protection.overvoltage or math.inf,
         kp=c.pi.kp if c.pi.kp is not None else kp,
         ki=c.pi.ki if c.pi.ki is not None else ki,
         anti_windup=c.anti_windup,

@@ -103,6 +103,24 @@ class InverterSettings(_Section):
         None, gt=0, description="cycle-by-cycle current limit [A]: once a phase current reaches "
         "it, every leg opens for the rest of the control period; None: no limit"
     )
+    dc_capacitance: float | None = Field(
+        None, gt=0, description="DC-link capacitance C [F]; None: a stiff link at dc_voltage"
+    )
+    supply_resistance: float = Field(
+        0.1, gt=0, description="resistance of the supply feeding the link [ohm] (with "
+        "dc_capacitance); the supply's voltage is dc_voltage"
+    )
+    supply_sinks_current: bool = Field(
+        True, description="whether the supply takes current back (false: a diode rectifier "
+        "or a battery that may not be charged, so braking charges the link)"
+    )
+    brake_resistance: float | None = Field(
+        None, gt=0, description="brake chopper resistor [ohm], switched across the link above "
+        "brake_voltage and off 2 % below it; None: no chopper"
+    )
+    brake_voltage: float | None = Field(
+        None, gt=0, description="link voltage at which the chopper switches on [V]"
+    )
 
 
 class SensorSettings(_Section):
@@ -347,6 +365,10 @@ class ProtectionSettings(_Section):
         None, gt=0, description="latched over-current trip [A]: a measured phase current above "
         "it opens every leg for good; None: no trip"
     )
+    overvoltage: float | None = Field(
+        None, gt=0, description="latched over-voltage trip [V]: a measured DC-link voltage "
+        "above it opens every leg for good; None: no trip"
+    )
 
 
 class VerdictSettings(_Section):
@@ -413,6 +435,7 @@ class Settings(_Section):
             self.inverter.dead_time,
             ctl.control_period,
         )
+        self._check_dc_link()
         motor = self.motor
         _require(
             motor.mutual_inductance < motor.inductance,
@@ -444,6 +467,33 @@ class Settings(_Section):
         _check_table("load", load.kind, load.table_time, "table_torque", load.table_torque)
         _check_table("reference", ref.kind, ref.table_time, "table_speed_rpm", ref.table_speed_rpm)
         return self
+
+
+    def _check_dc_link(self) -> None:
+        """The chopper's settings go together and with a capacitance; thresholds above the
+        supply; the link's time constant R_s*C resolved by the step."""
+        inv, sim = self.inverter, self.simulation
+        if (inv.brake_resistance is None) != (inv.brake_voltage is None):
+            missing = ("inverter.brake_voltage" if inv.brake_voltage is None
+                       else "inverter.brake_resistance")
+            raise ConfigError(f"{missing}: inverter.brake_resistance and inverter.brake_voltage "
+                              "go together; give both")
+        for name, value in (("inverter.brake_voltage", inv.brake_voltage),
+                            ("protection.overvoltage", self.protection.overvoltage)):
+            if value is not None:
+                _require(value > inv.dc_voltage, name, "> inverter.dc_voltage", value,
+                         inv.dc_voltage)
+        if inv.dc_capacitance is None:
+            if inv.brake_resistance is not None:
+                raise ConfigError("inverter.brake_resistance: a brake chopper needs "
+                                  "inverter.dc_capacitance (a stiff link never rises)")
+            return
+        fastest = inv.dc_capacitance * min(inv.supply_resistance,
+                                           inv.brake_resistance or math.inf)
+        _require(fastest >= 10.0 * sim.step, "inverter.dc_capacitance",
+                 ">= 10 simulation.step / min(supply_resistance, brake_resistance) (the "
+                 "link's time constant resolved by the step)", inv.dc_capacitance,
+                 10.0 * sim.step / min(inv.supply_resistance, inv.brake_resistance or math.inf))
 
 
 def whole_ratio(a: float, b: float, name: str, b_name: str) -> int:

@@ -20,7 +20,8 @@ from numba import njit
 from bldcsim.control.clarke import clarke
 from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
-from bldcsim.control.protection import PROTECTION_NONE, open_all_legs, over_current_trip
+from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
+from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.inverter import current_limit_reached
 from bldcsim.model.machine import plant_substep
 from bldcsim.model.mechanics import load_torque
@@ -73,6 +74,8 @@ C_MMRAS_THETA1 = 32
 C_MMRAS_THETA2 = 33
 C_MODE = 34
 C_PROTECTION = 35
+C_V_DC = 36
+C_I_DC = 37
 COLUMNS = (
     "t",
     "speed_rpm",
@@ -110,6 +113,8 @@ COLUMNS = (
     "mmras_theta2",
     "mode",
     "protection",
+    "v_dc",
+    "i_dc",
 )
 INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
 
@@ -130,16 +135,20 @@ class LoopState(NamedTuple):
     legs: np.ndarray  # (3,) what the inverter applies (after dead time)
     dead_time_left: np.ndarray  # (3,) sub-steps left with the leg off
     v_integral: np.ndarray  # (3,) ∫ v_xN dt over the running control period
+    dc_link: np.ndarray  # (2,) link voltage (V), chopper conducting (1) or not (0)
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
 
 
-def new_loop_state(sim: SimulationParams, controller: ControllerState) -> LoopState:
-    """Initial loop state: rotor at the initial angle and speed, no current, all legs off."""
+def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltage: float
+                   ) -> LoopState:
+    """Initial loop state: rotor at the initial angle and speed, no current, all legs off, the
+    DC link charged to ``dc_voltage``."""
     plant = np.zeros(5)
     plant[3] = sim.initial_speed_m
     plant[4] = sim.initial_angle_m
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
-                     np.zeros(3, np.int64), np.zeros(3), np.zeros(6, np.int64))
+                     np.zeros(3, np.int64), np.zeros(3), np.array([dc_voltage, 0.0]),
+                     np.zeros(6, np.int64))
 
 
 @njit(cache=True, nogil=True)  # lets other threads (a dask worker's event loop) run alongside
@@ -162,16 +171,16 @@ def run_chunk(
     p = loop.plant
     state = (p[0], p[1], p[2], p[3], p[4])
     v_sum = (loop.v_integral[0], loop.v_integral[1], loop.v_integral[2])
+    v_dc, brake_on = loop.dc_link[0], loop.dc_link[1] > 0.5
     if counters[NEXT_CONTROL_STEP] == 0:
         np.random.seed(sensors.seed)
     status = STATUS_OK
     for k in range(counters[NEXT_CONTROL_STEP], stop_step):
-        meas = measure(state, v_sum, period, plant.dc_voltage, plant.pole_pairs, sensors)
+        meas = measure(state, v_sum, period, v_dc, plant.pole_pairs, sensors)
         v_sum = (0.0, 0.0, 0.0)
         out = controller_step(k, meas, control, tables, controller, legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
-            counters[PROTECTION] = (out.protection if out.protection != PROTECTION_NONE
-                                    else over_current_trip(meas.currents, control.trip_current))
+            counters[PROTECTION] = latched_protection(out.protection, meas, control)
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
         if k > 0 and out.vector != counters[LAST_VECTOR]:
@@ -192,12 +201,14 @@ def run_chunk(
                 legs = (legs_applied[0], legs_applied[1], legs_applied[2])
             n = counters[SUBSTEP_COUNT]
             t = n * h
-            step = plant_substep(state, legs, plant, torque_load, h, decay)
+            step = plant_substep(state, legs, plant, torque_load, h, decay, v_dc)
             if n % sim.log_every == 0 and counters[ROWS] < record.shape[1]:
                 _record_row(record, counters[ROWS], t, state, step, torque_load, plant, out,
-                            counters[SWITCH_EVENTS], counters[PROTECTION])
+                            counters[SWITCH_EVENTS], counters[PROTECTION], v_dc, h)
                 counters[ROWS] += 1
             state = step.state
+            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / h,
+                                          plant.dc_voltage, plant, h)
             v_sum = (v_sum[0] + step.v_integral[0], v_sum[1] + step.v_integral[1],
                      v_sum[2] + step.v_integral[2])
             counters[SUBSTEP_COUNT] = n + 1
@@ -211,6 +222,8 @@ def run_chunk(
         p[j] = state[j]
     for j in range(3):
         loop.v_integral[j] = v_sum[j]
+    loop.dc_link[0] = v_dc
+    loop.dc_link[1] = 1.0 if brake_on else 0.0
     return status
 
 
@@ -240,11 +253,12 @@ def _release_dead_time(command, legs, dead_time_left) -> None:
 
 @njit(cache=True)
 def _record_row(record, row, t, start, step, torque_load, plant, out, switch_events,
-                protection) -> None:
+                protection, v_dc, h) -> None:
     """Write one logged sample: the plant's truth beside the controller's view.
 
     ``record`` holds one row per signal (so that each signal is contiguous) and one column per
-    sample.
+    sample. ``i_dc`` is the mean current drawn from the positive rail over the sub-step ``h``
+    that starts at the sample.
     """
     record[C_T, row] = t
     record[C_SPEED_RPM, row] = start[3] * RAD_S_TO_RPM
@@ -279,3 +293,5 @@ def _record_row(record, row, t, start, step, torque_load, plant, out, switch_eve
     record[C_MMRAS_THETA2, row] = out.theta2
     record[C_MODE, row] = out.mode
     record[C_PROTECTION, row] = protection
+    record[C_V_DC, row] = v_dc
+    record[C_I_DC, row] = step.dc_charge / h

@@ -25,11 +25,16 @@ class PlantParams(NamedTuple):
     damping: float  # N·m·s/rad
     shape_kind: int  # backemf.SHAPE_*
     half_ramp_rad: float  # half the trapezoid ramp width, electrical rad
-    dc_voltage: float  # V
+    dc_voltage: float  # V, the supply's (and a stiff link's) voltage
     diode_drop: float  # V
     dead_time_steps: int  # sub-steps with both switches of a reversing leg off
     current_limit: float  # A, cycle-by-cycle limit of the inverter (inf: none)
     shaft_locked: bool  # a brake holds the rotor at standstill
+    dc_capacitance: float  # F, 0: a stiff link (see model.dc_link)
+    supply_conductance: float  # S, 1/R_s
+    supply_sinks_current: bool
+    brake_conductance: float  # S, 1/R_brake, 0: no chopper
+    brake_voltage: float  # V, the chopper's switch-on level
 
 
 class LoadParams(NamedTuple):
@@ -143,6 +148,7 @@ class ControllerParams(NamedTuple):
     torque_band: float  # N·m, hysteresis half-band h
     torque_limit: float  # N·m
     trip_current: float  # A, latched over-current trip on the measured currents (inf: none)
+    overvoltage: float  # V, latched over-voltage trip on the measured link voltage (inf: none)
     kp: float  # N·m·s/rad
     ki: float  # N·m/rad
     anti_windup: bool

@@ -10,12 +10,37 @@ from numba import njit
 PROTECTION_NONE = 0
 PROTECTION_OVERCURRENT = 1
 PROTECTION_STARTUP = 2
+PROTECTION_OVERVOLTAGE = 3
 PROTECTION_NAMES = {
     PROTECTION_OVERCURRENT: "over-current trip (protection.trip_current)",
     PROTECTION_STARTUP: "start-up supervision: no hand-over after the retries "
                         "(startup.timeout, startup.retries)",
+    PROTECTION_OVERVOLTAGE: "over-voltage trip of the DC link (protection.overvoltage)",
 }
 """What each nonzero code of the ``protection`` column means."""
+
+
+@njit(cache=True)
+def latched_protection(controller_code: int, meas, params) -> int:
+    """The protection that latches at this control instant, or :data:`PROTECTION_NONE`.
+
+    Parameters
+    ----------
+    controller_code : int
+        What the controller itself reports (its start-up supervision).
+    meas : Measurements
+        This instant's measurements.
+    params : ControllerParams
+        ``trip_current`` (A) and ``overvoltage`` (V), inf where unused.
+    """
+    if controller_code != PROTECTION_NONE:
+        return controller_code
+    over = over_current_trip(meas.currents, params.trip_current)
+    if over != PROTECTION_NONE:
+        return over
+    if meas.dc_voltage > params.overvoltage:
+        return PROTECTION_OVERVOLTAGE
+    return PROTECTION_NONE
 
 
 @njit(cache=True)

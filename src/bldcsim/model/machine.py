@@ -20,7 +20,7 @@ from typing import NamedTuple
 from numba import njit
 
 from bldcsim.model.backemf import phase_shapes
-from bldcsim.model.inverter import LEG_OFF, terminal_voltages
+from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, terminal_voltages
 from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.params import PlantParams
 
@@ -35,6 +35,7 @@ class Substep(NamedTuple):
     v_term: tuple  # V, terminal voltages at the start
     emf: tuple  # V, phase EMFs at the start
     v_integral: tuple  # V·s, ∫ v_xN dt over the sub-step
+    dc_charge: float  # A·s, ∫ i_dc dt: the charge drawn from the positive rail
 
 
 @njit(cache=True)
@@ -54,7 +55,7 @@ def phase_emf(plant: PlantParams, omega_m: float, theta_m: float):
 
 @njit(cache=True)
 def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
-                  decay: float) -> Substep:
+                  decay: float, v_dc: float) -> Substep:
     """Advance the plant by one sub-step ``h`` under fixed leg commands.
 
     Parameters
@@ -70,6 +71,8 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         Sub-step, s.
     decay : float
         ``exp(−R·h/L_s)``, precomputed for the regular sub-step.
+    v_dc : float
+        DC-link voltage over the sub-step, V.
     """
     i_a, i_b, i_c, omega, theta = state
     r = plant.resistance
@@ -79,11 +82,11 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
     v_start = (0.0, 0.0, 0.0)
     emf_start = (0.0, 0.0, 0.0)
     s_a = s_b = s_c = 0.0
+    charge = 0.0
     for event in range(MAX_EVENTS_PER_STEP + 1):
         shapes, emf = phase_emf(plant, omega, theta)
         currents = (i_a, i_b, i_c)
-        v_term, v_n, floating = terminal_voltages(legs, currents, emf, plant.dc_voltage,
-                                                  plant.diode_drop)
+        v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop)
         torque = electromagnetic_torque(plant.ke, shapes, currents)
         if event == 0:
             torque_start, v_start, emf_start = torque, v_term, emf
@@ -99,6 +102,9 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
                 tau = t_zero
                 blocked = x
         d = decay if tau == h else math.exp(-r * tau / l_s)
+        charge += tau * (_upper_rail_mean(legs[0], i_a, u_a, r, d, tau, l_s)
+                         + _upper_rail_mean(legs[1], i_b, u_b, r, d, tau, l_s)
+                         + _upper_rail_mean(legs[2], i_c, u_c, r, d, tau, l_s))
         i_a = _exact_rl(i_a, u_a, r, d)
         i_b = _exact_rl(i_b, u_b, r, d)
         i_c = _exact_rl(i_c, u_c, r, d)
@@ -115,7 +121,7 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         if remaining <= 1e-12 * h:
             break
     return Substep((i_a, i_b, i_c, omega, theta), torque_start, v_start, emf_start,
-                   (s_a, s_b, s_c))
+                   (s_a, s_b, s_c), charge)
 
 
 @njit(cache=True)
@@ -124,6 +130,23 @@ def _diode_zero_time(leg: int, current: float, drive: float, r: float, l_s: floa
     if leg != LEG_OFF or current == 0.0 or drive * current >= 0.0:
         return math.inf
     return l_s / r * math.log1p(-r * current / drive)
+
+
+@njit(cache=True)
+def _upper_rail_mean(leg: int, current: float, drive: float, r: float, decay: float, tau: float,
+                     l_s: float) -> float:
+    """Mean current a phase draws from the positive rail over an interval, A.
+
+    The phase is on that rail through its upper switch (either direction of current), or
+    through its upper diode while it freewheels with a negative current; its exact R–L mean is
+    ``u/R + (i − u/R)·(1 − decay)·L_s/(R·τ)``.
+    """
+    if not (leg == LEG_UPPER or (leg == LEG_OFF and current < 0.0)):
+        return 0.0
+    if r * tau < 1e-9 * l_s:  # an interval too short for the formula's division: i is held
+        return current
+    settled = drive / r
+    return settled + (current - settled) * (1.0 - decay) * l_s / (r * tau)
 
 
 @njit(cache=True)
