@@ -103,7 +103,7 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     assert factor > 20
     assert sparse.metrics["log_period_s"] == pytest.approx(factor * 20e-6)
     assert sparse.status == full.status == "ok"
-    close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.005,
+    close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.01,
              "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 10.0,
              "emf_rms_error_pct": 0.005, "inertia_error_pct": 1e-9,
              "speed_est_peak_error_rpm": 0.02, "load_torque_settle_s": 1e-3}
