@@ -32,6 +32,7 @@ from scipy.integrate import solve_ivp
 import bldcsim
 from bldcsim.build import load_params, plant_params
 from bldcsim.control.dtc import VECTOR_LEGS
+from bldcsim.model.faults import NO_OPEN_PHASES
 from bldcsim.model.inverter import terminal_voltages
 from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_substep
 from bldcsim.model.mechanics import load_torque, shaft_acceleration
@@ -81,7 +82,8 @@ def step_sweep(label: str, overrides: dict) -> None:
 @njit
 def _plant_only(state, legs, plant, steps, h, decay):
     for _ in range(steps):
-        state = plant_substep(state, legs, plant, 0.0, h, decay, plant.dc_voltage).state
+        state = plant_substep(state, legs, plant, 0.0, h, decay, plant.dc_voltage,
+                              NO_OPEN_PHASES).state
     return state
 
 
@@ -111,7 +113,7 @@ def _baseline_rhs(plant, legs, torque_l, blocked):
         currents = (0.0 if blocked[0] else i_a, 0.0 if blocked[1] else i_b,
                     0.0 if blocked[2] else i_c)
         v, v_n, floating = terminal_voltages(legs, currents, emf, plant.dc_voltage,
-                                             plant.diode_drop)
+                                             plant.diode_drop, NO_OPEN_PHASES)
         di = [0.0 if floating[x] else
               (v[x] - v_n - emf[x] - plant.resistance * currents[x]) / plant.inductance_s
               for x in range(3)]

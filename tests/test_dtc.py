@@ -18,6 +18,7 @@ from bldcsim.control.dtc import (
     torque_hysteresis,
 )
 from bldcsim.control.position import HALL_TO_SECTOR
+from bldcsim.model.faults import NO_OPEN_PHASES
 from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_substep
 from bldcsim.model.sensors import hall_state
 
@@ -79,7 +80,7 @@ def test_ti_raises_and_td_lowers_torque_in_every_sector(sector):
         vector = switching_vector(sector, increase)
         legs = tuple(int(v) for v in VECTOR_LEGS[vector - 1])
         step = plant_substep(state, legs, plant, 0.0, 1e-6, math.exp(-0.4e-6 / 0.013),
-                             plant.dc_voltage)
+                             plant.dc_voltage, NO_OPEN_PHASES)
         shapes_1, _ = phase_emf(plant, step.state[3], step.state[4])
         torque_1 = electromagnetic_torque(plant.ke, shapes_1, step.state[:3])
         assert sign * (torque_1 - torque_0) > 1e-3

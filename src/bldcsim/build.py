@@ -12,6 +12,7 @@ from bldcsim.control.smo import default_boundary_layer, observer_gains
 from bldcsim.control.speed_pi import pi_gains
 from bldcsim.engine import COLUMNS
 from bldcsim.model.backemf import SHAPE_SINUSOIDAL, SHAPE_TRAPEZOIDAL
+from bldcsim.model.faults import FaultParams, no_faults
 from bldcsim.params import (
     LOAD_KINDS,
     POSITION_KINDS,
@@ -362,6 +363,39 @@ def controller_tables(settings: Settings) -> ControllerTables:
     )
 
 
+PHASES = {"a": 0, "b": 1, "c": 2}
+
+
+def fault_params(settings: Settings) -> FaultParams:
+    """The injected faults' activation times and values; where a kind repeats for the same
+    switch, phase or sensor, the earliest entry counts."""
+    f = no_faults()
+    sag = None
+    for fault in sorted(settings.faults, key=lambda entry: entry.time):
+        if fault.kind == "open_switch":
+            index = (PHASES[fault.leg], 0 if fault.switch == "upper" else 1)
+            f.open_switch_time[index] = min(f.open_switch_time[index], fault.time)
+        elif fault.kind == "open_phase":
+            x = PHASES[fault.phase]
+            f.open_phase_time[x] = min(f.open_phase_time[x], fault.time)
+        elif fault.kind == "hall_stuck":
+            j = fault.sensor - 1
+            if fault.time < f.hall_stuck_time[j]:
+                f.hall_stuck_time[j], f.hall_stuck_level[j] = fault.time, fault.level
+        elif fault.kind in ("current_sensor_gain", "current_sensor_offset"):
+            x = PHASES[fault.phase]
+            times, values = ((f.current_gain_time, f.current_gain)
+                             if fault.kind == "current_sensor_gain"
+                             else (f.current_offset_time, f.current_offset))
+            if fault.time < times[x]:
+                times[x], values[x] = fault.time, fault.value
+        elif sag is None:  # dc_voltage_sag
+            sag = fault
+    if sag is None:
+        return f
+    return f._replace(sag_time=sag.time, sag_voltage=sag.voltage, sag_duration=sag.duration)
+
+
 def check_buildable(settings: Settings) -> None:
     """Build every record once, so that a setting refused here is refused before any run."""
     plant_params(settings)
@@ -370,6 +404,7 @@ def check_buildable(settings: Settings) -> None:
     controller_params(settings)
     controller_tables(settings)
     simulation_params(settings)
+    fault_params(settings)
 
 
 def simulation_params(settings: Settings) -> SimulationParams:

@@ -26,6 +26,7 @@ __all__ = [
     "ConfigError",
     "ControlSettings",
     "ControllerMotorSettings",
+    "FaultSettings",
     "InverterSettings",
     "MMRASSettings",
     "LoadSettings",
@@ -371,6 +372,52 @@ class ProtectionSettings(_Section):
     )
 
 
+FAULT_FIELDS: dict[str, tuple[str, ...]] = {
+    "open_switch": ("leg", "switch"),
+    "open_phase": ("phase",),
+    "hall_stuck": ("sensor", "level"),
+    "current_sensor_gain": ("phase", "value"),
+    "current_sensor_offset": ("phase", "value"),
+    "dc_voltage_sag": ("voltage", "duration"),
+}
+"""The fields each fault kind needs (besides ``kind`` and ``time``); no others are allowed."""
+
+
+class FaultSettings(_Section):
+    """One injected fault, from ``time`` on (taken at the next control instant)."""
+
+    kind: Literal["open_switch", "open_phase", "hall_stuck", "current_sensor_gain",
+                  "current_sensor_offset", "dc_voltage_sag"] = Field(
+        description="open_switch: a switch that never conducts (its diode still does); "
+        "open_phase: a broken phase lead; hall_stuck: a Hall sensor stuck at a level; "
+        "current_sensor_gain / _offset: a current sensor's gain factor or offset; "
+        "dc_voltage_sag: the supply ramps down to `voltage` over `duration`")
+    time: float = Field(ge=0, description="when the fault appears [s]")
+    leg: Literal["a", "b", "c"] | None = Field(None, description="open_switch: the leg")
+    switch: Literal["upper", "lower"] | None = Field(None, description="open_switch: which")
+    phase: Literal["a", "b", "c"] | None = Field(
+        None, description="open_phase, current_sensor_*: the phase")
+    sensor: int | None = Field(None, ge=1, le=3, description="hall_stuck: Hall sensor 1, 2, 3")
+    level: int | None = Field(None, ge=0, le=1, description="hall_stuck: the stuck level")
+    value: float | None = Field(
+        None, description="current_sensor_gain: the gain factor [-]; current_sensor_offset: "
+        "the offset [A]")
+    voltage: float | None = Field(None, ge=0, description="dc_voltage_sag: final supply [V]")
+    duration: float | None = Field(None, ge=0, description="dc_voltage_sag: ramp time [s]")
+
+    @model_validator(mode="after")
+    def _fields_of_the_kind(self) -> FaultSettings:
+        needed = FAULT_FIELDS[self.kind]
+        for name in needed:
+            if getattr(self, name) is None:
+                raise ValueError(f"kind {self.kind!r} needs `{name}`")
+        for name in {f for fields in FAULT_FIELDS.values() for f in fields} - set(needed):
+            if getattr(self, name) is not None:
+                raise ValueError(f"kind {self.kind!r} takes no `{name}` (it takes: "
+                                 f"{', '.join(needed)})")
+        return self
+
+
 class VerdictSettings(_Section):
     """How a run's verdict judges tracking (see bldcsim.analysis.verdict)."""
 
@@ -402,6 +449,7 @@ class Settings(_Section):
     startup: StartupSettings = Field(StartupSettings(), description="sensorless start-up")
     simulation: SimulationSettings = Field(SimulationSettings(), description="time grid")
     protection: ProtectionSettings = Field(ProtectionSettings(), description="protections")
+    faults: list[FaultSettings] = Field([], description="injected faults ([[faults]] tables)")
     verdict: VerdictSettings = Field(VerdictSettings(), description="how a run is judged")
 
     @model_validator(mode="after")

@@ -7,7 +7,8 @@ commands held (zero-order hold, optional dead time on reversing legs); the load 
 evaluated at each control instant and held likewise. A protection that has latched (the
 controller's, or the over-current trip on the measured currents) opens every leg; the
 inverter's cycle-by-cycle current limit opens them for the rest of a period once a phase
-current reaches it. Samples are logged every ``log_every`` sub-steps. The loop runs in chunks
+current reaches it. Injected faults (:mod:`bldcsim.model.faults`) are taken at each control
+instant. Samples are logged every ``log_every`` sub-steps. The loop runs in chunks
 so that Python can report progress.
 """
 
@@ -22,8 +23,9 @@ from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
 from bldcsim.model.dc_link import dc_link_step
+from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
 from bldcsim.model.inverter import current_limit_reached
-from bldcsim.model.machine import plant_substep
+from bldcsim.model.machine import open_phase_currents, plant_substep
 from bldcsim.model.mechanics import load_torque
 from bldcsim.model.sensors import measure
 from bldcsim.params import (
@@ -155,7 +157,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
 def run_chunk(
     stop_step: int, plant: PlantParams, load: LoadParams, sensors: SensorParams,
     control: ControllerParams, tables: ControllerTables, sim: SimulationParams, loop: LoopState,
-    record,
+    record, faults: FaultParams,
 ) -> int:
     """Run control periods up to (not including) ``stop_step``; return a status code.
 
@@ -176,7 +178,10 @@ def run_chunk(
         np.random.seed(sensors.seed)
     status = STATUS_OK
     for k in range(counters[NEXT_CONTROL_STEP], stop_step):
-        meas = measure(state, v_sum, period, v_dc, plant.pole_pairs, sensors)
+        t_k = k * period
+        active = active_faults(t_k, faults)
+        supply = supply_voltage(t_k, plant.dc_voltage, faults)
+        meas = measure(state, v_sum, period, v_dc, plant.pole_pairs, sensors, active)
         v_sum = (0.0, 0.0, 0.0)
         out = controller_step(k, meas, control, tables, controller, legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
@@ -187,8 +192,9 @@ def run_chunk(
             counters[SWITCH_EVENTS] += 1
         counters[LAST_VECTOR] = out.vector
         _apply_dead_time(legs_command, legs_applied, dead_time_left, plant.dead_time_steps)
-        legs = (legs_applied[0], legs_applied[1], legs_applied[2])
-        torque_load = load_torque(k * period, state[3], load)
+        legs = faulty_legs(legs_applied, active)
+        state = open_phase_currents(state, active.phase_open)
+        torque_load = load_torque(t_k, state[3], load)
         limited = False
         for _ in range(sim.substeps):
             if not limited and current_limit_reached(state, plant.current_limit):
@@ -198,17 +204,17 @@ def run_chunk(
                 legs = (0, 0, 0)
             if plant.dead_time_steps > 0 and not limited:
                 _release_dead_time(legs_command, legs_applied, dead_time_left)
-                legs = (legs_applied[0], legs_applied[1], legs_applied[2])
+                legs = faulty_legs(legs_applied, active)
             n = counters[SUBSTEP_COUNT]
             t = n * h
-            step = plant_substep(state, legs, plant, torque_load, h, decay, v_dc)
+            step = plant_substep(state, legs, plant, torque_load, h, decay, v_dc,
+                                 active.phase_open)
             if n % sim.log_every == 0 and counters[ROWS] < record.shape[1]:
                 _record_row(record, counters[ROWS], t, state, step, torque_load, plant, out,
                             counters[SWITCH_EVENTS], counters[PROTECTION], v_dc, h)
                 counters[ROWS] += 1
             state = step.state
-            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / h,
-                                          plant.dc_voltage, plant, h)
+            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / h, supply, plant, h)
             v_sum = (v_sum[0] + step.v_integral[0], v_sum[1] + step.v_integral[1],
                      v_sum[2] + step.v_integral[2])
             counters[SUBSTEP_COUNT] = n + 1

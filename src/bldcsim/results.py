@@ -27,7 +27,8 @@ class Result:
         The verdict: ``"ok"``, ``"not_tracking"``, ``"start_failed"``, ``"tripped"`` or
         ``"diverged"`` (see :mod:`bldcsim.analysis.verdict`).
     reason : str
-        What went wrong, in plain words; empty when ok.
+        What went wrong, in plain words; empty when ok (an ok run with injected faults says
+        it rode through them).
     """
 
     case: str

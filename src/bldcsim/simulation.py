@@ -13,6 +13,7 @@ from bldcsim.analysis.verdict import judge
 from bldcsim.build import (
     controller_params,
     controller_tables,
+    fault_params,
     load_params,
     plant_params,
     sensor_params,
@@ -76,6 +77,7 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     plant = plant_params(settings)
     control, tables = controller_params(settings), controller_tables(settings)
     sim = simulation_params(settings)
+    faults = fault_params(settings)
     load, sensors = load_params(settings), sensor_params(settings)
     loop = new_loop_state(sim, new_controller_state(control), plant.dc_voltage)
     total_substeps = sim.control_steps * sim.substeps
@@ -85,7 +87,7 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     status = STATUS_OK
     for stop in range(chunk, sim.control_steps + chunk, chunk):
         status = run_chunk(min(stop, sim.control_steps), plant, load, sensors, control, tables,
-                           sim, loop, record)
+                           sim, loop, record, faults)
         if progress is not None:
             progress(min(stop, sim.control_steps) * settings.control.control_period,
                      sim.control_steps * settings.control.control_period)

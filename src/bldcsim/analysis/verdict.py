@@ -15,7 +15,7 @@ controller's view, never from what the controller believes. In order of preceden
     left the band ``±verdict.speed_tolerance_pct`` % of the reference; or the run ends before
     the allowance of its last stretch is over, so that nothing says the drive got there.
 ``ok``
-    None of the above.
+    None of the above. With injected faults the reason says the drive rode through them.
 
 Held stretches are the intervals in which neither the speed reference nor the load changes
 (ramps and sloped table segments are changes, not stretches). A stretch with a zero reference is
@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from bldcsim.build import controller_params
-from bldcsim.config import Settings
+from bldcsim.config import FAULT_FIELDS, Settings
 from bldcsim.control.protection import PROTECTION_NAMES, PROTECTION_NONE, PROTECTION_STARTUP
 from bldcsim.control.startup import RUNNING
 from bldcsim.params import SPEED_MMRAS, ControllerParams
@@ -84,6 +84,27 @@ class HeldStretch:
 
 
 def judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
+    """The verdict of one recorded run, and whether it rode through its injected faults.
+
+    With faults, the reason names them: an ok run "rode through" them, any other verdict says
+    which were injected.
+    """
+    verdict = _judge(frame, settings, diverged)
+    if not settings.faults:
+        return verdict
+    faults = "; ".join(_fault_text(fault) for fault in settings.faults)
+    if verdict.status == OK:
+        return Verdict(OK, f"rode through the injected faults: {faults}")
+    return Verdict(verdict.status, f"{verdict.reason} (injected faults: {faults})")
+
+
+def _fault_text(fault) -> str:
+    """A fault entry as a person reads it."""
+    details = ", ".join(f"{name} {getattr(fault, name)}" for name in FAULT_FIELDS[fault.kind])
+    return f"{fault.kind} ({details}) at {fault.time:g} s"
+
+
+def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
     """The verdict of one recorded run (see the module documentation).
 
     Parameters

@@ -16,7 +16,7 @@ LEG_OFF = 0
 
 
 @njit(cache=True)
-def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float):
+def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float, open_phases):
     """Terminal voltages ``v_xN``, the neutral voltage ``v_nN`` and which phases float.
 
     Parameters
@@ -29,6 +29,9 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float)
         Phase back-EMFs, V.
     dc_voltage, diode_drop : float
         DC-link voltage and diode forward drop, V.
+    open_phases : 3-tuple of bool
+        Broken phase leads: such a phase floats whatever its leg does, and no diode clamps
+        it (its leg is commanded off and its current is zero).
 
     Returns
     -------
@@ -44,14 +47,18 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float)
     v_c, f_c = _leg_voltage(legs[2], currents[2], dc_voltage, upper, lower)
     e_a, e_b, e_c = emf
     if f_a and f_b and f_c:
-        return _all_open(emf, dc_voltage, upper, lower)
+        return _all_open(emf, dc_voltage, upper, lower, open_phases)
     # An open phase's voltage is e_x + v_nN; where that leaves the rails a diode clamps it.
     # A clamp changes v_nN, so check again; at most two phases can be open.
     for _ in range(2):
         v_n = _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c)
-        v_a, f_a, clamped_a = _clamp_open(v_a, f_a, e_a + v_n, upper, lower)
-        v_b, f_b, clamped_b = _clamp_open(v_b, f_b, e_b + v_n, upper, lower)
-        v_c, f_c, clamped_c = _clamp_open(v_c, f_c, e_c + v_n, upper, lower)
+        v_a, f_a, clamped_a = _clamp_open(v_a, f_a and not open_phases[0], e_a + v_n, upper,
+                                          lower)
+        v_b, f_b, clamped_b = _clamp_open(v_b, f_b and not open_phases[1], e_b + v_n, upper,
+                                          lower)
+        v_c, f_c, clamped_c = _clamp_open(v_c, f_c and not open_phases[2], e_c + v_n, upper,
+                                          lower)
+        f_a, f_b, f_c = f_a or open_phases[0], f_b or open_phases[1], f_c or open_phases[2]
         if not (clamped_a or clamped_b or clamped_c):
             break
     v_n = _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c)
@@ -114,17 +121,18 @@ def _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c) -> float:
 
 
 @njit(cache=True)
-def _all_open(emf, dc_voltage: float, upper: float, lower: float):
+def _all_open(emf, dc_voltage: float, upper: float, lower: float, open_phases):
     """All switches off and no current: the star floats unless the EMF exceeds the rails.
 
     Below conduction the neutral is set only by stray capacitance, not by this model; it is
     placed mid-way in its feasible range. If the largest line-to-line EMF exceeds the clamps,
-    the highest and the lowest phase start conducting through their diodes.
+    the highest and the lowest phase start conducting through their diodes. With a broken
+    phase lead no such conduction is modelled.
     """
     e_a, e_b, e_c = emf
     e_max = max(e_a, e_b, e_c)
     e_min = min(e_a, e_b, e_c)
-    if e_max - e_min <= upper - lower:
+    if e_max - e_min <= upper - lower or open_phases[0] or open_phases[1] or open_phases[2]:
         v_n = 0.5 * (dc_voltage - e_max - e_min)
         return (e_a + v_n, e_b + v_n, e_c + v_n), v_n, (True, True, True)
     high = 0 if e_a == e_max else (1 if e_b == e_max else 2)

@@ -55,7 +55,7 @@ def phase_emf(plant: PlantParams, omega_m: float, theta_m: float):
 
 @njit(cache=True)
 def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
-                  decay: float, v_dc: float) -> Substep:
+                  decay: float, v_dc: float, open_phases) -> Substep:
     """Advance the plant by one sub-step ``h`` under fixed leg commands.
 
     Parameters
@@ -73,6 +73,8 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         ``exp(−R·h/L_s)``, precomputed for the regular sub-step.
     v_dc : float
         DC-link voltage over the sub-step, V.
+    open_phases : 3-tuple of bool
+        Broken phase leads (an injected fault), whose current is zero.
     """
     i_a, i_b, i_c, omega, theta = state
     r = plant.resistance
@@ -86,7 +88,8 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
     for event in range(MAX_EVENTS_PER_STEP + 1):
         shapes, emf = phase_emf(plant, omega, theta)
         currents = (i_a, i_b, i_c)
-        v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop)
+        v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop,
+                                                  open_phases)
         torque = electromagnetic_torque(plant.ke, shapes, currents)
         if event == 0:
             torque_start, v_start, emf_start = torque, v_term, emf
@@ -153,6 +156,16 @@ def _upper_rail_mean(leg: int, current: float, drive: float, r: float, decay: fl
 def _exact_rl(current: float, drive: float, r: float, decay: float) -> float:
     """Exact R–L response to a held branch voltage ``drive`` over one interval."""
     return current * decay + drive / r * (1.0 - decay)
+
+
+@njit(cache=True)
+def open_phase_currents(state, open_phases):
+    """The plant state with the current of every broken phase lead set to zero (Σ i = 0)."""
+    i_a, i_b, i_c, omega, theta = state
+    for x in range(3):
+        if open_phases[x]:
+            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, x)
+    return (i_a, i_b, i_c, omega, theta)
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from bldcsim.model.backemf import wrap_angle
+from bldcsim.model.faults import ActiveFaults
 from bldcsim.params import POSITION_ENCODER, POSITION_HALL, SensorParams
 
 HALL_NONE = -1
@@ -44,7 +45,7 @@ def hall_state(theta_e: float) -> int:
 
 @njit(cache=True)
 def measure(state, v_integral, period: float, dc_voltage: float, pole_pairs: float,
-            sensors: SensorParams) -> Measurements:
+            sensors: SensorParams, faults: ActiveFaults) -> Measurements:
     """Sample the sensors at a control instant.
 
     Parameters
@@ -57,11 +58,14 @@ def measure(state, v_integral, period: float, dc_voltage: float, pole_pairs: flo
         Length of that period, s.
     dc_voltage, pole_pairs : float
     sensors : SensorParams
+    faults : ActiveFaults
+        The injected sensor faults acting now: current gains and offsets, stuck Hall bits.
     """
+    gain, offset = faults.current_gain, faults.current_offset
     currents = (
-        _noisy(state[0] + sensors.current_offset, sensors.current_noise),
-        _noisy(state[1], sensors.current_noise),
-        _noisy(state[2], sensors.current_noise),
+        _noisy(gain[0] * state[0] + sensors.current_offset + offset[0], sensors.current_noise),
+        _noisy(gain[1] * state[1] + offset[1], sensors.current_noise),
+        _noisy(gain[2] * state[2] + offset[2], sensors.current_noise),
     )
     voltages = (
         _noisy(v_integral[0] / period, sensors.voltage_noise),
@@ -74,7 +78,7 @@ def measure(state, v_integral, period: float, dc_voltage: float, pole_pairs: flo
     if sensors.position_kind == POSITION_ENCODER:
         angle = wrap_angle(theta_m)
     elif sensors.position_kind == POSITION_HALL:
-        hall = hall_state(pole_pairs * theta_m)
+        hall = (hall_state(pole_pairs * theta_m) & ~faults.hall_mask) | faults.hall_bits
     return Measurements(currents, voltages, dc_voltage, angle, hall)
 
 
