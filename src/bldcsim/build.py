@@ -6,6 +6,7 @@ import os
 import numpy as np
 
 from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
+from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.emf_position import angle_table, identity_angle_table, unit_emf_magnitude
 from bldcsim.control.mmras import model_natural_frequency
 from bldcsim.control.smo import default_boundary_layer, observer_gains
@@ -22,6 +23,7 @@ from bldcsim.params import (
     ControllerParams,
     ControllerTables,
     LoadParams,
+    LossOfSyncParams,
     MMRASParams,
     ObserverParams,
     PlantParams,
@@ -269,6 +271,31 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     )
 
 
+def loss_of_sync_params(settings: Settings, nominal: MotorSettings) -> LossOfSyncParams:
+    """Detection times from the speed observer's pole, coast time from the motor.
+
+    The detection's low-pass and its default time are multiples of ``1/p_o``
+    (:mod:`bldcsim.control.loss_of_sync`). The coast lasts until the torque limit's current
+    ``I = T_max/(2·Ke)`` has died out against the DC link (``2·L_s·I/Vdc``) and the catch
+    filter has settled on the floating terminals' EMF.
+    """
+    pr, c = settings.protection, settings.control
+    tc = c.control_period
+    pole = settings.observer.speed_pole
+    detection_time = pr.sync_detection_time or ls.DETECTION_POLE_TIMES / pole
+    current = c.torque_limit / (2.0 * nominal.ke)
+    decay_time = (2.0 * (nominal.inductance - nominal.mutual_inductance) * current
+                  / settings.inverter.dc_voltage)
+    coast_time = decay_time + ls.CATCH_FILTER_SETTLING * ls.CATCH_FILTER_TIME_CONSTANT_S
+    return LossOfSyncParams(
+        enabled=pr.loss_of_sync,
+        detection_steps=max(1, int(round(detection_time / tc))),
+        filter_weight=min(tc * pole / ls.FILTER_POLE_TIMES, 1.0),
+        coast_steps=max(1, int(round(coast_time / tc))),
+        retries=pr.sync_retries,
+    )
+
+
 def mmras_params(settings: Settings, nominal: MotorSettings) -> MMRASParams:
     """MMRAS gains; the model's ω_n from the controller's J, the torque limit and the step."""
     mm, c = settings.control.mmras, settings.control
@@ -341,6 +368,7 @@ def controller_params(settings: Settings) -> ControllerParams:
         observer=observer_params(settings, m),
         rls=rls_params(settings, m),
         startup=startup_params(settings, m),
+        loss_of_sync=loss_of_sync_params(settings, m),
     )
 
 

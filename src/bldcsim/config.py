@@ -347,6 +347,20 @@ class ProtectionSettings(_Section):
         None, gt=0, description="latched over-current trip [A]: a measured phase current above "
         "it opens every leg for good; None: no trip"
     )
+    loss_of_sync: bool = Field(
+        True, description="sensorless: detect a loss of synchronism of the running drive (the "
+        "torque estimate falls short of the torque reference by 0.3 torque_limit, or the speed "
+        "estimate is 30 % away from the EMF speed, low-passed, for sync_detection_time), "
+        "coast with the legs off, then catch the rotor from its EMF or start up again"
+    )
+    sync_detection_time: float | None = Field(
+        None, gt=0, description="how long an inconsistency must last to be a loss of "
+        "synchronism [s]; None: 25/observer.speed_pole (50 ms)"
+    )
+    sync_retries: int = Field(
+        2, ge=0, description="restarts after a loss of synchronism; the next one trips the "
+        "drive (legs off, protection = 4) [-]"
+    )
 
 
 class VerdictSettings(_Section):

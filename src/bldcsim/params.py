@@ -111,6 +111,16 @@ class StartupParams(NamedTuple):
     retries: int  # attempts begun again after a timeout before the drive trips
 
 
+class LossOfSyncParams(NamedTuple):
+    """Loss-of-synchronism detection, coast, catch and restarts (control.loss_of_sync)."""
+
+    enabled: bool
+    detection_steps: int  # control periods an inconsistency must last
+    filter_weight: float  # Tc/τ of the detection's low-passes
+    coast_steps: int  # control periods of coasting before the catch
+    retries: int  # restarts after a loss of sync before the drive trips
+
+
 class MMRASParams(NamedTuple):
     """Model-reference adaptive speed controller (paper §IV, paper-notes §6)."""
 
@@ -154,6 +164,7 @@ class ControllerParams(NamedTuple):
     observer: ObserverParams
     rls: RLSParams
     startup: StartupParams
+    loss_of_sync: LossOfSyncParams
 
 
 class ControllerTables(NamedTuple):

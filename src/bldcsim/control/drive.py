@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from bldcsim.control import emf_position as ep
+from bldcsim.control import loss_of_sync as ls
 from bldcsim.control import smo
 from bldcsim.control import speed_observer as so
 from bldcsim.control import startup as su
@@ -67,6 +68,7 @@ class ControllerState(NamedTuple):
     startup: np.ndarray  # see bldcsim.control.startup
     mmras: np.ndarray  # see bldcsim.control.mmras
     last_legs: np.ndarray  # (3,) int, legs commanded in the previous period
+    loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
 
 
 class ControllerOutputs(NamedTuple):
@@ -100,6 +102,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         new_rls_state(params.inertia, params.damping, params.torque_limit,
                       params.rls.output_noise),
         su.new_startup_state(), new_mmras_state(params.mmras), np.zeros(3, np.int64),
+        ls.new_loss_of_sync_state(),
     )
 
 
@@ -160,14 +163,15 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
 
     The start-up takes its direction from the speed reference now (:func:`su.follow_reference`);
     running, the drive hands back to it once it has braked below the hand-over speed for a
-    reference that is below that speed or of the other sign.
+    reference that is below that speed or of the other sign. A loss of synchronism while
+    running makes the drive coast, then catch the rotor or hand back (:func:`_after_coast`).
     """
     t = k * params.control_period
     tc = params.control_period
     obs = params.observer
     startup = params.startup
     loop, observer, startup_state = state.speed_loop, state.speed_observer, state.startup
-    smo_state, mmras = state.smo, state.mmras
+    smo_state, mmras, sync = state.smo, state.mmras, state.loss_of_sync
     i_a, i_b, i_c = meas.currents
     i_alpha, i_beta = clarke(i_a, i_b, i_c)
     v_alpha, v_beta = _observer_voltage(meas, obs.voltage_from_switches, state.last_legs)
@@ -180,7 +184,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
             _reference(t, params, tables), startup.handover_speed))
     mode = int(startup_state[su.MODE])
     direction = int(startup_state[su.DIRECTION])
-    protection = su.protection(startup_state)  # of this period's mode, like the record's
+    protection = _protection(startup_state, sync)  # of this period's mode, like the record's
     # e = Ke·ω·f(θ): turning backwards the EMF vector points opposite to f(θ). The sign comes
     # from the observed speed once running (low-passed against its noise), from the commanded
     # direction before.
@@ -208,6 +212,13 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
         if (su.demanded_direction(loop[SPEED_REF], startup.handover_speed) != direction
                 and abs(observer[so.SPEED]) < startup.handover_speed):
             _hand_back(loop, startup_state, observer, state.emf_position, state.rls)
+        elif params.loss_of_sync.enabled and ls.sync_lost(
+                sync, loop[TORQUE_REF], torque_est, observer[so.SPEED], observer[so.EMF_SPEED],
+                params.torque_limit, startup.handover_speed,
+                params.loss_of_sync.filter_weight, params.loss_of_sync.detection_steps):
+            _lose_sync(loop, startup_state, observer, sync, params.loss_of_sync.retries,
+                       legs_out)
+            vector = 0
     elif mode == su.GO:
         loop[TORQUE_REF] = direction * startup.go_torque
         if k % params.speed_steps == 0:
@@ -221,12 +232,16 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
             so.start_speed_observer(observer, theta_e, speed_emf)
             loop[INTEGRAL] = 0.0
             start_model(mmras, speed_emf, params.mmras)
+            ls.restart_detection(sync)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
         su.supervise(startup_state, startup.timeout_steps, startup.retries)
     else:
-        if mode == su.WAITING or mode == su.TRIPPED:
+        if mode == su.WAITING or mode == su.TRIPPED or mode == su.COASTING:
             open_all_legs(legs_out)
             vector = 0
+            if mode == su.COASTING and ls.coast(sync, emf / (params.ke * unit),
+                                                params.loss_of_sync.coast_steps, tc):
+                _after_coast(params, tables, state, e_alpha, e_beta, sense)
         else:
             vector = su.alignment_legs(startup_state, direction, startup.pwm_steps,
                                        startup.pwm_on_steps, legs_out)
@@ -263,6 +278,58 @@ def _hand_back(loop, startup_state, observer, emf_position, rls_state) -> None:
     ep.restart_rotation_sense(emf_position)
     rls_restart(rls_state)
     loop[SPEED_EST] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _protection(startup_state, sync) -> int:
+    """The latched protection code: loss of synchronism, else the start-up supervision's (the
+    drive's mode is ``TRIPPED`` for both)."""
+    code = ls.protection(sync)
+    return code if code != PROTECTION_NONE else su.protection(startup_state)
+
+
+@njit(cache=True, inline="always")
+def _lose_sync(loop, startup_state, observer, sync, retries: int, legs_out) -> None:
+    """Open every leg: coast, or trip once ``retries`` restarts have been used up.
+
+    The speed observer is cleared, as at a hand-back: its estimate was the wrong one.
+    """
+    open_all_legs(legs_out)
+    if ls.react(sync, retries):
+        su.begin_coast(startup_state)
+    else:
+        su.trip(startup_state)
+    so.start_speed_observer(observer, 0.0, 0.0)
+    loop[SPEED_EST] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _after_coast(params, tables, state, e_alpha: float, e_beta: float, sense: float) -> None:
+    """Catch the coasting rotor, or hand back to the start-up if it turns too slowly.
+
+    With the legs off the currents are zero and the observer's EMF is the one of the floating
+    terminals. Above the hand-over speed, and with a turning sense, the speed observer restarts
+    from the EMF angle in that sense and the coast's low-passed EMF speed, and the speed law
+    starts afresh as at a hand-over (PI integrator; MMRAS model, filters and gains); the RLS
+    waits for the lock again.
+    """
+    speed = state.loss_of_sync[ls.CATCH_SPEED]
+    if speed <= params.startup.handover_speed or sense == 0.0:
+        _hand_back(state.speed_loop, state.startup, state.speed_observer, state.emf_position,
+                   state.rls)
+        return
+    speed = sense * speed
+    theta_e = ep.emf_angle(sense * e_alpha, sense * e_beta, tables.psi_start,
+                           tables.theta_of_psi)
+    theta_e += speed * params.pole_pairs * params.observer.lag_time
+    so.start_speed_observer(state.speed_observer, theta_e, speed)
+    ep.restart_rotation_sense(state.emf_position)
+    rls_restart(state.rls)
+    state.speed_loop[INTEGRAL] = 0.0
+    state.speed_loop[SPEED_EST] = speed
+    start_model(state.mmras, speed, params.mmras)
+    ls.restart_detection(state.loss_of_sync)
+    su.resume(state.startup)
 
 
 @njit(cache=True, inline="always")

@@ -10,10 +10,13 @@ from numba import njit
 PROTECTION_NONE = 0
 PROTECTION_OVERCURRENT = 1
 PROTECTION_STARTUP = 2
+PROTECTION_LOSS_OF_SYNC = 4
 PROTECTION_NAMES = {
     PROTECTION_OVERCURRENT: "over-current trip (protection.trip_current)",
     PROTECTION_STARTUP: "start-up supervision: no hand-over after the retries "
                         "(startup.timeout, startup.retries)",
+    PROTECTION_LOSS_OF_SYNC: "loss of synchronism after the restarts (protection.loss_of_sync, "
+                             "protection.sync_retries)",
 }
 """What each nonzero code of the ``protection`` column means."""
 

@@ -32,8 +32,9 @@ from numba import njit
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
 
-# Modes: the start-up's, in order, then legs off waiting for a reference, and tripped.
-ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED = range(6)
+# Modes: the start-up's, in order, then legs off waiting for a reference, tripped, and legs
+# off coasting after a loss of synchronism (bldcsim.control.loss_of_sync).
+ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING = range(7)
 # Layout of the start-up state array.
 MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED = range(7)
 STARTUP_STATE_SIZE = 7
@@ -65,7 +66,7 @@ def demanded_direction(speed_ref: float, handover_speed: float) -> int:
 @njit(cache=True)
 def follow_reference(state, demand: int) -> None:
     """Begin, abandon or turn round the start-up when the demanded direction differs from its
-    own (0 while waiting); the running and the tripped drive are left alone.
+    own (0 while waiting); the running, the tripped and the coasting drive are left alone.
 
     Parameters
     ----------
@@ -75,7 +76,7 @@ def follow_reference(state, demand: int) -> None:
         :func:`demanded_direction` of the reference now.
     """
     mode = int(state[MODE])
-    if mode in (RUNNING, TRIPPED):
+    if mode in (RUNNING, TRIPPED, COASTING):
         return
     own = 0 if mode == WAITING else int(state[DIRECTION])
     if demand == own:
@@ -95,6 +96,24 @@ def hand_back(state) -> None:
 
 
 @njit(cache=True)
+def begin_coast(state) -> None:
+    """From running to coasting with the legs off, after a loss of synchronism."""
+    state[MODE] = COASTING
+
+
+@njit(cache=True)
+def resume(state) -> None:
+    """From coasting back to running: the spinning rotor has been caught."""
+    state[MODE] = RUNNING
+
+
+@njit(cache=True)
+def trip(state) -> None:
+    """Legs off for good."""
+    state[MODE] = TRIPPED
+
+
+@njit(cache=True)
 def supervise(state, timeout_steps: int, retries: int) -> None:
     """Count the periods of this attempt; past ``timeout_steps`` without a hand-over begin the
     alignment again, or trip once ``retries`` attempts have been repeated."""
@@ -107,7 +126,7 @@ def supervise(state, timeout_steps: int, retries: int) -> None:
         state[RETRIES_USED] += 1.0
         _begin_alignment(state)
     else:
-        state[MODE] = TRIPPED
+        trip(state)
 
 
 @njit(cache=True)

@@ -1,0 +1,124 @@
+"""Loss-of-synchronism detection of the running sensorless drive, coast and catch.
+
+A drive that has lost synchronism runs on estimates that no longer describe the rotor, but they
+stay self-consistent enough to fool the guards of the speed observer: with the plant's
+inductance 20 % below the controller's model, the observer's EMF is dominated by the error
+``ΔL·di/dt`` of the torque loop's current ripple, whose magnitude reads 650 rpm and whose angle
+turns with the applied vectors, while the rotor stands. Two inconsistencies, from measurements
+and estimates only, reveal it when they last for the detection time:
+
+- **torque shortfall**: the torque estimate does not follow the torque loop. The DTC holds
+  ``T̂e`` within its hysteresis band of ``T*`` whatever the rotor speed, as long as the angle it
+  switches on is the rotor's; the mean shortfall ``sign(T*)·(T* − T̂e)``, low-passed, stays
+  below 0.17·T_max in every healthy run measured (noisy currents, the first tens of ms after a
+  hand-over) and above 0.5·T_max in the lost one.
+- **speed mismatch**: ``|ω̂|`` far from the low-passed EMF speed ``|ê|/(Ke·|f_αβ|)`` (no
+  wrapping, no speed observer): the mean of ``||ω̂| − ω_emf|/max(ω_emf, ω_h)`` (ω_h the hand-over
+  speed, below which the EMF is not trusted) above 0.3. Healthy runs stay below 0.35 and above
+  0.3 for 9 ms at most (0.05 A current noise, just after a hand-over); a drive that limps on at
+  the wrong speed estimate after a restart (the same inductance error) stays above it for up to
+  0.16 s. It covers an observer claiming speed where the EMF shows next to none, a state the
+  speed observer's relock guard leaves alone below ω_h.
+
+The filter and the detection time are set by the speed observer's pole ``p_o``: both are
+averaged over :data:`FILTER_POLE_TIMES`/p_o, and the default detection time is
+:data:`DETECTION_POLE_TIMES`/p_o, several times the observer's convergence after a hand-over.
+
+The drive's reaction (in :mod:`bldcsim.control.drive`): coast with every leg off, so that the
+currents die out and the observer sees the back-EMF in the floating terminal voltages; after the
+coast time catch the rotor from its EMF when it turns faster than the hand-over speed, else hand
+back to the start-up. After ``retries`` such restarts the next loss of sync trips the drive.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NONE
+
+# Layout of the loss-of-sync state array.
+SHORTFALL, MISMATCH, SUSPECT_STEPS, COAST_STEPS, CATCH_SPEED, RESTARTS, TRIPPED = range(7)
+LOSS_OF_SYNC_STATE_SIZE = 7
+SHORTFALL_SHARE = 0.3  # inconsistent: low-passed torque shortfall above this share of T_max
+MISMATCH_SHARE = 0.3  # inconsistent: low-passed relative speed mismatch above this
+FILTER_POLE_TIMES = 10.0  # time constant of both low-passes, in units of 1/p_o
+DETECTION_POLE_TIMES = 25.0  # default detection time, in units of 1/p_o
+CATCH_FILTER_TIME_CONSTANT_S = 2e-3  # low-pass of the coasting EMF speed
+CATCH_FILTER_SETTLING = 5.0  # filter time constants of the coast after the currents died out
+
+
+def new_loss_of_sync_state() -> np.ndarray:
+    """No inconsistency seen, no restart yet."""
+    return np.zeros(LOSS_OF_SYNC_STATE_SIZE)
+
+
+@njit(cache=True)
+def restart_detection(state) -> None:
+    """Begin the detection afresh (at a hand-over or a catch)."""
+    state[SHORTFALL] = 0.0
+    state[MISMATCH] = 0.0
+    state[SUSPECT_STEPS] = 0.0
+
+
+@njit(cache=True)
+def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
+              emf_speed: float, torque_limit: float, handover_speed: float, weight: float,
+              detection_steps: int) -> bool:
+    """True once the estimates have been inconsistent for ``detection_steps`` periods.
+
+    Parameters
+    ----------
+    state : float array
+        Loss-of-sync state, updated in place.
+    torque_ref, torque_est : float
+        The torque loop's reference and estimate, N·m.
+    speed_est : float
+        The speed observer's ω̂, mechanical rad/s.
+    emf_speed : float
+        Low-passed ``|ê|/(Ke·|f_αβ|)``, mechanical rad/s.
+    torque_limit : float
+        N·m, the scale of the shortfall.
+    handover_speed : float
+        Mechanical rad/s, the lowest speed the sensorless drive runs at: the floor of the
+        mismatch's scale.
+    weight : float
+        ``Tc/τ`` of the shortfall and mismatch low-passes.
+    detection_steps : int
+        Control periods an inconsistency must last.
+    """
+    shortfall = math.copysign(1.0, torque_ref) * (torque_ref - torque_est) / torque_limit
+    mismatch = abs(abs(speed_est) - emf_speed) / max(emf_speed, handover_speed)
+    state[SHORTFALL] += weight * (shortfall - state[SHORTFALL])
+    state[MISMATCH] += weight * (mismatch - state[MISMATCH])
+    inconsistent = state[SHORTFALL] > SHORTFALL_SHARE or state[MISMATCH] > MISMATCH_SHARE
+    state[SUSPECT_STEPS] = state[SUSPECT_STEPS] + 1.0 if inconsistent else 0.0
+    return state[SUSPECT_STEPS] >= detection_steps
+
+
+@njit(cache=True)
+def react(state, retries: int) -> bool:
+    """Count a restart and begin the coast; False (trip) once ``retries`` are used up."""
+    if state[RESTARTS] >= retries:
+        state[TRIPPED] = 1.0
+        return False
+    state[RESTARTS] += 1.0
+    state[COAST_STEPS] = 0.0
+    state[CATCH_SPEED] = 0.0
+    return True
+
+
+@njit(cache=True)
+def coast(state, emf_speed: float, coast_steps: int, period: float) -> bool:
+    """Low-pass the coasting rotor's EMF speed ``|ê|/(Ke·|f_αβ|)`` (mechanical rad/s); True
+    once the coast has lasted ``coast_steps`` periods (the catch speed is then settled)."""
+    weight = min(period / CATCH_FILTER_TIME_CONSTANT_S, 1.0)
+    state[CATCH_SPEED] += weight * (emf_speed - state[CATCH_SPEED])
+    state[COAST_STEPS] += 1.0
+    return state[COAST_STEPS] >= coast_steps
+
+
+@njit(cache=True)
+def protection(state) -> int:
+    """:data:`PROTECTION_LOSS_OF_SYNC` once tripped, else none."""
+    return PROTECTION_LOSS_OF_SYNC if state[TRIPPED] > 0.0 else PROTECTION_NONE
