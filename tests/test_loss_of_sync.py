@@ -1,0 +1,132 @@
+"""Loss-of-synchronism detection, coast, catch and trip of the running sensorless drive."""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+import bldcsim
+from bldcsim.build import controller_params
+from bldcsim.control import loss_of_sync as ls
+from bldcsim.control import startup as su
+from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NAMES
+
+RPM = math.pi / 30.0
+L_ERROR = {"motor.inductance": 0.0104, "control.motor.inductance": 0.013}  # plant L −20 %
+
+
+@functools.cache
+def _run(preset: str, extra: tuple[tuple[str, object], ...] = ()) -> bldcsim.Result:
+    overrides = {k: list(v) if isinstance(v, tuple) else v for k, v in extra}
+    return bldcsim.simulate(bldcsim.load_config(preset, overrides))
+
+
+def _entries(frame, mode: int) -> np.ndarray:
+    """Times at which the recorded mode becomes ``mode``."""
+    modes = frame["mode"].to_numpy()
+    starts = np.flatnonzero((modes[1:] == mode) & (modes[:-1] != mode)) + 1
+    return frame.t.to_numpy()[starts]
+
+
+def _detector(preset: str = "paper"):
+    """The paper drive's detection parameters: (torque limit, hand-over speed, params)."""
+    params = controller_params(bldcsim.load_config(preset))
+    return params.torque_limit, params.startup.handover_speed, params.loss_of_sync
+
+
+def _feed(steps: int, torque_ref: float, torque_est: float, speed_est: float,
+          emf_speed: float) -> int:
+    """Periods until the detector fires on constant inputs (-1 if it does not)."""
+    limit, handover, los = _detector()
+    state = ls.new_loss_of_sync_state()
+    for k in range(steps):
+        if ls.sync_lost(state, torque_ref, torque_est, speed_est, emf_speed, limit, handover,
+                        los.filter_weight, los.detection_steps):
+            return k + 1
+    return -1
+
+
+def test_detection_time_derives_from_the_speed_observer_pole():
+    _, _, los = _detector()
+    assert los.detection_steps * 20e-6 == pytest.approx(0.05)  # 25/p_o, p_o = 500 rad/s
+    assert los.filter_weight == pytest.approx(20e-6 / 0.02)
+    assert los.retries == 2
+
+
+def test_detector_fires_on_an_observer_claiming_speed_the_emf_does_not_show():
+    # The observer at 1500 rpm, the EMF at 50 rpm, the torque loop on its reference.
+    _, _, los = _detector()
+    fired = _feed(3 * los.detection_steps, 0.4, 0.4, 1500 * RPM, 50 * RPM)
+    assert los.detection_steps <= fired < 1.2 * los.detection_steps
+
+
+def test_detector_fires_on_a_torque_estimate_that_does_not_follow_its_reference():
+    _, _, los = _detector()
+    fired = _feed(5 * los.detection_steps, 8.0, 1.0, 600 * RPM, 600 * RPM)
+    assert los.detection_steps < fired < 2 * los.detection_steps
+
+
+@pytest.mark.parametrize("speed_rpm", [1500.0, -1500.0, 160.0])
+def test_detector_stays_quiet_on_consistent_estimates(speed_rpm):
+    # 10 % speed error, the torque estimate 10 % short of the limit: within the margins.
+    _, _, los = _detector()
+    assert _feed(10 * los.detection_steps, math.copysign(8.0, speed_rpm),
+                 math.copysign(7.2, speed_rpm), speed_rpm * RPM, 0.9 * abs(speed_rpm) * RPM) == -1
+
+
+@pytest.mark.parametrize("controller", ["pi", "mmras"])
+def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
+    result = _run("paper", (*L_ERROR.items(), ("control.speed_controller", controller)))
+    frame = result.frame
+    coasts = _entries(frame, su.COASTING)
+    handovers = _entries(frame, su.RUNNING)
+    # Measured: hand-over at 0.338 s, the loss of sync detected 51 ms later (both laws).
+    assert coasts[0] - handovers[0] == pytest.approx(0.051, abs=0.01)
+    assert len(coasts) == 2  # two restarts, then the trip
+    assert result.status == "tripped"
+    assert "loss of synchronism" in result.reason
+    tripped = frame[frame.protection == PROTECTION_LOSS_OF_SYNC]
+    assert len(tripped) and frame.protection.iloc[-1] == PROTECTION_LOSS_OF_SYNC
+    assert (tripped["mode"] == su.TRIPPED).all()
+    settled = tripped[tripped.t > tripped.t.iloc[0] + 0.01]  # legs off for good
+    assert np.abs(settled[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
+    assert PROTECTION_LOSS_OF_SYNC in PROTECTION_NAMES
+
+
+def test_coast_floats_the_legs_then_hands_back_or_catches():
+    frame = _run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"))).frame
+    coasting = frame[frame["mode"] == su.COASTING]
+    assert (coasting.vector == 0).all()
+    modes = frame["mode"].to_numpy()
+    leaving = np.flatnonzero((modes[:-1] == su.COASTING) & (modes[1:] != su.COASTING)) + 1
+    ends = modes[leaving]
+    # The rotor stood after the first loss (hand back to the start-up, waiting → alignment);
+    # it turned at 1400 rpm after the second and was caught.
+    assert ends[0] in (su.WAITING, su.ALIGN_FIRST)
+    assert ends[1] == su.RUNNING
+
+
+@pytest.mark.parametrize("preset,extra", [
+    ("paper", (("control.speed_controller", "pi"),)),
+    ("paper", (("control.speed_controller", "mmras"),)),
+    ("paper", (("control.speed_controller", "mmras"), ("sensors.current_noise", 0.05),
+               ("sensors.seed", 3))),
+    ("maxon_ec45_flat_24v", ()),
+    ("maxon_ec4pole32_48v", ()),
+    ("paper", (("reference.kind", "table"), ("reference.table_time", (0.0, 1.0, 1.0001, 4.0)),
+               ("reference.table_speed_rpm", (1500.0, 1500.0, -1500.0, -1500.0)),
+               ("load.kind", "none"), ("simulation.duration", 3.0),
+               ("control.speed_controller", "mmras"))),
+])
+def test_healthy_runs_never_detect_a_loss_of_sync(preset, extra):
+    frame = _run(preset, extra).frame
+    assert not (frame["mode"] == su.COASTING).any()
+    assert not frame.protection.any()
+
+
+def test_detection_can_be_switched_off():
+    result = _run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"),
+                            ("protection.loss_of_sync", False)))
+    assert not (result.frame["mode"] == su.COASTING).any()
+    assert not result.frame.protection.any()
