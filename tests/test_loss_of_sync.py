@@ -13,7 +13,8 @@ from bldcsim.control import startup as su
 from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NAMES
 
 RPM = math.pi / 30.0
-L_ERROR = {"motor.inductance": 0.0104, "control.motor.inductance": 0.013}  # plant L −20 %
+L_ERROR = {"motor.inductance": 0.0104, "control.motor.inductance": 0.013,  # plant L −20 %
+           "simulation.duration": 3.0}
 
 
 @functools.cache
@@ -49,7 +50,7 @@ def _feed(steps: int, torque_ref: float, torque_est: float, speed_est: float,
 
 def test_detection_time_derives_from_the_speed_observer_pole():
     _, _, los = _detector()
-    assert los.detection_steps * 20e-6 == pytest.approx(0.05)  # 25/p_o, p_o = 500 rad/s
+    assert los.detection_steps * 20e-6 == pytest.approx(0.5)  # 250/p_o, p_o = 500 rad/s
     assert los.filter_weight == pytest.approx(20e-6 / 0.02)
     assert los.retries == 2
 
@@ -81,8 +82,9 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     frame = result.frame
     coasts = _entries(frame, su.COASTING)
     handovers = _entries(frame, su.RUNNING)
-    # Measured: hand-over at 0.338 s, the loss of sync detected 51 ms later (both laws).
-    assert coasts[0] - handovers[0] == pytest.approx(0.051, abs=0.01)
+    # Measured: hand-over at 0.338 s, the loss of sync detected 0.501 s later (both laws);
+    # tripped at 2.30 s (PI) and 2.68 s (MMRAS).
+    assert coasts[0] - handovers[0] == pytest.approx(0.501, abs=0.01)
     assert len(coasts) == 2  # two restarts, then the trip
     assert result.status == "tripped"
     assert "loss of synchronism" in result.reason

@@ -26,8 +26,10 @@ def test_the_other_presets_are_ok(preset):
 
 
 def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
-    # The plant's L 20 % below the controller's: the rotor ends at about -55 rpm.
-    result = run_paper(motor__inductance=0.0104, control__motor__inductance=0.013)
+    # The plant's L 20 % below the controller's: without the loss-of-sync protection (which
+    # coasts and restarts it, tests/test_loss_of_sync.py) the rotor ends at about -55 rpm.
+    result = run_paper(motor__inductance=0.0104, control__motor__inductance=0.013,
+                       protection__loss_of_sync=False)
     assert result.metrics["final_speed_rpm"] < 0.0
     assert result.status in ("start_failed", "not_tracking")
     assert "1500 rpm" in result.reason
@@ -35,7 +37,9 @@ def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
 
 def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller_believed(
         run_paper):
-    result = run_paper(motor__inductance=0.0156, control__motor__inductance=0.013)
+    # Without the loss-of-sync protection: its erratic speed estimate would be detected.
+    result = run_paper(motor__inductance=0.0156, control__motor__inductance=0.013,
+                       protection__loss_of_sync=False)
     assert result.status == "not_tracking"
     assert "against the reference 1500 rpm ± 1 %" in result.reason
     assert "the controller's estimate was" in result.reason

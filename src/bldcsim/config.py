@@ -350,7 +350,7 @@ class ProtectionSettings(_Section):
     loss_of_sync: bool = Field(
         True, description="sensorless: detect a loss of synchronism of the running drive (the "
         "torque estimate falls short of the torque reference by 0.3 torque_limit, or the speed "
-        "estimate is 30 % away from the EMF speed, low-passed, for sync_detection_time), "
+        "estimate is 20 % away from the EMF speed, low-passed, for sync_detection_time), "
         "coast with the legs off, then catch the rotor from its EMF or start up again"
     )
     sync_detection_time: float | None = Field(

@@ -41,9 +41,9 @@ from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NONE
 SHORTFALL, MISMATCH, SUSPECT_STEPS, COAST_STEPS, CATCH_SPEED, RESTARTS, TRIPPED = range(7)
 LOSS_OF_SYNC_STATE_SIZE = 7
 SHORTFALL_SHARE = 0.3  # inconsistent: low-passed torque shortfall above this share of T_max
-MISMATCH_SHARE = 0.3  # inconsistent: low-passed relative speed mismatch above this
+MISMATCH_SHARE = 0.2  # inconsistent: low-passed relative speed mismatch above this
 FILTER_POLE_TIMES = 10.0  # time constant of both low-passes, in units of 1/p_o
-DETECTION_POLE_TIMES = 25.0  # default detection time, in units of 1/p_o
+DETECTION_POLE_TIMES = 250.0  # default detection time, in units of 1/p_o
 CATCH_FILTER_TIME_CONSTANT_S = 2e-3  # low-pass of the coasting EMF speed
 CATCH_FILTER_SETTLING = 5.0  # filter time constants of the coast after the currents died out
 
