@@ -14,15 +14,17 @@ and estimates only, reveal it when they last for the detection time:
   hand-over) and above 0.5·T_max in the lost one.
 - **speed mismatch**: ``|ω̂|`` far from the low-passed EMF speed ``|ê|/(Ke·|f_αβ|)`` (no
   wrapping, no speed observer): the mean of ``||ω̂| − ω_emf|/max(ω_emf, ω_h)`` (ω_h the hand-over
-  speed, below which the EMF is not trusted) above 0.3. Healthy runs stay below 0.35 and above
-  0.3 for 9 ms at most (0.05 A current noise, just after a hand-over); a drive that limps on at
-  the wrong speed estimate after a restart (the same inductance error) stays above it for up to
-  0.16 s. It covers an observer claiming speed where the EMF shows next to none, a state the
+  speed, below which the EMF is not trusted) above 0.2. The drive that limps on after a restart
+  with the same inductance error, at an erratic estimate, stays above it for seconds. It also
+  covers an observer claiming speed where the EMF shows next to none, a state the
   speed observer's relock guard leaves alone below ω_h.
 
-The filter and the detection time are set by the speed observer's pole ``p_o``: both are
-averaged over :data:`FILTER_POLE_TIMES`/p_o, and the default detection time is
-:data:`DETECTION_POLE_TIMES`/p_o, several times the observer's convergence after a hand-over.
+The speed observer's pole ``p_o`` sets the times: shortfall and mismatch are low-passed over
+:data:`FILTER_POLE_TIMES`/p_o (20 ms for p_o = 500 rad/s), and the default detection time is
+:data:`DETECTION_POLE_TIMES`/p_o (0.5 s for p_o = 500 rad/s). It must outlast a start-up that
+left the rotor turning backwards and recovers through zero, which is allowed: the longest
+inconsistency measured in a healthy run is 42 ms on the paper drive (0.05 A current noise,
+just after a hand-over) and 0.26 s on the maxon EC 45 flat with its L model 20 % low.
 
 The drive's reaction (in :mod:`bldcsim.control.drive`): coast with every leg off, so that the
 currents die out and the observer sees the back-EMF in the floating terminal voltages; after the
