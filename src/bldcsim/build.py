@@ -61,6 +61,8 @@ def plant_params(settings: Settings) -> PlantParams:
         pole_pairs=m.poles / 2.0,
         resistance=m.resistance,
         inductance_s=m.inductance - m.mutual_inductance,
+        saturation_current=m.saturation_current or math.inf,
+        saturated_inductance=m.saturated_inductance or m.inductance - m.mutual_inductance,
         ke=m.ke,
         inertia=m.inertia,
         damping=m.damping,

@@ -85,6 +85,15 @@ class MotorSettings(_Section):
         120.0, ge=0, lt=180, description="trapezoid flat-top width [electrical degrees]"
     )
     rated_speed_rpm: float = Field(1500.0, gt=0, description="rated speed [rpm]")
+    saturation_current: float | None = Field(
+        None, gt=0, description="knee of the plant's inductance saturation [A]: the phase "
+        "inductance is L - M up to this |i|, falls linearly to saturated_inductance at twice it "
+        "and stays there; None: no saturation (the controller's model never saturates)"
+    )
+    saturated_inductance: float | None = Field(
+        None, gt=0, description="phase inductance L_s at and beyond twice saturation_current "
+        "[H], < inductance - mutual_inductance"
+    )
 
     @field_validator("poles")
     @classmethod
@@ -492,6 +501,7 @@ class Settings(_Section):
             motor.mutual_inductance,
             motor.inductance,
         )
+        _check_saturation(motor)
         mm = ctl.mmras
         if not mm.theta2_min <= mm.theta2_initial <= mm.theta2_max:
             raise ConfigError(
@@ -542,6 +552,20 @@ class Settings(_Section):
                  ">= 10 simulation.step / min(supply_resistance, brake_resistance) (the "
                  "link's time constant resolved by the step)", inv.dc_capacitance,
                  10.0 * sim.step / min(inv.supply_resistance, inv.brake_resistance or math.inf))
+
+
+def _check_saturation(motor: MotorSettings) -> None:
+    """The saturation's two settings go together; the saturated inductance lies below the
+    unsaturated ``L - M``."""
+    if (motor.saturation_current is None) != (motor.saturated_inductance is None):
+        missing = ("motor.saturated_inductance" if motor.saturated_inductance is None
+                   else "motor.saturation_current")
+        raise ConfigError(f"{missing}: motor.saturation_current and motor.saturated_inductance "
+                          "go together; give both")
+    if motor.saturated_inductance is not None:
+        _require(motor.saturated_inductance < motor.inductance - motor.mutual_inductance,
+                 "motor.saturated_inductance", "< motor.inductance - motor.mutual_inductance",
+                 motor.saturated_inductance, motor.inductance - motor.mutual_inductance)
 
 
 def whole_ratio(a: float, b: float, name: str, b_name: str) -> int:

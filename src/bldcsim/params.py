@@ -19,7 +19,9 @@ class PlantParams(NamedTuple):
 
     pole_pairs: float  # P/2
     resistance: float  # Ω per phase
-    inductance_s: float  # H, L_s = L − M
+    inductance_s: float  # H, L_s = L − M (unsaturated)
+    saturation_current: float  # A, knee of the saturation (inf: none; model.saturation)
+    saturated_inductance: float  # H, L_s at and beyond twice the knee
     ke: float  # V·s/rad, phase EMF flat top per mechanical rad/s
     inertia: float  # kg·m²
     damping: float  # N·m·s/rad

@@ -16,7 +16,8 @@ LEG_OFF = 0
 
 
 @njit(cache=True)
-def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float, open_phases):
+def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float, open_phases,
+                      inductances, resistance: float):
     """Terminal voltages ``v_xN``, the neutral voltage ``v_nN`` and which phases float.
 
     Parameters
@@ -32,6 +33,10 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float,
     open_phases : 3-tuple of bool
         Broken phase leads: such a phase floats whatever its leg does, and no diode clamps
         it (its leg is commanded off and its current is zero).
+    inductances : 3-tuple of float
+        Phase inductances ``L_x`` (H), unequal under saturation: they weigh the neutral.
+    resistance : float
+        Phase resistance R, Ω.
 
     Returns
     -------
@@ -51,7 +56,7 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float,
     # An open phase's voltage is e_x + v_nN; where that leaves the rails a diode clamps it.
     # A clamp changes v_nN, so check again; at most two phases can be open.
     for _ in range(2):
-        v_n = _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c)
+        v_n = _neutral((v_a, v_b, v_c), (f_a, f_b, f_c), emf, currents, inductances, resistance)
         v_a, f_a, clamped_a = _clamp_open(v_a, f_a and not open_phases[0], e_a + v_n, upper,
                                           lower)
         v_b, f_b, clamped_b = _clamp_open(v_b, f_b and not open_phases[1], e_b + v_n, upper,
@@ -61,7 +66,7 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float,
         f_a, f_b, f_c = f_a or open_phases[0], f_b or open_phases[1], f_c or open_phases[2]
         if not (clamped_a or clamped_b or clamped_c):
             break
-    v_n = _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c)
+    v_n = _neutral((v_a, v_b, v_c), (f_a, f_b, f_c), emf, currents, inductances, resistance)
     if f_a:
         v_a = e_a + v_n
     if f_b:
@@ -104,20 +109,28 @@ def _clamp_open(v: float, floating: bool, v_open: float, upper: float, lower: fl
 
 
 @njit(cache=True)
-def _neutral(v_a, v_b, v_c, f_a, f_b, f_c, e_a, e_b, e_c) -> float:
-    """Neutral voltage over the conducting phases: mean of ``v_xN − e_x`` (as Σ i = 0)."""
+def _neutral(v_term, floating, emf, currents, inductances, resistance: float) -> float:
+    """Neutral voltage over the conducting phases, from ``Σ di_x/dt = 0`` (as Σ i = 0).
+
+    Each conducting phase obeys ``L_x·di_x/dt = v_xN − v_nN − e_x − R·i_x``, so
+    ``v_nN = Σ (v_xN − e_x − R·i_x)/L_x / Σ 1/L_x``. With equal inductances this is the mean of
+    ``v_xN − e_x`` (the R terms cancel, since the conducting currents sum to zero), which is
+    what is computed then.
+    """
+    l_a, l_b, l_c = inductances
+    equal = l_a == l_b and l_b == l_c
     total = 0.0
-    count = 0
-    if not f_a:
-        total += v_a - e_a
-        count += 1
-    if not f_b:
-        total += v_b - e_b
-        count += 1
-    if not f_c:
-        total += v_c - e_c
-        count += 1
-    return total / count
+    weight = 0.0
+    for x in range(3):
+        if floating[x]:
+            continue
+        if equal:
+            total += v_term[x] - emf[x]
+            weight += 1.0
+        else:
+            total += (v_term[x] - emf[x] - resistance * currents[x]) / inductances[x]
+            weight += 1.0 / inductances[x]
+    return total / weight
 
 
 @njit(cache=True)

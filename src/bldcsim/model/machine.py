@@ -10,6 +10,14 @@ exactly: ``i(τ) = i·exp(−R·τ/L_s) + (u/R)·(1 − exp(−R·τ/L_s))``. A 
 reaches zero inside a sub-step is located exactly (the diode blocks there) and the rest of the
 sub-step is taken with that phase floating.
 
+A saturating plant (:mod:`bldcsim.model.saturation`) gives each phase its own ``L_x``, taken at
+the current at the start of the sub-step (or of the interval after a diode blocks) and held
+over it; each branch is then integrated exactly with its own ``L_x``. The neutral voltage is
+weighted by ``1/L_x`` (:func:`bldcsim.model.inverter.terminal_voltages`), which makes
+``Σ di_x/dt = 0`` at the interval's start; the voltage held over the interval is that value
+corrected by the ``O(τ)`` amount that makes the exact currents sum to zero at its end. With
+equal inductances the correction vanishes and is not computed.
+
 The state travels as the tuple ``(i_a, i_b, i_c, ω_m, θ_m)`` and phase quantities as 3-tuples,
 so the compiled loop keeps them in registers.
 """
@@ -22,6 +30,7 @@ from numba import njit
 from bldcsim.model.backemf import phase_shapes
 from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, terminal_voltages
 from bldcsim.model.mechanics import shaft_acceleration
+from bldcsim.model.saturation import phase_inductances
 from bldcsim.params import PlantParams
 
 MAX_EVENTS_PER_STEP = 3
@@ -70,7 +79,7 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
     h : float
         Sub-step, s.
     decay : float
-        ``exp(−R·h/L_s)``, precomputed for the regular sub-step.
+        ``exp(−R·h/L_s)`` with the unsaturated ``L_s``, precomputed for the regular sub-step.
     v_dc : float
         DC-link voltage over the sub-step, V.
     open_phases : 3-tuple of bool
@@ -88,8 +97,9 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
     for event in range(MAX_EVENTS_PER_STEP + 1):
         shapes, emf = phase_emf(plant, omega, theta)
         currents = (i_a, i_b, i_c)
+        inductances = phase_inductances(currents, plant)
         v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop,
-                                                  open_phases)
+                                                  open_phases, inductances, r)
         torque = electromagnetic_torque(plant.ke, shapes, currents)
         if event == 0:
             torque_start, v_start, emf_start = torque, v_term, emf
@@ -100,17 +110,25 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         tau = remaining
         blocked = -1
         for x in range(3):
-            t_zero = _diode_zero_time(legs[x], currents[x], (u_a, u_b, u_c)[x], r, l_s)
+            t_zero = _diode_zero_time(legs[x], currents[x], (u_a, u_b, u_c)[x], r,
+                                      inductances[x])
             if t_zero < tau:
                 tau = t_zero
                 blocked = x
-        d = decay if tau == h else math.exp(-r * tau / l_s)
-        charge += tau * (_upper_rail_mean(legs[0], i_a, u_a, r, d, tau, l_s)
-                         + _upper_rail_mean(legs[1], i_b, u_b, r, d, tau, l_s)
-                         + _upper_rail_mean(legs[2], i_c, u_c, r, d, tau, l_s))
-        i_a = _exact_rl(i_a, u_a, r, d)
-        i_b = _exact_rl(i_b, u_b, r, d)
-        i_c = _exact_rl(i_c, u_c, r, d)
+        l_a, l_b, l_c = inductances
+        if l_a == l_s and l_b == l_s and l_c == l_s:
+            d_a = d_b = d_c = decay if tau == h else math.exp(-r * tau / l_s)
+        else:
+            d_a, d_b, d_c = (math.exp(-r * tau / l_a), math.exp(-r * tau / l_b),
+                             math.exp(-r * tau / l_c))
+            u_a, u_b, u_c = _balanced_drives(currents, (u_a, u_b, u_c), (d_a, d_b, d_c),
+                                             floating, r)
+        charge += tau * (_upper_rail_mean(legs[0], i_a, u_a, r, d_a, tau, l_a)
+                         + _upper_rail_mean(legs[1], i_b, u_b, r, d_b, tau, l_b)
+                         + _upper_rail_mean(legs[2], i_c, u_c, r, d_c, tau, l_c))
+        i_a = _exact_rl(i_a, u_a, r, d_a)
+        i_b = _exact_rl(i_b, u_b, r, d_b)
+        i_c = _exact_rl(i_c, u_c, r, d_c)
         if blocked >= 0:
             i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, blocked)
         alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
@@ -125,6 +143,28 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
             break
     return Substep((i_a, i_b, i_c, omega, theta), torque_start, v_start, emf_start,
                    (s_a, s_b, s_c), charge)
+
+
+@njit(cache=True)
+def _balanced_drives(currents, drives, decays, floating, r: float):
+    """Branch drives ``u_x`` with the held neutral voltage shifted by ``δ`` so that the exact
+    currents at the interval's end sum to zero over the conducting phases.
+
+    The end currents are ``i_x·d_x + (u_x − δ)·(1 − d_x)/R``; their sum vanishes for
+    ``δ = R·Σ(i_x·d_x + u_x·(1 − d_x)/R) / Σ(1 − d_x)``.
+    """
+    residue = 0.0
+    weight = 0.0
+    for x in range(3):
+        if not floating[x]:
+            residue += currents[x] * decays[x] + drives[x] * (1.0 - decays[x]) / r
+            weight += 1.0 - decays[x]
+    if weight <= 0.0:
+        return drives
+    shift = r * residue / weight
+    return (drives[0] if floating[0] else drives[0] - shift,
+            drives[1] if floating[1] else drives[1] - shift,
+            drives[2] if floating[2] else drives[2] - shift)
 
 
 @njit(cache=True)

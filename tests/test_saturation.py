@@ -1,0 +1,134 @@
+"""The plant's inductance saturation: its law, the settings, Σ i = 0, the power balance and the
+convergence in the step."""
+
+import math
+
+import numpy as np
+import pytest
+
+import bldcsim
+from bldcsim.build import plant_params
+from bldcsim.config import ConfigError
+from bldcsim.model.saturation import phase_inductance
+
+RPM = math.pi / 30.0
+R, L_S = 0.4, 0.013
+KNEE, L_SAT = 2.5, 0.005  # the loaded current (3.75 A) is on the slope, the acceleration's 10 A
+SATURATED = {"motor__saturation_current": KNEE, "motor__saturated_inductance": L_SAT}
+
+
+def stored_energy(current: np.ndarray, knee: float, l0: float, l_sat: float) -> np.ndarray:
+    """``W(i) = ∫₀^|i| x·L_s(x) dx`` of the law in :mod:`bldcsim.model.saturation`, J."""
+    a = np.abs(current)
+    slope = (l0 - l_sat) / knee
+    below = 0.5 * l0 * np.minimum(a, knee) ** 2
+    b = np.clip(a, knee, 2.0 * knee)
+    on_slope = (0.5 * (l0 + slope * knee) * (b**2 - knee**2)
+                - slope * (b**3 - knee**3) / 3.0)
+    beyond = 0.5 * l_sat * (np.maximum(a, 2.0 * knee) ** 2 - 4.0 * knee**2)
+    return below + on_slope + beyond
+
+
+def _power_balance(frame, t0: float, t1: float, step: float, energy) -> tuple[float, float]:
+    """DC-link energy in against copper losses, mechanical work and the stored magnetic energy,
+    from the recorded v_dc, i_dc, phase currents, torque and speed (one row per sub-step)."""
+    w = frame[(frame.t >= t0) & (frame.t <= t1)]
+    i = w[["i_a", "i_b", "i_c"]].to_numpy()
+    power_in = w.v_dc.to_numpy() * w.i_dc.to_numpy()  # mean over the sub-step from the row
+    mechanical = w.torque.to_numpy() * w.speed_rpm.to_numpy() * RPM
+    energy_in = step * np.sum(power_in[:-1])
+    copper = step * R * np.sum(0.5 * (i[:-1] ** 2 + i[1:] ** 2))
+    work = step * np.sum(0.5 * (mechanical[:-1] + mechanical[1:]))
+    magnetic = np.sum(energy(i[-1])) - np.sum(energy(i[0]))
+    return energy_in, copper + work + magnetic
+
+
+def test_the_law_falls_linearly_from_the_knee_to_twice_it():
+    plant = plant_params(bldcsim.load_config("paper", {
+        "motor.saturation_current": KNEE, "motor.saturated_inductance": L_SAT}))
+    values = [phase_inductance(i, plant) for i in (0.0, -KNEE, 1.5 * KNEE, -2 * KNEE, 9.0)]
+    assert values == pytest.approx([L_S, L_S, 0.5 * (L_S + L_SAT), L_SAT, L_SAT], rel=1e-12)
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"motor.saturation_current": 2.0}, "motor.saturated_inductance: motor.saturation_current "
+     "and motor.saturated_inductance go together"),
+    ({"motor.saturated_inductance": 0.005}, "motor.saturation_current: "),
+    ({"motor.saturation_current": 2.0, "motor.saturated_inductance": 0.013},
+     "motor.saturated_inductance: must be < motor.inductance - motor.mutual_inductance"),
+    ({"motor.saturation_current": 2.0, "motor.saturated_inductance": 0.0},
+     "motor.saturated_inductance: must be > 0"),
+    ({"control.motor.saturation_current": 2.0}, "control.motor.saturation_current: unknown"),
+])
+def test_bad_saturation_settings_are_one_line_naming_the_setting(overrides, message):
+    with pytest.raises(ConfigError) as error:
+        bldcsim.load_config("paper", overrides)
+    assert str(error.value).startswith(message)
+    assert "\n" not in str(error.value)
+
+
+def test_a_knee_never_reached_is_the_unsaturated_plant_bit_for_bit(run_sensored):
+    plain = run_sensored(simulation__duration=0.1)
+    far = run_sensored(simulation__duration=0.1, motor__saturation_current=1e6,
+                       motor__saturated_inductance=L_SAT)
+    np.testing.assert_array_equal(far.frame.to_numpy(), plain.frame.to_numpy())
+
+
+def test_saturation_keeps_the_currents_summing_to_zero_and_changes_the_ripple(run_sensored):
+    plain = run_sensored(simulation__duration=0.25, simulation__log_period=1e-6, load__time=0.1)
+    frame = run_sensored(simulation__duration=0.25, simulation__log_period=1e-6, load__time=0.1,
+                         **SATURATED).frame
+    i = frame[["i_a", "i_b", "i_c"]].to_numpy()
+    assert np.abs(i).max() > 2.0 * KNEE  # the acceleration saturates the iron
+    assert np.abs(i.sum(axis=1)).max() < 1e-9 * np.abs(i).max()
+    # The loaded current (on the slope of the law) ripples more with the smaller inductance.
+    ripple = [np.std(np.diff(f[f.t > 0.15].i_a.to_numpy())) for f in (plain.frame, frame)]
+    assert ripple[1] > 1.1 * ripple[0]
+
+
+def _saturated_energy(i: np.ndarray) -> np.ndarray:
+    return stored_energy(i, KNEE, L_S, L_SAT)
+
+
+def _unsaturated_energy(i: np.ndarray) -> np.ndarray:
+    return 0.5 * L_S * i**2
+
+
+@pytest.mark.parametrize(("extra", "energy", "window"), [
+    ({}, _unsaturated_energy, (0.0, 0.06)),
+    ({}, _unsaturated_energy, (0.12, 0.25)),
+    (SATURATED, _saturated_energy, (0.0, 0.06)),
+], ids=["unsaturated-accelerating", "unsaturated-loaded", "saturated-accelerating"])
+def test_dc_link_power_is_copper_mechanical_and_magnetic(run_sensored, extra, energy, window):
+    frame = run_sensored(simulation__duration=0.25, simulation__log_period=1e-6, load__time=0.1,
+                         **extra).frame
+    energy_in, energy_out = _power_balance(frame, *window, 1e-6, energy)
+    assert energy_in > 10.0
+    assert abs(energy_in - energy_out) / energy_in < 0.01
+
+
+def test_on_the_slope_of_the_law_the_power_balance_converges_at_first_order(run_sensored):
+    # L_s held at the sub-step's start current misses ½·i·L_s'(i)·Δi² of stored energy per
+    # sub-step: 0.9 % of the energy in at 1 µs, half of it at 0.5 µs.
+    residuals = []
+    for step in (1e-6, 0.5e-6):
+        frame = run_sensored(simulation__duration=0.2, simulation__step=step,
+                             simulation__log_period=step, simulation__max_record_mb=150.0,
+                             load__time=0.1, **SATURATED).frame
+        energy_in, energy_out = _power_balance(frame, 0.12, 0.2, step, _saturated_energy)
+        residuals.append(abs(energy_in - energy_out) / energy_in)
+    assert residuals[1] < 0.01
+    assert 0.4 < residuals[1] / residuals[0] < 0.6
+
+
+def test_halving_the_step_converges_with_saturation(run_sensored):
+    coarse = run_sensored(simulation__duration=0.7, load__time=0.4, **SATURATED)
+    fine = run_sensored(simulation__duration=0.7, load__time=0.4, simulation__step=0.5e-6,
+                        **SATURATED)
+    f_c, f_f = coarse.metrics["final_speed_rpm"], fine.metrics["final_speed_rpm"]
+    assert abs(f_c - f_f) / f_f < 1e-3
+    rms = [
+        math.sqrt((r.frame[r.frame.t > 0.45][["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean())
+        for r in (coarse, fine)
+    ]
+    assert abs(rms[0] - rms[1]) / rms[1] < 0.01
