@@ -153,17 +153,17 @@ def write_report(
         _scenario_section(scenario, metrics),
         _metrics_section(metrics),
         _criteria_section(criteria),
-        _figures_section(figures),
-        _settings_section(settings_toml),
+        figures_section(figures),
+        settings_section(settings_toml),
         _departures_section(departures),
     ]
-    document = _page(f"bldcsim report: {scenario}", "\n".join(body))
+    document = html_page(f"bldcsim report: {scenario}", "\n".join(body))
     path.parent.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(path, document.encode("utf-8"))
     return path
 
 
-def _page(title: str, body: str) -> str:
+def html_page(title: str, body: str) -> str:
     """Wrap a body in a complete HTML document with the inline style sheet."""
     return (
         "<!DOCTYPE html>\n"
@@ -268,7 +268,7 @@ def _criterion_row(criterion: Criterion) -> str:
     return f"<tr>{''.join(cells)}</tr>"
 
 
-def _figures_section(figures: Mapping[str, Path]) -> str:
+def figures_section(figures: Mapping[str, Path]) -> str:
     """Figures, embedded as data URIs, each with its caption."""
     items = [
         f'<figure><img src="{_data_uri(Path(file))}" alt="{html.escape(caption)}">'
@@ -284,7 +284,7 @@ def _data_uri(file: Path) -> str:
     return f"data:{mime};base64,{base64.b64encode(file.read_bytes()).decode('ascii')}"
 
 
-def _settings_section(settings_toml: str) -> str:
+def settings_section(settings_toml: str) -> str:
     """The resolved settings, verbatim."""
     return f"<h2>Resolved settings</h2>\n<pre>{html.escape(settings_toml)}</pre>"
 

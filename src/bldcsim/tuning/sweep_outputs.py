@@ -88,7 +88,7 @@ def write_sweep_outputs(folder: Path, records: Sequence[dict[str, Any]], keys: S
 
 def histogram_figure(results: pd.DataFrame, metrics: Sequence[str]) -> Figure:
     """One histogram per metric over the cases with a finite value."""
-    fig, axes = _grid(len(metrics))
+    fig, axes = panel_grid(len(metrics))
     for ax, name in zip(axes, metrics, strict=False):
         values = results[name].to_numpy(dtype=float)
         ax.hist(values[np.isfinite(values)], bins="auto", color="C0", alpha=0.8)
@@ -99,7 +99,7 @@ def histogram_figure(results: pd.DataFrame, metrics: Sequence[str]) -> Figure:
 
 def scatter_figure(results: pd.DataFrame, key: str, metrics: Sequence[str]) -> Figure:
     """Each metric against the varied setting ``key``; failed cases are left out."""
-    fig, axes = _grid(len(metrics))
+    fig, axes = panel_grid(len(metrics))
     ok = results[results["status"] == "ok"]
     for ax, name in zip(axes, metrics, strict=False):
         ax.scatter(ok[key], ok[name], s=12, color="C0")
@@ -109,7 +109,7 @@ def scatter_figure(results: pd.DataFrame, key: str, metrics: Sequence[str]) -> F
     return fig
 
 
-def _grid(panels: int) -> tuple[Figure, list]:
+def panel_grid(panels: int) -> tuple[Figure, list]:
     """A figure with ``panels`` axes in two columns (at least one axes)."""
     rows = max(1, math.ceil(panels / 2))
     fig = Figure(figsize=(9.0, 1.0 + 2.8 * rows), layout="constrained")
