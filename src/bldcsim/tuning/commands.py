@@ -1,4 +1,4 @@
-"""The batch subcommands ``bldcsim tune`` and ``bldcsim sweep``.
+"""The batch subcommands ``bldcsim tune``, ``bldcsim sweep`` and ``bldcsim robustness``.
 
 Both run in local worker processes (``--workers``, default all cores) or on a dask.distributed
 cluster (``--scheduler tcp://host:port``), save every finished case as it completes and, with
@@ -65,6 +65,19 @@ def add_batch_commands(commands: argparse._SubParsersAction) -> None:
     sweep.add_argument("--cases", type=Path, default=None, metavar="FILE.csv",
                        help="one case per row; columns are dotted settings")
     sweep.set_defaults(handler=_sweep)
+    robustness = commands.add_parser(
+        "robustness", help="a Monte Carlo study of the drive over the motor's tolerances",
+        description="Draw the plant within its tolerances (the controller's model held at the "
+        "nominal motor), run each draw forward and reverse, and write results.parquet, "
+        "summary.csv, figures and report.html into --out.")
+    _common(robustness)
+    robustness.add_argument("--n", default="200", help="draws (default: 200)")
+    robustness.add_argument("--tolerance", action="append", default=[],
+                            metavar="KEY=±X%%|KEY=xA:B|KEY=LO:HI",
+                            help="vary a setting (replaces its default tolerance, or adds one)")
+    robustness.add_argument("--directions", default="forward,reverse",
+                            help="run each draw in these directions (default: forward,reverse)")
+    robustness.set_defaults(handler=_robustness)
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -144,6 +157,49 @@ def _sweep(args: argparse.Namespace) -> int:
           f"{len(results) - result.simulated} read back), {ok} ok, {len(results) - ok} failed"
           + (f" ({failed})" if failed else ""))
     print(f"results: {folder / 'results.parquet'}")
+    return 0
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    from bldcsim.tuning.robustness import controller_pins, parse_directions, study_cases
+    from bldcsim.tuning.robustness_outputs import results_frame, write_robustness_outputs
+    from bldcsim.tuning.robustness_report import write_robustness_report
+    from bldcsim.tuning.sweep import run_sweep
+    from bldcsim.tuning.tolerances import draw, parse_tolerances
+
+    n, seed = _integer(args.n, "--n", 1), _integer(args.seed, "--seed", 0)
+    directions = parse_directions(args.directions)
+    workers = _workers(args)
+    overrides = parse_set_options(args.overrides)
+    nominal = load_config(args.scenario, overrides)
+    overrides |= controller_pins(nominal)
+    tolerances = parse_tolerances(args.tolerance, nominal)
+    draws = draw(tolerances, n, seed)
+    cases = study_cases(nominal, draws, directions)
+    keys = list(dict.fromkeys(key for case in cases for key in case.values))
+    settings, typed = resolve_cases(args.scenario, overrides, [c.values for c in cases], keys,
+                                    lambda k: f"--tolerance: draw {cases[k].draw} "
+                                    f"({cases[k].direction})")
+    folder = _folder(args, f"robustness-{settings.name}")
+    spec = {"command": "robustness", "settings": settings_to_toml(settings), "cases": typed}
+    try:
+        with open_executor(workers, args.scheduler) as executor:
+            store = RecordStore.open(folder, spec, args.resume)
+            result = run_sweep(settings, typed, store, executor, show_progress=not args.quiet)
+    except KeyboardInterrupt:
+        return _interrupted(folder)
+    results = results_frame(result.records, cases, draws, tolerances)
+    summary, figures = write_robustness_outputs(folder, results, tolerances)
+    report = write_robustness_report(folder / "report.html", scenario=settings.name,
+                                     settings_toml=settings_to_toml(settings), seed=seed,
+                                     tolerances=tolerances, summary=summary, figures=figures)
+    overall = summary.iloc[-1]
+    print(f"robustness: {len(results)} runs ({result.simulated} simulated, "
+          f"{len(results) - result.simulated} read back): verdict ok "
+          f"{overall['verdict_ok_pct']:.1f} %, final speed within 1 % "
+          f"{overall['speed_within_1pct_pct']:.1f} %, Ĵ within 10 % "
+          f"{overall['inertia_within_10pct_pct']:.1f} %")
+    print(f"report: {report}")
     return 0
 
 
