@@ -1,5 +1,6 @@
 """Command line: ``bldcsim run [SCENARIO] [--out DIR] [--set key=value …] [--controller pi,mmras]``,
-``bldcsim tune …`` and ``bldcsim sweep …`` (see :mod:`bldcsim.tuning.commands`).
+``bldcsim tune …``, ``bldcsim sweep …`` and ``bldcsim robustness …`` (see
+:mod:`bldcsim.tuning.commands`).
 
 Exit code 0 when every case's verdict is ok, 2 on bad input with one line on stderr that names
 the setting and what is wrong, 1 when a case's verdict is not ok (one line on stderr per such
