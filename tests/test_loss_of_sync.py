@@ -13,8 +13,10 @@ from bldcsim.control import startup as su
 from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NAMES
 
 RPM = math.pi / 30.0
-L_ERROR = {"motor.inductance": 0.0104, "control.motor.inductance": 0.013,  # plant L −20 %
-           "simulation.duration": 3.0}
+# The plant's L 20 % below the controller's, with the observer's identification of L off: a
+# drive that loses synchronism.
+L_ERROR = {"motor.inductance": 0.0104, "control.motor.inductance": 0.013,
+           "observer.identify_inductance": False, "simulation.duration": 3.0}
 
 
 @functools.cache

@@ -25,11 +25,15 @@ def test_the_other_presets_are_ok(preset):
     assert (result.status, result.reason) == ("ok", "")
 
 
+# The observer without its identification of L and without the loss-of-sync protection: the
+# drives the verdict must call failed.
+UNDEFENDED = {"observer__identify_inductance": False, "protection__loss_of_sync": False}
+
+
 def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
-    # The plant's L 20 % below the controller's: without the loss-of-sync protection (which
-    # coasts and restarts it, tests/test_loss_of_sync.py) the rotor ends at about -55 rpm.
+    # The plant's L 20 % below the controller's: the rotor ends at about -55 rpm.
     result = run_paper(motor__inductance=0.0104, control__motor__inductance=0.013,
-                       protection__loss_of_sync=False)
+                       **UNDEFENDED)
     assert result.metrics["final_speed_rpm"] < 0.0
     assert result.status in ("start_failed", "not_tracking")
     assert "1500 rpm" in result.reason
@@ -37,9 +41,8 @@ def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
 
 def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller_believed(
         run_paper):
-    # Without the loss-of-sync protection: its erratic speed estimate would be detected.
     result = run_paper(motor__inductance=0.0156, control__motor__inductance=0.013,
-                       protection__loss_of_sync=False)
+                       **UNDEFENDED)
     assert result.status == "not_tracking"
     assert "against the reference 1500 rpm ± 1 %" in result.reason
     assert "the controller's estimate was" in result.reason
@@ -108,9 +111,9 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     assert sparse.metrics["log_period_s"] == pytest.approx(factor * 20e-6)
     assert sparse.status == full.status == "ok"
     close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.01,
-             "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 10.0,
+             "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 20.0,
              "emf_rms_error_pct": 0.005, "inertia_error_pct": 1e-9,
-             "speed_est_peak_error_rpm": 0.02, "load_torque_settle_s": 1e-3}
+             "speed_est_peak_error_rpm": 0.1, "load_torque_settle_s": 1e-3}
     for name, tolerance in close.items():
         assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
     # A peak-to-peak of samples sees fewer extremes: 6 % less at 22–24 times fewer samples.

@@ -48,6 +48,7 @@ RLS_LOCK_TIME_S = 5e-3  # the speed observer stays locked this long before the R
 MMRAS_MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the MMRAS reference model
 MMRAS_MIN_STEP_SHARE = 0.05  # the model is sized for at least this share of rated speed
 OBSERVER_K1_LIMIT = 1.0  # k1·Tc/Φ below this (discrete stability of the boundary layer)
+ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
 
@@ -170,7 +171,9 @@ def observer_params(settings: Settings, nominal: MotorSettings) -> ObserverParam
         lag_time=k1 * inductance_s / abs(k3),
         speed_pole=o.speed_pole,
         speed_weight=o.speed_weight,
+        identify_inductance=o.identify_inductance,
     )
+
 
 
 def _angle_table(settings: Settings, nominal: MotorSettings) -> tuple[float, np.ndarray]:
@@ -270,6 +273,7 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
         second_steps=max(1, align_steps - align_steps // 3),
         pwm_steps=pwm_steps,
         pwm_on_steps=max(1, int(round(duty * pwm_steps))),
+        ripple_steps=ripple_steps(settings, nominal, current),
         handover_emf=st.handover_emf_fraction * rated_emf(nominal),
         handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
@@ -277,6 +281,20 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
         timeout_steps=max(1, int(round(timeout / tc))),
         retries=st.retries,
     )
+
+
+def ripple_steps(settings: Settings, nominal: MotorSettings, align_current: float) -> int:
+    """Control periods the alignment holds each half of its identification ripple.
+
+    A vector held for ``m`` periods moves the current by ``m·Vdc·Tc/(2·L_s)``; the ripple is
+    made as large as :data:`ALIGN_RIPPLE_SHARE` of the alignment current allows (the longer
+    the hold, the less current noise the inductance estimate takes from its end points), but
+    at least one period.
+    """
+    tc = settings.control.control_period
+    step = settings.inverter.dc_voltage * tc / (
+        2.0 * (nominal.inductance - nominal.mutual_inductance))
+    return max(1, int(ALIGN_RIPPLE_SHARE * align_current / step))
 
 
 def loss_of_sync_params(settings: Settings, nominal: MotorSettings) -> LossOfSyncParams:

@@ -300,6 +300,12 @@ class ObserverSettings(_Section):
         1.0, ge=0.3, description="the paper's weighting factor K, scaling the speed observer's "
         "angle-correction gain l1 [-]; the observer is unstable below 1/9, >= 0.3 keeps a margin"
     )
+    identify_inductance: bool = Field(
+        True, description="identify the inductance of the observer's model from the "
+        "measurements during the start-up's alignment, whose off-time then alternates the "
+        "vector and its opposite for a torque-free ripple, instead of trusting control.motor's "
+        "L - M"
+    )
     rls: RLSSettings = Field(RLSSettings(), description="inertia and damping estimation")
 
 

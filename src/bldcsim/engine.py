@@ -78,6 +78,7 @@ C_MODE = 34
 C_PROTECTION = 35
 C_V_DC = 36
 C_I_DC = 37
+C_INDUCTANCE_EST = 38
 COLUMNS = (
     "t",
     "speed_rpm",
@@ -117,6 +118,7 @@ COLUMNS = (
     "protection",
     "v_dc",
     "i_dc",
+    "inductance_est",
 )
 INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
 
@@ -301,3 +303,4 @@ def _record_row(record, row, t, start, step, torque_load, plant, out, switch_eve
     record[C_PROTECTION, row] = protection
     record[C_V_DC, row] = v_dc
     record[C_I_DC, row] = step.dc_charge / h
+    record[C_INDUCTANCE_EST, row] = out.inductance

@@ -84,6 +84,7 @@ class ObserverParams(NamedTuple):
     lag_time: float  # s, observer lag 2ζ/ω_o compensated in the angle
     speed_pole: float  # rad/s, p_o
     speed_weight: float  # the paper's K
+    identify_inductance: bool  # identify L̂_s during the alignment (control.smo)
 
 
 class RLSParams(NamedTuple):
@@ -110,6 +111,7 @@ class StartupParams(NamedTuple):
     second_steps: int  # control periods of the second alignment step
     pwm_steps: int  # control periods per alignment PWM period
     pwm_on_steps: int  # of which the vector is applied
+    ripple_steps: int  # periods each half of the off-time's identification ripple lasts
     handover_emf: float  # V
     handover_speed: float  # mechanical rad/s at which the EMF reaches handover_emf
     handover_hold_steps: int  # control periods the EMF must stay above the hand-over level

@@ -92,12 +92,14 @@ class ControllerOutputs(NamedTuple):
     theta1: float  # MMRAS θ₁ (NaN for PI)
     theta2: float  # MMRAS θ₂ (NaN for PI)
     protection: int  # why the drive tripped (bldcsim.control.protection codes)
+    inductance: float  # H, the observer's L̂_s (NaN sensored)
 
 
 def new_controller_state(params: ControllerParams) -> ControllerState:
     """Controller state at power-up: TI, zero integrator, observers at rest."""
     return ControllerState(
-        np.ones(1), np.zeros(8), new_position_state(), smo.new_smo_state(),
+        np.ones(1), np.zeros(8), new_position_state(),
+        smo.new_smo_state(params.observer.inductance_s),
         ep.new_emf_position_state(), so.new_speed_observer_state(),
         new_rls_state(params.inertia, params.damping, params.torque_limit,
                       params.rls.output_noise),
@@ -154,7 +156,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> ControllerOutput
     return ControllerOutputs(vector, sector, theta_e, torque_est, loop[TORQUE_REF],
                              loop[SPEED_REF], loop[SPEED_EST], math.nan, math.nan, math.nan,
                              math.nan, math.nan, math.nan, su.RUNNING, model_speed, theta1,
-                             theta2, PROTECTION_NONE)
+                             theta2, PROTECTION_NONE, math.nan)
 
 
 @njit(cache=True, inline="always")
@@ -175,7 +177,9 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
     i_a, i_b, i_c = meas.currents
     i_alpha, i_beta = clarke(i_a, i_b, i_c)
     v_alpha, v_beta = _observer_voltage(meas, obs.voltage_from_switches, state.last_legs)
-    smo.smo_update(smo_state, i_alpha, i_beta, v_alpha, v_beta, obs, tc)
+    aligning = (startup_state[su.MODE] == su.ALIGN_FIRST
+                or startup_state[su.MODE] == su.ALIGN_SECOND)
+    smo.smo_update(smo_state, i_alpha, i_beta, v_alpha, v_beta, obs, tc, aligning)
     e_alpha, e_beta = smo_state[smo.E_ALPHA], smo_state[smo.E_BETA]
     emf = smo.emf_magnitude(smo_state)
     sense = ep.turn_sense(state.emf_position, e_alpha, e_beta, tc)
@@ -243,8 +247,9 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
                                                 params.loss_of_sync.coast_steps, tc):
                 _after_coast(params, tables, state, e_alpha, e_beta, sense)
         else:
-            vector = su.alignment_legs(startup_state, direction, startup.pwm_steps,
-                                       startup.pwm_on_steps, legs_out)
+            vector = su.alignment_legs(
+                startup_state, direction, startup.pwm_steps, startup.pwm_on_steps,
+                startup.ripple_steps if obs.identify_inductance else 0, legs_out)
             su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
             su.supervise(startup_state, startup.timeout_steps, startup.retries)
         sector = 0
@@ -261,7 +266,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> ControllerOutp
                              loop[SPEED_REF], loop[SPEED_EST], speed_emf, e_alpha, e_beta,
                              inertia if identified else math.nan,
                              damping if identified else math.nan, load, mode, model_speed,
-                             theta1, theta2, protection)
+                             theta1, theta2, protection, smo.identified_inductance(smo_state))
 
 
 @njit(cache=True, inline="always")

@@ -9,6 +9,18 @@ Per axis (α shown, β alike), with the current error ``S = i − î``::
 error dynamics are ``s² + (k1/Φ)·s + |k3|/(L_s·Φ)``, so ``k1 = 2ζ·ω_o·Φ`` and
 ``|k3| = ω_o²·L_s·Φ`` place both poles at ``−ω_o`` for ζ = 1. Discretised by forward Euler at the
 control period over the interval that just ended, whose average terminal voltage is measured.
+
+The model's inductance ``L̂_s`` is identified from the measurements while ``identify`` is set
+(the drive sets it during the alignment). A wrong ``L̂_s`` adds ``(L_s − L̂_s)·di/dt`` to ê:
+under hysteresis switching and at every commutation that is a burst of tens of volts, and the
+drive lost its speed with ``L̂_s`` 5 % off. Over one control period the phase equations give,
+in the stationary frame, ``u = v̄ − R·ī = L_s·Δi/Tc + ē``; differenced from one period to the
+next the slow EMF drops out, ``Δu = L_s·Δd``. ``L̂_s`` is its instrumental-variable estimate
+``Σ Δu·z / Σ Δd·z`` with the instrument ``z = Δv̄``, the change of the measured voltage: current
+noise in ``Δd`` does not correlate with it while the switching pattern is open-loop, as the
+alignment's PWM is. (Running, the hysteresis decisions follow the noisy currents, and the same
+estimate read 5–9 % low with 0.05 A of noise.) The gain ``k3`` follows ``L̂_s`` so that the
+poles stay where the gains put them.
 """
 
 import math
@@ -19,8 +31,15 @@ from numba import njit
 from bldcsim.params import ObserverParams
 
 # Layout of the observer state array.
-I_ALPHA, I_BETA, E_ALPHA, E_BETA, I_ALPHA_PREV, I_BETA_PREV, PRIMED = range(7)
-SMO_STATE_SIZE = 7
+(I_ALPHA, I_BETA, E_ALPHA, E_BETA, I_ALPHA_PREV, I_BETA_PREV, PRIMED, INDUCTANCE, IV_NUM, IV_DEN,
+ IV_PERIODS, V_ALPHA_MEAN, V_BETA_MEAN) = range(13)
+SMO_STATE_SIZE = 13
+IDENTIFY_MIN_PERIODS = 200
+"""Periods the estimate of ``L̂_s`` needs before it replaces the nominal value."""
+INSTRUMENT_TIME_S = 2e-3
+"""Time constant of the voltage mean taken out of the instrument, s."""
+INDUCTANCE_RANGE = (0.5, 2.0)
+"""``L̂_s`` is kept within this range of the nominal ``L_s``."""
 
 
 def observer_gains(bandwidth: float, damping: float, boundary_layer: float,
@@ -42,9 +61,12 @@ def default_boundary_layer(dc_voltage: float, control_period: float, inductance_
     return max(ripple, reaching)
 
 
-def new_smo_state() -> np.ndarray:
-    """Observer at rest: zero current and EMF estimates, no previous sample yet."""
-    return np.zeros(SMO_STATE_SIZE)
+def new_smo_state(inductance_s: float) -> np.ndarray:
+    """Observer at rest: zero current and EMF estimates, no previous sample yet, the nominal
+    inductance ``inductance_s`` (H)."""
+    state = np.zeros(SMO_STATE_SIZE)
+    state[INDUCTANCE] = inductance_s
+    return state
 
 
 @njit(cache=True)
@@ -55,7 +77,7 @@ def sat(x: float) -> float:
 
 @njit(cache=True)
 def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: float,
-               obs: ObserverParams, period: float) -> None:
+               obs: ObserverParams, period: float, identify: bool) -> None:
     """Advance the observer over the control period that just ended.
 
     Parameters
@@ -69,6 +91,8 @@ def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: flo
     obs : ObserverParams
     period : float
         Control period Tc, s.
+    identify : bool
+        Identify ``L̂_s`` from this period (the switching pattern is open-loop).
     """
     if state[PRIMED] == 0.0:
         state[I_ALPHA] = state[I_ALPHA_PREV] = i_alpha
@@ -76,16 +100,55 @@ def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: flo
         state[PRIMED] = 1.0
         return
     i_a_prev, i_b_prev = state[I_ALPHA_PREV], state[I_BETA_PREV]
+    if obs.identify_inductance:
+        _identify_inductance(state, i_alpha, i_beta, v_alpha, v_beta, obs, period, identify)
     s_alpha = sat((i_a_prev - state[I_ALPHA]) / obs.boundary_layer)
     s_beta = sat((i_b_prev - state[I_BETA]) / obs.boundary_layer)
-    r, l_s = obs.resistance, obs.inductance_s
+    r, l_s = obs.resistance, state[INDUCTANCE]
+    k3 = obs.k3 * l_s / obs.inductance_s
     state[I_ALPHA] += period * ((-r * i_a_prev - state[E_ALPHA] + v_alpha) / l_s
                                 + obs.k1 * s_alpha)
     state[I_BETA] += period * ((-r * i_b_prev - state[E_BETA] + v_beta) / l_s + obs.k1 * s_beta)
-    state[E_ALPHA] += period * obs.k3 * s_alpha
-    state[E_BETA] += period * obs.k3 * s_beta
+    state[E_ALPHA] += period * k3 * s_alpha
+    state[E_BETA] += period * k3 * s_beta
     state[I_ALPHA_PREV] = i_alpha
     state[I_BETA_PREV] = i_beta
+
+
+@njit(cache=True)
+def _identify_inductance(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: float,
+                         obs: ObserverParams, period: float, identify: bool) -> None:
+    """One period of the instrumental-variable estimate of ``L̂_s`` (module documentation).
+
+    The instrument is the measured voltage less its mean over :data:`INSTRUMENT_TIME_S`: the
+    PWM's pattern, without the slow EMF of a rotor that swings into its parking angle. The sums
+    grow only while ``identify`` holds; ``L̂_s`` follows them once they hold
+    :data:`IDENTIFY_MIN_PERIODS` periods.
+    """
+    i_a_prev, i_b_prev = state[I_ALPHA_PREV], state[I_BETA_PREV]
+    weight = min(period / INSTRUMENT_TIME_S, 1.0)
+    state[V_ALPHA_MEAN] += weight * (v_alpha - state[V_ALPHA_MEAN])
+    state[V_BETA_MEAN] += weight * (v_beta - state[V_BETA_MEAN])
+    if not identify:
+        return
+    z_a, z_b = v_alpha - state[V_ALPHA_MEAN], v_beta - state[V_BETA_MEAN]
+    u_a = v_alpha - obs.resistance * 0.5 * (i_alpha + i_a_prev)
+    u_b = v_beta - obs.resistance * 0.5 * (i_beta + i_b_prev)
+    d_a = (i_alpha - i_a_prev) / period
+    d_b = (i_beta - i_b_prev) / period
+    state[IV_NUM] += u_a * z_a + u_b * z_b
+    state[IV_DEN] += d_a * z_a + d_b * z_b
+    state[IV_PERIODS] += 1.0
+    if state[IV_PERIODS] >= IDENTIFY_MIN_PERIODS and state[IV_DEN] > 0.0:
+        low, high = INDUCTANCE_RANGE
+        state[INDUCTANCE] = min(max(state[IV_NUM] / state[IV_DEN], low * obs.inductance_s),
+                                high * obs.inductance_s)
+
+
+@njit(cache=True)
+def identified_inductance(state) -> float:
+    """``L̂_s``, H: the nominal value until the identification has enough data."""
+    return state[INDUCTANCE]
 
 
 @njit(cache=True)

@@ -160,15 +160,34 @@ def ready_to_hand_over(state, emf: float, sense: float, direction: int, threshol
 
 
 @njit(cache=True)
-def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int, legs_out) -> int:
-    """Leg commands of the alignment PWM; returns the vector number (0 for the zero state)."""
+def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
+                   ripple_steps: int, legs_out) -> int:
+    """Leg commands of the alignment PWM; returns the vector number (0 for the zero state).
+
+    With ``ripple_steps > 0`` the off-time alternates the opposite vector and the vector, each
+    held that many periods (their mean is the zero state's): a current ripple that carries no
+    torque on average and from which the observer identifies its inductance.
+    """
     vectors = FORWARD_VECTORS if direction > 0 else REVERSE_VECTORS
     vector = vectors[0] if state[MODE] == ALIGN_FIRST else vectors[1]
-    on = int(state[MODE_STEPS]) % pwm_steps < pwm_on_steps
+    phase = int(state[MODE_STEPS]) % pwm_steps
+    off = phase - pwm_on_steps
+    if off < 0:
+        sign = 1
+    elif ripple_steps > 0 and off < 2 * ripple_steps * (
+            (pwm_steps - pwm_on_steps) // (2 * ripple_steps)):
+        sign = -1 if (off // ripple_steps) % 2 == 0 else 1
+    else:
+        sign = 0
     for x in range(3):
         leg = VECTOR_LEGS[vector - 1, x]
-        legs_out[x] = leg if on or leg <= 0 else -1  # zero state: the active legs low
-    return vector if on else 0
+        if sign == 0:
+            legs_out[x] = leg if leg <= 0 else -1  # the zero state: the active legs low
+        else:
+            legs_out[x] = sign * leg
+    if sign == 0:
+        return 0
+    return vector if sign > 0 else (vector + 2) % 6 + 1
 
 
 @njit(cache=True)
