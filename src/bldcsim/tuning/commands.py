@@ -73,7 +73,7 @@ def add_batch_commands(commands: argparse._SubParsersAction) -> None:
     _common(robustness)
     robustness.add_argument("--n", default="200", help="draws (default: 200)")
     robustness.add_argument("--tolerance", action="append", default=[],
-                            metavar="KEY=±X%%|KEY=xA:B|KEY=LO:HI",
+                            metavar="KEY=±X%|KEY=xA:B|KEY=LO:HI",
                             help="vary a setting (replaces its default tolerance, or adds one)")
     robustness.add_argument("--directions", default="forward,reverse",
                             help="run each draw in these directions (default: forward,reverse)")
