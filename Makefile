@@ -22,7 +22,7 @@ run: $(VENV)/.installed
 	$(BIN)/bldcsim run paper
 
 test: $(VENV)/.installed-test
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q
 
 bench: $(VENV)/.installed-test

@@ -26,10 +26,11 @@ last hand-over to the observer inside it:
     allowance = J·|Δω|/T_max + t_law + SETTLE_MARGIN_S
 
 with ``Δω`` the speed change the stretch asks for (from the reference before it, or from the
-real speed at the hand-over), ``J`` and ``T_max`` the controller's, and ``t_law`` the time in
-which the speed law's closed loop (PI) or reference model (MMRAS), a second-order system of
-natural frequency ω_n and damping ζ, settles into the band: ``(ln(100/tol) + 2)/σ`` with ``σ``
-its slowest pole's real part (``ζ·ω_n`` for ζ ≤ 1).
+real speed at the hand-over), ``J`` the plant's, ``T_max`` the controller's torque limit, and
+``t_law`` the time in which the speed law's closed loop (the PI's gains on the plant's J and B)
+or reference model (MMRAS), a second-order system of natural frequency ω_n and damping ζ,
+settles into the band: ``(ln(100/tol) + 2)/σ`` with ``σ`` its slowest pole's real part
+(``ζ·ω_n`` for ζ ≤ 1).
 """
 
 from __future__ import annotations
@@ -216,14 +217,15 @@ def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch])
     mode = frame["mode"].to_numpy()
     estimate = frame["speed_est_rpm"].to_numpy(dtype=float)
     control = controller_params(settings)
-    law = _law_settling_time(control, tolerance)
+    inertia = settings.motor.inertia
+    law = _law_settling_time(control, inertia, settings.motor.damping, tolerance)
     judged = [s for s in stretches if s.speed_rpm != 0.0]
     for stretch in judged:
         inside = (t >= stretch.start_s) & (t < stretch.stop_s)
         start, change = _settle_from(t, speed, mode, inside, stretch)
         allowance = settings.verdict.settling_time
         if allowance is None:
-            allowance = (control.inertia * abs(change) * RPM_TO_RAD_S / control.torque_limit
+            allowance = (inertia * abs(change) * RPM_TO_RAD_S / control.torque_limit
                          + law + SETTLE_MARGIN_S)
         window = inside & (t >= start + allowance)
         if not np.any(window):
@@ -263,15 +265,20 @@ def _settle_from(t, speed, mode, inside, stretch: HeldStretch) -> tuple[float, f
     return stretch.start_s, stretch.change_rpm
 
 
-def _law_settling_time(control: ControllerParams, tolerance_pct: float) -> float:
-    """Time in which the speed law's second-order response settles into ``tolerance_pct``, s."""
+def _law_settling_time(control: ControllerParams, inertia: float, damping: float,
+                       tolerance_pct: float) -> float:
+    """Time in which the speed law's second-order response settles into ``tolerance_pct``, s.
+
+    The PI's gains on the plant's true ``inertia`` and ``damping``: a PI tuned for the nominal
+    J is slower and less damped on a heavier rotor, and the drive is given that time.
+    """
     if control.speed_controller == SPEED_MMRAS:
         natural, zeta = control.mmras.natural_frequency, control.mmras.damping
     else:
         if control.ki <= 0.0:
-            pole = (control.kp + control.damping) / control.inertia
+            pole = (control.kp + damping) / inertia
             return math.log(100.0 / tolerance_pct) / pole
-        natural = math.sqrt(control.ki / control.inertia)
-        zeta = (control.kp + control.damping) / (2.0 * natural * control.inertia)
+        natural = math.sqrt(control.ki / inertia)
+        zeta = (control.kp + damping) / (2.0 * natural * inertia)
     sigma = zeta * natural if zeta <= 1.0 else natural * (zeta - math.sqrt(zeta**2 - 1.0))
     return (math.log(100.0 / tolerance_pct) + 2.0) / sigma
