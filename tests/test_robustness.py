@@ -15,7 +15,7 @@ from bldcsim.build import controller_params
 from bldcsim.cli import main
 from bldcsim.config import ConfigError, Settings
 from bldcsim.tuning.robustness import parse_directions
-from bldcsim.tuning.tolerances import DEFAULT_TOLERANCES, draw, parse_tolerances
+from bldcsim.tuning.tolerances import default_tolerances, draw, parse_tolerances
 from bldcsim.tuning.values import with_values
 
 SHORT = ["--set", "control.sensorless=false", "--set", "simulation.duration=0.3",
@@ -102,6 +102,12 @@ def test_the_draws_stay_within_the_tolerances(study):
     assert np.mean(inertia < 0.004) == pytest.approx(0.5, abs=0.05)  # log-uniform about J
 
 
+def test_the_load_ranges_up_to_the_scenarios_own():
+    for preset, torque in (("paper", 3.0), ("maxon_ec45_flat_24v", 0.0455)):
+        load = {t.key: t for t in parse_tolerances([], bldcsim.load_config(preset))}
+        assert (load["load.torque"].low, load["load.torque"].high) == (0.0, torque)
+
+
 def test_the_same_seed_gives_the_same_draws():
     tolerances = parse_tolerances([], bldcsim.load_config("paper"))
     assert draw(tolerances, 20, 3) == draw(tolerances, 20, 3) != draw(tolerances, 20, 4)
@@ -111,7 +117,7 @@ def test_a_tolerance_replaces_its_default_or_adds_one():
     settings = bldcsim.load_config("paper")
     tolerances = {t.key: t for t in parse_tolerances(
         ["motor.resistance=0.3:0.35", "motor.damping=+-50%", "motor.inertia=×1:4"], settings)}
-    assert len(tolerances) == len(DEFAULT_TOLERANCES) + 1
+    assert len(tolerances) == len(default_tolerances(settings)) + 1
     assert (tolerances["motor.resistance"].low, tolerances["motor.resistance"].high) == (0.3,
                                                                                          0.35)
     assert tolerances["motor.damping"].low == pytest.approx(0.001)

@@ -28,10 +28,17 @@ DEFAULT_TOLERANCES = (
     "motor.inertia=x0.5:2",
     "sensors.current_noise=0:0.05",
     "simulation.initial_angle_deg=0:360",
-    "load.torque=0:3",
 )
 """The plant's tolerances, its sensor's noise and its operating point that a study varies
-unless told otherwise."""
+unless told otherwise; and the load torque, from none to the scenario's own
+(:func:`default_tolerances`)."""
+
+
+def default_tolerances(settings: Settings) -> list[str]:
+    """:data:`DEFAULT_TOLERANCES` and ``load.torque`` between 0 and the scenario's value (0 … 3
+    N·m on the paper preset, 0 … half the rated torque on the maxon presets)."""
+    low, high = sorted((0.0, settings.load.torque))
+    return [*DEFAULT_TOLERANCES, f"load.torque={low!r}:{high!r}"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +72,8 @@ def parse_tolerances(items: Sequence[str], settings: Settings) -> list[Tolerance
         not a real number, bounds that do not parse, are not finite or are reversed, a relative
         range of a setting without a value, a factor that is not positive, a key given twice.
     """
-    tolerances = {t.key: t for t in (_parse(item, settings) for item in DEFAULT_TOLERANCES)}
+    tolerances = {t.key: t for t in (_parse(item, settings)
+                                     for item in default_tolerances(settings))}
     given: set[str] = set()
     for item in items:
         tolerance = _parse(item, settings)
