@@ -12,7 +12,13 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from bldcsim.config import ConfigError, load_config, parse_set_options, settings_to_toml
+from bldcsim.config import (
+    ConfigError,
+    Settings,
+    load_config,
+    parse_set_options,
+    settings_to_toml,
+)
 from bldcsim.tuning.cases import (
     Case,
     grid,
@@ -133,8 +139,22 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep(args: argparse.Namespace) -> int:
+def _run_saved_cases(args: argparse.Namespace, command: str, folder: Path, settings: Settings,
+                     typed: list, workers: int):
+    """Simulate every case not yet saved in ``folder``, on the local pool or the cluster;
+    the :class:`~bldcsim.tuning.sweep.SweepResult`, or None after Ctrl-C."""
     from bldcsim.tuning.sweep import run_sweep
+
+    spec = {"command": command, "settings": settings_to_toml(settings), "cases": typed}
+    try:
+        with open_executor(workers, args.scheduler) as executor:
+            store = RecordStore.open(folder, spec, args.resume)
+            return run_sweep(settings, typed, store, executor, show_progress=not args.quiet)
+    except KeyboardInterrupt:
+        return None
+
+
+def _sweep(args: argparse.Namespace) -> int:
     from bldcsim.tuning.sweep_outputs import write_sweep_outputs
 
     keys, cases, describe = _sweep_cases(args)
@@ -142,12 +162,8 @@ def _sweep(args: argparse.Namespace) -> int:
     settings, typed = resolve_cases(args.scenario, parse_set_options(args.overrides), cases,
                                     keys, describe)
     folder = _folder(args, f"sweep-{settings.name}")
-    spec = {"command": "sweep", "settings": settings_to_toml(settings), "cases": typed}
-    try:
-        with open_executor(workers, args.scheduler) as executor:
-            store = RecordStore.open(folder, spec, args.resume)
-            result = run_sweep(settings, typed, store, executor, show_progress=not args.quiet)
-    except KeyboardInterrupt:
+    result = _run_saved_cases(args, "sweep", folder, settings, typed, workers)
+    if result is None:
         return _interrupted(folder)
     results = write_sweep_outputs(folder, result.records, keys)
     ok = int((results["status"] == "ok").sum())
@@ -164,7 +180,6 @@ def _robustness(args: argparse.Namespace) -> int:
     from bldcsim.tuning.robustness import controller_pins, parse_directions, study_cases
     from bldcsim.tuning.robustness_outputs import results_frame, write_robustness_outputs
     from bldcsim.tuning.robustness_report import write_robustness_report
-    from bldcsim.tuning.sweep import run_sweep
     from bldcsim.tuning.tolerances import draw, parse_tolerances
 
     n, seed = _integer(args.n, "--n", 1), _integer(args.seed, "--seed", 0)
@@ -181,12 +196,8 @@ def _robustness(args: argparse.Namespace) -> int:
                                     lambda k: f"--tolerance: draw {cases[k].draw} "
                                     f"({cases[k].direction})")
     folder = _folder(args, f"robustness-{settings.name}")
-    spec = {"command": "robustness", "settings": settings_to_toml(settings), "cases": typed}
-    try:
-        with open_executor(workers, args.scheduler) as executor:
-            store = RecordStore.open(folder, spec, args.resume)
-            result = run_sweep(settings, typed, store, executor, show_progress=not args.quiet)
-    except KeyboardInterrupt:
+    result = _run_saved_cases(args, "robustness", folder, settings, typed, workers)
+    if result is None:
         return _interrupted(folder)
     results = results_frame(result.records, cases, draws, tolerances)
     summary, figures = write_robustness_outputs(folder, results, tolerances)
