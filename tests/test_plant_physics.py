@@ -120,9 +120,14 @@ def test_floating_phase_follows_its_back_emf_and_freewheeling_ends_at_zero(run_s
         assert freewheel_ends >= 5
 
 
-def test_halving_the_step_converges(run_sensored):
-    coarse = run_sensored(simulation__duration=0.7, load__time=0.4)
-    fine = run_sensored(simulation__duration=0.7, load__time=0.4, simulation__step=0.5e-6)
+@pytest.mark.parametrize("saturation", [
+    {},  # and with L_s falling from 2.5 A to 5 mH at 5 A (tests/test_saturation.py's law)
+    {"motor__saturation_current": 2.5, "motor__saturated_inductance": 0.005},
+])
+def test_halving_the_step_converges(run_sensored, saturation):
+    coarse = run_sensored(simulation__duration=0.7, load__time=0.4, **saturation)
+    fine = run_sensored(simulation__duration=0.7, load__time=0.4, simulation__step=0.5e-6,
+                        **saturation)
     f_c, f_f = coarse.metrics["final_speed_rpm"], fine.metrics["final_speed_rpm"]
     assert abs(f_c - f_f) / f_f < 1e-3
     rms = [

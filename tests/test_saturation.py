@@ -119,16 +119,3 @@ def test_on_the_slope_of_the_law_the_power_balance_converges_at_first_order(run_
         residuals.append(abs(energy_in - energy_out) / energy_in)
     assert residuals[1] < 0.01
     assert 0.4 < residuals[1] / residuals[0] < 0.6
-
-
-def test_halving_the_step_converges_with_saturation(run_sensored):
-    coarse = run_sensored(simulation__duration=0.7, load__time=0.4, **SATURATED)
-    fine = run_sensored(simulation__duration=0.7, load__time=0.4, simulation__step=0.5e-6,
-                        **SATURATED)
-    f_c, f_f = coarse.metrics["final_speed_rpm"], fine.metrics["final_speed_rpm"]
-    assert abs(f_c - f_f) / f_f < 1e-3
-    rms = [
-        math.sqrt((r.frame[r.frame.t > 0.45][["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean())
-        for r in (coarse, fine)
-    ]
-    assert abs(rms[0] - rms[1]) / rms[1] < 0.01
