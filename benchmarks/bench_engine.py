@@ -185,7 +185,7 @@ FLOOR = """
 import json, re
 from pathlib import Path
 import bldcsim
-from bldcsim.model.backemf import wrap_angle
+from bldcsim.emf_shapes import wrap_angle
 wrap_angle(1.0)
 peak_kb = int(re.search(r"VmHWM:\\s+(\\d+)", Path("/proc/self/status").read_text()).group(1))
 print(json.dumps({"peak_rss_mb": peak_kb / 1024}))

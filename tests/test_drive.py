@@ -11,8 +11,8 @@ import bldcsim
 from bldcsim.control.drive import controller_step
 
 CONTROL = Path(bldcsim.__file__).parent / "control"
-ALLOWED_OUTSIDE_CONTROL = {"bldcsim.params", "bldcsim.profiles", "bldcsim.model.backemf",
-                           "bldcsim.model.sensors"}
+ALLOWED_OUTSIDE_CONTROL = {"bldcsim.params", "bldcsim.profiles", "bldcsim.emf_shapes",
+                           "bldcsim.signals", "bldcsim.config"}
 
 
 def test_paper_preset_sensored_pi_meets_its_figures(run_sensored):

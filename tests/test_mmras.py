@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from bldcsim.build import mmras_params
 from bldcsim.config import load_config
-from bldcsim.control.mmras import MODEL_TORQUE_SHARE
+from bldcsim.control.mmras import MODEL_TORQUE_SHARE, build_mmras
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +49,7 @@ def test_mmras_is_robust_to_a_wrong_inertia(run_paper, plant_inertia):
 
 def test_reference_model_never_asks_for_more_than_the_torque_limit():
     settings = load_config("paper")
-    wn = mmras_params(settings, settings.motor).natural_frequency
+    wn = build_mmras(settings, settings.motor).natural_frequency
     speed_step = 1500.0 * np.pi / 30.0
     t = np.linspace(0.0, 1.0, 20001)
     acceleration = speed_step * wn**2 * t * np.exp(-wn * t)  # critically damped step response

@@ -14,6 +14,7 @@ import bldcsim
 from bldcsim.build import controller_params
 from bldcsim.cli import main
 from bldcsim.config import ConfigError, Settings
+from bldcsim.control.smo_source import build_smo
 from bldcsim.tuning.robustness import parse_directions
 from bldcsim.tuning.tolerances import default_tolerances, draw, parse_tolerances
 from bldcsim.tuning.values import with_values
@@ -75,7 +76,8 @@ def test_the_controller_model_stays_at_the_nominal_motor(study):
     for record in _records(study):
         settings = with_values(nominal, record["values"])
         inductances.add(settings.motor.inductance)
-        assert controller_params(settings).observer.inductance_s == NOMINAL_L
+        nominal_motor = settings.control.motor.resolve(settings.motor)
+        assert build_smo(settings, nominal_motor).inductance_s == NOMINAL_L
         assert controller_params(settings).inertia == 0.004
     assert len(inductances) == N and NOMINAL_L not in inductances
 

@@ -61,7 +61,7 @@ def test_scenario_gains_reproduce_the_derived_defaults():
     gains = scenario_gains(paper)
     assert gains.bandwidth == pytest.approx(0.2 / paper.control.control_period)
     assert gains.damping == pytest.approx(1.0)
-    derived = controller_params(paper).observer
+    derived = controller_params(paper).position
     k1, k3 = SlidingConditions.of(paper).gains(gains)
     assert (k1, k3) == pytest.approx((derived.k1, derived.k3))
 

@@ -9,7 +9,7 @@ import bldcsim
 from bldcsim.analysis.verdict import HeldStretch, held_stretches
 from bldcsim.build import check_buildable, simulation_params
 from bldcsim.config import ConfigError
-from bldcsim.engine import COLUMNS
+from bldcsim.signals import COLUMNS
 
 
 @pytest.mark.parametrize("controller", ["pi", "mmras"])

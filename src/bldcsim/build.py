@@ -6,27 +6,26 @@ import os
 import numpy as np
 
 from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
+from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control import loss_of_sync as ls
-from bldcsim.control.emf_position import angle_table, identity_angle_table, unit_emf_magnitude
-from bldcsim.control.mmras import model_natural_frequency
-from bldcsim.control.smo import default_boundary_layer, observer_gains
-from bldcsim.control.speed_pi import pi_gains
-from bldcsim.engine import COLUMNS
-from bldcsim.model.backemf import SHAPE_SINUSOIDAL, SHAPE_TRAPEZOIDAL
+from bldcsim.control.emf_position import angle_table, identity_angle_table
+from bldcsim.control.motor_model import (
+    RPM_TO_RAD_S,
+    half_ramp_rad,
+    inductance_s,
+    rated_emf,
+    shape_kind,
+)
+from bldcsim.control.parts import find, names
 from bldcsim.model.faults import FaultParams, no_faults
 from bldcsim.params import (
     LOAD_KINDS,
     POSITION_KINDS,
-    POSITION_NONE,
     REFERENCE_KINDS,
-    REFERENCE_TABLE,
-    SPEED_CONTROLLERS,
     ControllerParams,
     ControllerTables,
     LoadParams,
     LossOfSyncParams,
-    MMRASParams,
-    ObserverParams,
     PlantParams,
     ReferenceParams,
     RLSParams,
@@ -34,10 +33,8 @@ from bldcsim.params import (
     SimulationParams,
     StartupParams,
 )
+from bldcsim.signals import COLUMNS
 
-RPM_TO_RAD_S = math.pi / 30.0
-DEFAULT_OBSERVER_BANDWIDTH_TC = 0.2  # ω_o·Tc: k1·Tc/Φ = 2ζ·ω_o·Tc = 0.4 < 1 (discrete limit)
-OVERSPEED = 1.2  # the observer's reaching condition holds up to this share of rated speed
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
 STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
@@ -45,16 +42,9 @@ RLS_OUTPUT_NOISE_SHARE = 0.02  # default RLS output noise, share of the largest 
 RLS_WARMUP_TIME_CONSTANTS = 3.0  # filter time constants of data before the first RLS update
 RLS_SETTLE_FILTER_SHARE = 0.5  # time constant of the settling test's filter / settle_time
 RLS_LOCK_TIME_S = 5e-3  # the speed observer stays locked this long before the RLS starts
-MMRAS_MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the MMRAS reference model
-MMRAS_MIN_STEP_SHARE = 0.05  # the model is sized for at least this share of rated speed
-OBSERVER_K1_LIMIT = 1.0  # k1·Tc/Φ below this (discrete stability of the boundary layer)
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
-
-
-def _half_ramp(flat_top_deg: float) -> float:
-    return math.radians(180.0 - flat_top_deg) / 2.0
 
 
 def plant_params(settings: Settings) -> PlantParams:
@@ -63,14 +53,14 @@ def plant_params(settings: Settings) -> PlantParams:
     return PlantParams(
         pole_pairs=m.poles / 2.0,
         resistance=m.resistance,
-        inductance_s=m.inductance - m.mutual_inductance,
+        inductance_s=inductance_s(m),
         saturation_current=m.saturation_current or math.inf,
-        saturated_inductance=m.saturated_inductance or m.inductance - m.mutual_inductance,
+        saturated_inductance=m.saturated_inductance or inductance_s(m),
         ke=m.ke,
         inertia=m.inertia,
         damping=m.damping,
-        shape_kind=_shape_kind(m),
-        half_ramp_rad=_half_ramp(m.flat_top_deg),
+        shape_kind=shape_kind(m),
+        half_ramp_rad=half_ramp_rad(m.flat_top_deg),
         dc_voltage=inv.dc_voltage,
         diode_drop=inv.diode_drop,
         dead_time_steps=int(round(inv.dead_time / settings.simulation.step)),
@@ -130,78 +120,18 @@ def _reference_table_speed(settings: Settings) -> np.ndarray:
                       dtype=np.float64) * RPM_TO_RAD_S
 
 
-def _shape_kind(motor: MotorSettings) -> int:
-    return SHAPE_SINUSOIDAL if motor.backemf == "sinusoidal" else SHAPE_TRAPEZOIDAL
-
-
-def unit_emf_peak(motor: MotorSettings) -> float:
-    """``max |f_αβ(θ)|`` of the unit EMF shape: 4/3 for the 120° trapezoid, 1 for a sine."""
-    half_ramp = _half_ramp(motor.flat_top_deg)
-    return max(unit_emf_magnitude(theta, _shape_kind(motor), half_ramp)
-               for theta in np.linspace(0.0, 2.0 * math.pi, 721))
-
-
-def rated_emf(motor: MotorSettings) -> float:
-    """Peak ``|e_αβ|`` at rated speed, V: the scale of the sensorless thresholds."""
-    return motor.ke * motor.rated_speed_rpm * RPM_TO_RAD_S * unit_emf_peak(motor)
-
-
-def observer_params(settings: Settings, nominal: MotorSettings) -> ObserverParams:
-    """SMO gains (given, or derived from the motor and Tc: paper-notes §4), load observer."""
-    o, tc = settings.observer, settings.control.control_period
-    inductance_s = nominal.inductance - nominal.mutual_inductance
-    bandwidth = o.bandwidth or DEFAULT_OBSERVER_BANDWIDTH_TC / tc
-    boundary = o.boundary_layer or default_boundary_layer(
-        settings.inverter.dc_voltage, tc, inductance_s, OVERSPEED * rated_emf(nominal),
-        bandwidth, o.damping)
-    if o.k1 is not None and o.k3 is not None:
-        k1, k3 = o.k1, o.k3
-        gain_name = "observer.k1"
-    else:
-        k1, k3 = observer_gains(bandwidth, o.damping, boundary, inductance_s)
-        gain_name = "observer.bandwidth"
-    _check_discrete_observer(k1, k3, boundary, inductance_s, tc, gain_name)
-    return ObserverParams(
-        resistance=nominal.resistance,
-        inductance_s=inductance_s,
-        k1=k1,
-        k3=k3,
-        boundary_layer=boundary,
-        voltage_from_switches=o.voltage_source == "switch_states",
-        lag_time=k1 * inductance_s / abs(k3),
-        speed_pole=o.speed_pole,
-        speed_weight=o.speed_weight,
-        identify_inductance=o.identify_inductance,
-    )
-
-
-
 def _angle_table(settings: Settings, nominal: MotorSettings) -> tuple[float, np.ndarray]:
     """The EMF-angle table of the controller's motor (:func:`emf_position.angle_table`)."""
     try:
-        return angle_table(_shape_kind(nominal), _half_ramp(nominal.flat_top_deg))
+        return angle_table(shape_kind(nominal), half_ramp_rad(nominal.flat_top_deg))
     except ValueError as error:
-        if settings.control.sensorless:
+        if find("position", controller_parts(settings)["position"]).sensorless:
             name = ("control.motor.flat_top_deg" if settings.control.motor.flat_top_deg
                     is not None else "motor.flat_top_deg")
             raise ConfigError(
                 f"{name}: the sensorless drive needs a flat top of at most 120° ({error}: "
                 "the EMF vector stands still at the hexagon's corners)") from error
         return identity_angle_table()  # never used by a sensored drive
-
-
-def _check_discrete_observer(k1: float, k3: float, boundary: float, inductance_s: float,
-                             tc: float, name: str) -> None:
-    """The forward-Euler limits of paper-notes §4: ``k1·Tc/Φ < 1``, ``|k3|·Tc² < k1·Tc·L_s``."""
-    k1_term = k1 * tc / boundary
-    if k1_term >= OBSERVER_K1_LIMIT:
-        raise ConfigError(f"{name}: k1·Tc/Φ = {k1_term:.3g} must be < 1 for the observer to be "
-                          "stable at the control period (lower the bandwidth or widen "
-                          "observer.boundary_layer)")
-    k3_term = abs(k3) * tc**2 / (inductance_s * boundary)
-    if k3_term >= k1_term:
-        raise ConfigError(f"{name}: |k3|·Tc²/(L_s·Φ) = {k3_term:.3g} must be < k1·Tc/Φ = "
-                          f"{k1_term:.3g} for the observer to be stable at the control period")
 
 
 def rls_params(settings: Settings, nominal: MotorSettings) -> RLSParams:
@@ -254,7 +184,7 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     if nominal.backemf == "sinusoidal":
         slope = math.sqrt(3.0)
     else:
-        slope = 1.0 / _half_ramp(nominal.flat_top_deg)
+        slope = 1.0 / half_ramp_rad(nominal.flat_top_deg)
     stiffness = nominal.poles / 2.0 * nominal.ke * current * slope
     damping = nominal.damping + (2.0 * nominal.ke) ** 2 / (2.0 * nominal.resistance)
     roots = np.roots([nominal.inertia, damping, stiffness])
@@ -273,7 +203,8 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
         second_steps=max(1, align_steps - align_steps // 3),
         pwm_steps=pwm_steps,
         pwm_on_steps=max(1, int(round(duty * pwm_steps))),
-        ripple_steps=ripple_steps(settings, nominal, current),
+        ripple_steps=(ripple_steps(settings, nominal, current)
+                      if settings.observer.identify_inductance else 0),
         handover_emf=st.handover_emf_fraction * rated_emf(nominal),
         handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
@@ -322,77 +253,67 @@ def loss_of_sync_params(settings: Settings, nominal: MotorSettings) -> LossOfSyn
     )
 
 
-def mmras_params(settings: Settings, nominal: MotorSettings) -> MMRASParams:
-    """MMRAS gains; the model's ω_n from the controller's J, the torque limit and the step."""
-    mm, c = settings.control.mmras, settings.control
-    reference = reference_params(settings)
-    if reference.kind == REFERENCE_TABLE:  # the largest change of the reference
-        table_speed = _reference_table_speed(settings)
-        step = float(np.max(table_speed) - np.min(table_speed))
-    else:
-        step = reference.speed - reference.initial_speed
-    rated = nominal.rated_speed_rpm * RPM_TO_RAD_S
-    limit = MMRAS_MODEL_LIMIT_TS / c.speed_period
-    if mm.natural_frequency is not None and mm.natural_frequency > limit:
-        raise ConfigError(
-            f"control.mmras.natural_frequency: must be <= {limit:g} rad/s (0.5/speed_period: "
-            f"the model is integrated at the speed-loop period; got {mm.natural_frequency:g})")
-    # A small step would ask for a very fast model: size it for 5 % of rated speed at least.
-    natural_frequency = mm.natural_frequency or min(
-        model_natural_frequency(nominal.inertia, c.torque_limit,
-                                max(abs(step), MMRAS_MIN_STEP_SHARE * rated)), limit)
-    return MMRASParams(
-        natural_frequency=natural_frequency,
-        damping=mm.damping,
-        gamma1=mm.gamma1,
-        gamma2=mm.gamma2,
-        theta1_initial=mm.theta1_initial,
-        theta2_initial=mm.theta2_initial,
-        theta2_min=mm.theta2_min,
-        theta2_max=mm.theta2_max,
-        load_feedforward=mm.load_feedforward,
-    )
+def controller_parts(settings: Settings) -> dict[str, str]:
+    """The parts the settings choose, by kind (:mod:`bldcsim.control.parts`).
+
+    ``control.position`` left out is ``"smo"`` for a sensorless drive, ``"sensor"`` else.
+    """
+    c = settings.control
+    position = c.position or ("smo" if c.sensorless else "sensor")
+    return {"commutation": c.commutation, "position": position,
+            "speed_law": c.speed_controller}
 
 
-def controller_params(settings: Settings) -> ControllerParams:
-    """The controller's nominal motor model (``[control.motor]`` over ``[motor]``) and tuning.
+def _check_sense_of_source(settings: Settings, source_sensorless: bool) -> None:
+    """``control.sensorless`` says what the position source is.
 
     Raises
     ------
     ConfigError
-        If a sensored drive is asked to run without a position sensor.
+        If ``control.position`` names a source of the other sort.
+    """
+    c = settings.control
+    if source_sensorless != c.sensorless:
+        what = "is a sensorless source" if source_sensorless else "reads a position sensor"
+        raise ConfigError(
+            f"control.position: {c.position!r} {what}, but control.sensorless = "
+            f"{str(c.sensorless).lower()} (set it to {str(source_sensorless).lower()})")
+
+
+def controller_params(settings: Settings) -> ControllerParams:
+    """The controller's nominal motor model (``[control.motor]`` over ``[motor]``), its parts
+    and its tuning.
+
+    Raises
+    ------
+    ConfigError
+        If a part is unknown or its design rules refuse the settings.
     """
     c = settings.control
     m = c.motor.resolve(settings.motor)
-    position_kind = POSITION_KINDS[settings.sensors.position]
-    if not c.sensorless and position_kind == POSITION_NONE:
+    chosen = {kind: find(kind, name) for kind, name in controller_parts(settings).items()}
+    _check_sense_of_source(settings, chosen["position"].sensorless)
+    if chosen["speed_law"].settling_time is None and settings.verdict.settling_time is None:
         raise ConfigError(
-            "sensors.position: 'none' needs control.sensorless = true (a sensored drive needs "
-            "an encoder or Hall sensors)")
-    kp, ki = pi_gains(c.pi.bandwidth, c.pi.damping, m.inertia, m.damping)
+            f"verdict.settling_time: the speed law {c.speed_controller!r} states no settling "
+            "time of its own; give the time the verdict allows after each change [s]")
     return ControllerParams(
         pole_pairs=m.poles / 2.0,
         ke=m.ke,
         inertia=m.inertia,
         damping=m.damping,
-        shape_kind=_shape_kind(m),
-        half_ramp_rad=_half_ramp(m.flat_top_deg),
+        shape_kind=shape_kind(m),
+        half_ramp_rad=half_ramp_rad(m.flat_top_deg),
         control_period=c.control_period,
         speed_steps=whole_ratio(c.speed_period, c.control_period, "control.speed_period",
                                 "control.control_period"),
-        torque_band=c.torque_band,
         torque_limit=c.torque_limit,
         trip_current=settings.protection.trip_current or math.inf,
         overvoltage=settings.protection.overvoltage or math.inf,
-        kp=c.pi.kp if c.pi.kp is not None else kp,
-        ki=c.pi.ki if c.pi.ki is not None else ki,
-        anti_windup=c.anti_windup,
-        speed_controller=SPEED_CONTROLLERS[c.speed_controller],
-        mmras=mmras_params(settings, m),
-        position_kind=POSITION_NONE if c.sensorless else position_kind,
-        sensorless=c.sensorless,
         reference=reference_params(settings),
-        observer=observer_params(settings, m),
+        commutation=chosen["commutation"].build(settings, m),
+        position=chosen["position"].build(settings, m),
+        speed_law=chosen["speed_law"].build(settings, m),
         rls=rls_params(settings, m),
         startup=startup_params(settings, m),
         loss_of_sync=loss_of_sync_params(settings, m),
@@ -445,7 +366,17 @@ def fault_params(settings: Settings) -> FaultParams:
 
 
 def check_buildable(settings: Settings) -> None:
-    """Build every record once, so that a setting refused here is refused before any run."""
+    """Build every record once, so that a setting refused here is refused before any run.
+
+    Raises
+    ------
+    ConfigError
+        Also if a name in ``cases`` is no registered speed law.
+    """
+    for case in settings.cases:
+        if case not in names("speed_law"):
+            raise ConfigError(f"cases: unknown speed law {case!r} (known: "
+                              f"{', '.join(names('speed_law'))})")
     plant_params(settings)
     load_params(settings)
     sensor_params(settings)
@@ -476,7 +407,7 @@ def recording_steps(settings: Settings, total_substeps: int) -> int:
     """Plant sub-steps between logged samples.
 
     ``simulation.log_period``, or its smallest whole multiple that keeps the record (every
-    signal of :data:`bldcsim.engine.COLUMNS`, 8 bytes a sample) within
+    signal of :data:`bldcsim.signals.COLUMNS`, 8 bytes a sample) within
     ``simulation.max_record_mb``: a long run is logged more sparsely instead of running out of
     memory.
 

@@ -40,6 +40,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _run(args: argparse.Namespace) -> int:
     from bldcsim.build import check_buildable
+    from bldcsim.control.parts import names
     from bldcsim.run_folder import (
         default_folder,
         prepare_folder,
@@ -49,11 +50,17 @@ def _run(args: argparse.Namespace) -> int:
     )
 
     settings = load_config(args.scenario, parse_set_options(args.overrides))
+    check_buildable(settings)
     controllers = (args.controller.split(",") if args.controller
                    else list(settings.cases) or [settings.control.speed_controller])
     controllers = [name.strip() for name in controllers if name.strip()]
     if not controllers:
         raise ConfigError("--controller: name at least one speed controller")
+    known = names("speed_law")
+    for controller in controllers:
+        if controller not in known:
+            raise ConfigError(f"--controller: unknown speed law {controller!r} (known: "
+                              f"{', '.join(known)})")
     for controller in controllers:
         check_buildable(with_controller(settings, controller))
     folder = prepare_folder(args.out or default_folder(settings))

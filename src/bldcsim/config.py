@@ -17,10 +17,19 @@ from importlib import resources
 from importlib.resources.abc import Traversable
 from itertools import pairwise
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    field_validator,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
 
 __all__ = [
     "ConfigError",
@@ -220,27 +229,47 @@ class MMRASSettings(_Section):
     )
 
 
-class ControllerMotorSettings(_Section):
-    """The controller's own model of the motor; each field left out takes the [motor] value.
+PLANT_ONLY_MOTOR_FIELDS = ("saturation_current", "saturated_inductance")
+"""Fields of [motor] the controller's model has no say in: its inductance never saturates."""
 
-    A study can so give the controller wrong parameters, e.g. ``motor.inertia = 0.008`` with
-    ``control.motor.inertia = 0.004``.
-    """
 
-    poles: int | None = Field(None, ge=2, description="number of poles P the controller assumes")
-    resistance: float | None = Field(None, gt=0, description="phase resistance R [ohm]")
-    inductance: float | None = Field(None, gt=0, description="self inductance per phase L [H]")
-    mutual_inductance: float | None = Field(None, ge=0, description="mutual inductance M [H]")
-    ke: float | None = Field(None, gt=0, description="phase back-EMF constant Ke [V*s/rad]")
-    inertia: float | None = Field(None, gt=0, description="inertia J [kg*m^2]")
-    damping: float | None = Field(None, ge=0, description="viscous friction B [N*m*s/rad]")
-    backemf: Literal["trapezoidal", "sinusoidal"] | None = Field(None, description="EMF shape")
-    flat_top_deg: float | None = Field(None, ge=0, lt=180, description="flat top [el. degrees]")
-    rated_speed_rpm: float | None = Field(None, gt=0, description="rated speed [rpm]")
+class _MotorModel(_Section):
+    """Base of :class:`ControllerMotorSettings`: a partial override of [motor]."""
 
     def resolve(self, motor: MotorSettings) -> MotorSettings:
-        """The plant's motor with this model's given fields put in its place."""
-        return motor.model_copy(update=self.model_dump(exclude_none=True))
+        """The plant's motor with this model's given fields put in its place, validated as a
+        motor.
+
+        Raises
+        ------
+        ConfigError
+            Naming the ``control.motor`` field that makes the result no valid motor.
+        """
+        try:
+            return MotorSettings.model_validate(
+                motor.model_dump() | self.model_dump(exclude_none=True))
+        except ValidationError as exc:
+            raise _config_error(exc, prefix="control.motor") from None
+
+
+def _constrained(info: FieldInfo) -> Any:
+    """A field's type with its bounds, to be made optional."""
+    return Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
+
+
+ControllerMotorSettings = create_model(
+    "ControllerMotorSettings",
+    __base__=_MotorModel,
+    __doc__="""The controller's own model of the motor; each field left out takes the [motor] value.
+
+    Its fields are those of :class:`MotorSettings` (bar :data:`PLANT_ONLY_MOTOR_FIELDS`), with
+    the same bounds, each optional. A study can so give the controller wrong parameters, e.g.
+    ``motor.inertia = 0.008`` with ``control.motor.inertia = 0.004``.
+    """,
+    **{name: (_constrained(info) | None, Field(None, description=info.description))
+       for name, info in MotorSettings.model_fields.items()
+       if name not in PLANT_ONLY_MOTOR_FIELDS},
+)
 
 
 class RLSSettings(_Section):
@@ -341,9 +370,20 @@ class StartupSettings(_Section):
 class ControlSettings(_Section):
     """Drive controller: DTC torque loop and outer speed loop."""
 
-    sensorless: bool = Field(False, description="estimate position instead of measuring it")
-    speed_controller: Literal["pi", "mmras"] = Field(
-        "pi", description="speed-loop controller"
+    sensorless: bool = Field(
+        False, description="estimate position instead of measuring it: the position source is "
+        "then 'smo' unless control.position says otherwise"
+    )
+    position: str | None = Field(
+        None, description="position source: 'sensor' (sensors.position), 'smo' (the sliding-mode "
+        "EMF observer) or a registered one; None: 'smo' if sensorless, else 'sensor'"
+    )
+    commutation: str = Field(
+        "dtc", description="commutation stage: 'dtc' (torque hysteresis and Table I) or a "
+        "registered one"
+    )
+    speed_controller: str = Field(
+        "pi", description="speed law: 'pi', 'mmras' or a registered one"
     )
     control_period: float = Field(20e-6, gt=0, description="control (DTC) period Tc [s]")
     speed_period: float = Field(1e-3, gt=0, description="speed-loop period [s]")
@@ -464,9 +504,9 @@ class Settings(_Section):
     """A complete scenario."""
 
     name: str = Field("custom", description="scenario name")
-    cases: list[Literal["pi", "mmras"]] = Field(
-        [], description="speed controllers to run and compare, one case each; empty: "
-        "control.speed_controller alone"
+    cases: list[str] = Field(
+        [], description="speed laws to run and compare, one case each (pi, mmras or a "
+        "registered one); empty: control.speed_controller alone"
     )
     motor: MotorSettings = Field(MotorSettings(), description="machine")
     inverter: InverterSettings = Field(InverterSettings(), description="inverter")
@@ -532,8 +572,6 @@ class Settings(_Section):
             missing = "observer.k3" if self.observer.k3 is None else "observer.k1"
             raise ConfigError(f"{missing}: observer.k1 and observer.k3 go together; give both")
         nominal = ctl.motor.resolve(motor)
-        if nominal.poles % 2:
-            raise ConfigError(f"control.motor.poles: must be even (got {nominal.poles})")
         _require(
             nominal.mutual_inductance < nominal.inductance,
             "control.motor.mutual_inductance",
@@ -800,14 +838,15 @@ _SHORT = {
 }
 
 
-def _config_error(exc: ValidationError) -> ConfigError:
-    """Translate the first pydantic error into a one-line :class:`ConfigError`."""
+def _config_error(exc: ValidationError, prefix: str = "") -> ConfigError:
+    """Translate the first pydantic error into a one-line :class:`ConfigError`; ``prefix`` is
+    the dotted section the validated model sits at."""
     err = exc.errors()[0]
     ctx = err.get("ctx", {})
     cause = ctx.get("error")
     if isinstance(cause, ConfigError):
         return cause
-    loc = tuple(str(part) for part in err["loc"])
+    loc = tuple(prefix.split(".") if prefix else ()) + tuple(str(part) for part in err["loc"])
     name = ".".join(loc) or "settings"
     if err["type"] == "extra_forbidden":
         model: type[BaseModel] | None = Settings

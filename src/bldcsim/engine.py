@@ -18,9 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.control.clarke import clarke
 from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
+from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
@@ -36,91 +36,7 @@ from bldcsim.params import (
     SensorParams,
     SimulationParams,
 )
-
-RAD_S_TO_RPM = 30.0 / math.pi
-
-# Recorded columns; the C_* constants are their indices (numba needs plain integers).
-C_T = 0
-C_SPEED_RPM = 1
-C_SPEED_REF_RPM = 2
-C_SPEED_EST_RPM = 3
-C_SPEED_EMF_RPM = 4
-C_SPEED_MODEL_RPM = 5
-C_TORQUE = 6
-C_TORQUE_EST = 7
-C_TORQUE_REF = 8
-C_LOAD_TORQUE = 9
-C_LOAD_TORQUE_EST = 10
-C_I_A = 11
-C_I_B = 12
-C_I_C = 13
-C_V_A = 14
-C_V_B = 15
-C_V_C = 16
-C_E_A = 17
-C_E_B = 18
-C_E_C = 19
-C_E_ALPHA = 20
-C_E_BETA = 21
-C_E_ALPHA_EST = 22
-C_E_BETA_EST = 23
-C_THETA_E = 24
-C_THETA_E_EST = 25
-C_SECTOR = 26
-C_SECTOR_EST = 27
-C_VECTOR = 28
-C_SWITCH_EVENTS = 29
-C_INERTIA_EST = 30
-C_DAMPING_EST = 31
-C_MMRAS_THETA1 = 32
-C_MMRAS_THETA2 = 33
-C_MODE = 34
-C_PROTECTION = 35
-C_V_DC = 36
-C_I_DC = 37
-C_INDUCTANCE_EST = 38
-COLUMNS = (
-    "t",
-    "speed_rpm",
-    "speed_ref_rpm",
-    "speed_est_rpm",
-    "speed_emf_rpm",
-    "speed_model_rpm",
-    "torque",
-    "torque_est",
-    "torque_ref",
-    "load_torque",
-    "load_torque_est",
-    "i_a",
-    "i_b",
-    "i_c",
-    "v_a",
-    "v_b",
-    "v_c",
-    "e_a",
-    "e_b",
-    "e_c",
-    "e_alpha",
-    "e_beta",
-    "e_alpha_est",
-    "e_beta_est",
-    "theta_e",
-    "theta_e_est",
-    "sector",
-    "sector_est",
-    "vector",
-    "switch_events",
-    "inertia_est",
-    "damping_est",
-    "mmras_theta1",
-    "mmras_theta2",
-    "mode",
-    "protection",
-    "v_dc",
-    "i_dc",
-    "inductance_est",
-)
-INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
+from bldcsim.signals import DRIVE_SIGNALS, RAD_S_TO_RPM, RECORD_SCALE, Signal, clarke
 
 # Layout of the loop's integer counters.
 NEXT_CONTROL_STEP, SUBSTEP_COUNT, ROWS, SWITCH_EVENTS, LAST_VECTOR, PROTECTION = range(6)
@@ -155,8 +71,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
                      np.zeros(6, np.int64))
 
 
-@njit(cache=True, nogil=True)  # lets other threads (a dask worker's event loop) run alongside
-def run_chunk(
+def _run_chunk(
     stop_step: int, plant: PlantParams, load: LoadParams, sensors: SensorParams,
     control: ControllerParams, tables: ControllerTables, sim: SimulationParams, loop: LoopState,
     record, faults: FaultParams,
@@ -164,10 +79,13 @@ def run_chunk(
     """Run control periods up to (not including) ``stop_step``; return a status code.
 
     The loop state's arrays are taken out of their record once, before the loop: every
-    extraction inside it would be reference-counted.
+    extraction inside it would be reference-counted. A commutation stage that switches within
+    the period (its edge below 1) has its second leg states applied from the sub-step nearest
+    the edge.
     """
     counters = loop.counters
     controller = loop.controller
+    signals, legs_after = controller.signals, controller.legs_after
     legs_command, legs_applied, dead_time_left = loop.legs_command, loop.legs, loop.dead_time_left
     h = sim.step
     decay = math.exp(-plant.resistance * h / plant.inductance_s)
@@ -185,20 +103,32 @@ def run_chunk(
         supply = supply_voltage(t_k, plant.dc_voltage, faults)
         meas = measure(state, v_sum, period, v_dc, plant.pole_pairs, sensors, active)
         v_sum = (0.0, 0.0, 0.0)
-        out = controller_step(k, meas, control, tables, controller, legs_command)
+        edge = controller_step(k, meas, control, tables, controller, legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
-            counters[PROTECTION] = latched_protection(out.protection, meas, control)
+            counters[PROTECTION] = latched_protection(int(signals[Signal.PROTECTION]), meas,
+                                                      control)
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
-        if k > 0 and out.vector != counters[LAST_VECTOR]:
+            edge = 1.0
+        vector = int(signals[Signal.VECTOR])
+        if k > 0 and vector != counters[LAST_VECTOR]:
             counters[SWITCH_EVENTS] += 1
-        counters[LAST_VECTOR] = out.vector
+        counters[LAST_VECTOR] = vector
+        signals[Signal.SWITCH_EVENTS] = counters[SWITCH_EVENTS]
+        signals[Signal.PROTECTION] = counters[PROTECTION]
+        edge_substep = int(round(edge * sim.substeps))
         _apply_dead_time(legs_command, legs_applied, dead_time_left, plant.dead_time_steps)
         legs = faulty_legs(legs_applied, active)
         state = open_phase_currents(state, active.phase_open)
         torque_load = load_torque(t_k, state[3], load)
         limited = False
-        for _ in range(sim.substeps):
+        for j in range(sim.substeps):
+            if j == edge_substep and not limited:
+                _apply_dead_time(legs_after, legs_applied, dead_time_left,
+                                 plant.dead_time_steps)
+                for x in range(3):
+                    legs_command[x] = legs_after[x]
+                legs = faulty_legs(legs_applied, active)
             if not limited and current_limit_reached(state, plant.current_limit):
                 limited = True  # the comparator opens every leg until the next period
                 open_all_legs(legs_applied)
@@ -212,8 +142,8 @@ def run_chunk(
             step = plant_substep(state, legs, plant, torque_load, h, decay, v_dc,
                                  active.phase_open)
             if n % sim.log_every == 0 and counters[ROWS] < record.shape[1]:
-                _record_row(record, counters[ROWS], t, state, step, torque_load, plant, out,
-                            counters[SWITCH_EVENTS], counters[PROTECTION], v_dc, h)
+                _record_row(record, counters[ROWS], t, state, step, torque_load, plant,
+                            signals, v_dc, h)
                 counters[ROWS] += 1
             state = step.state
             v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / h, supply, plant, h)
@@ -223,7 +153,8 @@ def run_chunk(
         counters[NEXT_CONTROL_STEP] = k + 1
         # NaN is a legal speed estimate before the first one exists; a huge one is not.
         if not (math.isfinite(state[0]) and math.isfinite(state[1]) and math.isfinite(state[3])
-                and math.isfinite(out.torque_ref) and not abs(out.speed_est) > DIVERGED_SPEED):
+                and math.isfinite(signals[Signal.TORQUE_REF])
+                and not abs(signals[Signal.SPEED_EST_RPM]) > DIVERGED_SPEED):
             status = STATUS_DIVERGED
             break
     for j in range(5):
@@ -233,6 +164,24 @@ def run_chunk(
     loop.dc_link[0] = v_dc
     loop.dc_link[1] = 1.0 if brake_on else 0.0
     return status
+
+
+# Parts of bldcsim compile into a loop cached on disk; a combination with a part from outside
+# (whose record type the cache index could not name in a later process) compiles afresh.
+_run_chunk_cached = njit(cache=True, nogil=True)(_run_chunk)  # nogil: a dask worker's event
+_run_chunk_fresh = njit(nogil=True)(_run_chunk)  # loop runs alongside
+
+
+def run_chunk(stop_step, plant, load, sensors, control, tables, sim, loop, record, faults
+              ) -> int:
+    """:func:`_run_chunk`, compiled for the controller's combination of parts."""
+    run = _run_chunk_cached if _builtin_parts(control) else _run_chunk_fresh
+    return run(stop_step, plant, load, sensors, control, tables, sim, loop, record, faults)
+
+
+def _builtin_parts(control: ControllerParams) -> bool:
+    return all(part_of(record).builtin
+               for record in (control.commutation, control.position, control.speed_law))
 
 
 @njit(cache=True)
@@ -260,47 +209,28 @@ def _release_dead_time(command, legs, dead_time_left) -> None:
 
 
 @njit(cache=True)
-def _record_row(record, row, t, start, step, torque_load, plant, out, switch_events,
-                protection, v_dc, h) -> None:
-    """Write one logged sample: the plant's truth beside the controller's view.
+def _record_row(record, row, t, start, step, torque_load, plant, signals, v_dc, h) -> None:
+    """Write one logged sample: the plant's truth beside the drive's signals.
 
     ``record`` holds one row per signal (so that each signal is contiguous) and one column per
-    sample. ``i_dc`` is the mean current drawn from the positive rail over the sub-step ``h``
-    that starts at the sample.
+    sample; the drive's signals are copied in the unit of their column. ``i_dc`` is the mean
+    current drawn from the positive rail over the sub-step ``h`` that starts at the sample.
     """
-    record[C_T, row] = t
-    record[C_SPEED_RPM, row] = start[3] * RAD_S_TO_RPM
-    record[C_SPEED_REF_RPM, row] = out.speed_ref * RAD_S_TO_RPM
-    record[C_SPEED_EST_RPM, row] = out.speed_est * RAD_S_TO_RPM
-    record[C_SPEED_EMF_RPM, row] = out.speed_emf * RAD_S_TO_RPM
-    record[C_SPEED_MODEL_RPM, row] = out.model_speed * RAD_S_TO_RPM
-    record[C_TORQUE, row] = step.torque
-    record[C_TORQUE_EST, row] = out.torque_est
-    record[C_TORQUE_REF, row] = out.torque_ref
-    record[C_LOAD_TORQUE, row] = torque_load
-    record[C_LOAD_TORQUE_EST, row] = out.load_torque
+    for j in DRIVE_SIGNALS:
+        record[j, row] = signals[j] * RECORD_SCALE[j]
+    record[Signal.T, row] = t
+    record[Signal.SPEED_RPM, row] = start[3] * RAD_S_TO_RPM
+    record[Signal.TORQUE, row] = step.torque
+    record[Signal.LOAD_TORQUE, row] = torque_load
     for j in range(3):
-        record[C_I_A + j, row] = start[j]
-        record[C_V_A + j, row] = step.v_term[j]
-        record[C_E_A + j, row] = step.emf[j]
+        record[Signal.I_A + j, row] = start[j]
+        record[Signal.V_A + j, row] = step.v_term[j]
+        record[Signal.E_A + j, row] = step.emf[j]
     e_alpha, e_beta = clarke(step.emf[0], step.emf[1], step.emf[2])
-    record[C_E_ALPHA, row] = e_alpha
-    record[C_E_BETA, row] = e_beta
-    record[C_E_ALPHA_EST, row] = out.e_alpha
-    record[C_E_BETA_EST, row] = out.e_beta
+    record[Signal.E_ALPHA, row] = e_alpha
+    record[Signal.E_BETA, row] = e_beta
     theta_e = plant.pole_pairs * start[4]
-    record[C_THETA_E, row] = theta_e % (2.0 * math.pi)
-    record[C_THETA_E_EST, row] = out.theta_e % (2.0 * math.pi)
-    record[C_SECTOR, row] = sector_from_angle(theta_e)
-    record[C_SECTOR_EST, row] = out.sector
-    record[C_VECTOR, row] = out.vector
-    record[C_SWITCH_EVENTS, row] = switch_events
-    record[C_INERTIA_EST, row] = out.inertia
-    record[C_DAMPING_EST, row] = out.damping
-    record[C_MMRAS_THETA1, row] = out.theta1
-    record[C_MMRAS_THETA2, row] = out.theta2
-    record[C_MODE, row] = out.mode
-    record[C_PROTECTION, row] = protection
-    record[C_V_DC, row] = v_dc
-    record[C_I_DC, row] = step.dc_charge / h
-    record[C_INDUCTANCE_EST, row] = out.inductance
+    record[Signal.THETA_E, row] = theta_e % (2.0 * math.pi)
+    record[Signal.SECTOR, row] = sector_from_angle(theta_e)
+    record[Signal.V_DC, row] = v_dc
+    record[Signal.I_DC, row] = step.dc_charge / h

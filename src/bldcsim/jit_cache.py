@@ -15,11 +15,12 @@ import numba
 
 
 def source_digest(package_root: Path) -> str:
-    """Short digest of the package's Python sources that use numba (paths and contents)."""
+    """Short digest of the package's Python sources that use numba (paths and contents): those
+    with compiled functions or the overloads that compose the controller's parts."""
     digest = hashlib.sha256()
     for path in sorted(package_root.rglob("*.py")):
         source = path.read_bytes()
-        if b"njit" not in source:
+        if b"njit" not in source and b"overload" not in source:
             continue
         digest.update(path.relative_to(package_root).as_posix().encode())
         digest.update(source)

@@ -72,21 +72,6 @@ class ReferenceParams(NamedTuple):
     ramp_duration: float
 
 
-class ObserverParams(NamedTuple):
-    """Sliding-mode observer, EMF position and speed, speed/load observer (paper-notes §4–5)."""
-
-    resistance: float  # Ω, nominal
-    inductance_s: float  # H, nominal L − M
-    k1: float  # A/s
-    k3: float  # V/s, negative
-    boundary_layer: float  # A
-    voltage_from_switches: bool  # rebuild v_αβ from the switch states instead of measuring
-    lag_time: float  # s, observer lag 2ζ/ω_o compensated in the angle
-    speed_pole: float  # rad/s, p_o
-    speed_weight: float  # the paper's K
-    identify_inductance: bool  # identify L̂_s during the alignment (control.smo)
-
-
 class RLSParams(NamedTuple):
     """Inertia / damping / load estimation schedule (paper-notes §5)."""
 
@@ -111,7 +96,7 @@ class StartupParams(NamedTuple):
     second_steps: int  # control periods of the second alignment step
     pwm_steps: int  # control periods per alignment PWM period
     pwm_on_steps: int  # of which the vector is applied
-    ripple_steps: int  # periods each half of the off-time's identification ripple lasts
+    ripple_steps: int  # periods each half of the off-time's identification ripple lasts (0: none)
     handover_emf: float  # V
     handover_speed: float  # mechanical rad/s at which the EMF reaches handover_emf
     handover_hold_steps: int  # control periods the EMF must stay above the hand-over level
@@ -130,26 +115,12 @@ class LossOfSyncParams(NamedTuple):
     retries: int  # restarts after a loss of sync before the drive trips
 
 
-class MMRASParams(NamedTuple):
-    """Model-reference adaptive speed controller (paper §IV, paper-notes §6)."""
-
-    natural_frequency: float  # rad/s, ω_n of the reference model
-    damping: float  # ζ of the reference model
-    gamma1: float  # adaptation gain of θ₁
-    gamma2: float  # adaptation gain of θ₂
-    theta1_initial: float  # N·m·s/rad
-    theta2_initial: float  # N·m·s/rad
-    theta2_min: float
-    theta2_max: float
-    load_feedforward: bool  # add the load-torque estimate to T*
-
-
-SPEED_PI, SPEED_MMRAS = range(2)
-SPEED_CONTROLLERS = {"pi": 0, "mmras": 1}
-
-
 class ControllerParams(NamedTuple):
-    """The controller's own, nominal view of the drive and its tuning."""
+    """The controller's own, nominal view of the drive, its parts and its tuning.
+
+    ``commutation``, ``position`` and ``speed_law`` are the chosen parts' own records
+    (:mod:`bldcsim.control.parts`); their types select the parts' compiled functions.
+    """
 
     pole_pairs: float
     ke: float  # nominal V·s/rad
@@ -159,19 +130,13 @@ class ControllerParams(NamedTuple):
     half_ramp_rad: float
     control_period: float  # s, Tc
     speed_steps: int  # control periods per speed-loop period
-    torque_band: float  # N·m, hysteresis half-band h
     torque_limit: float  # N·m
     trip_current: float  # A, latched over-current trip on the measured currents (inf: none)
     overvoltage: float  # V, latched over-voltage trip on the measured link voltage (inf: none)
-    kp: float  # N·m·s/rad
-    ki: float  # N·m/rad
-    anti_windup: bool
-    speed_controller: int  # SPEED_PI or SPEED_MMRAS
-    mmras: MMRASParams
-    position_kind: int  # what the controller may use for position
-    sensorless: bool
     reference: ReferenceParams
-    observer: ObserverParams
+    commutation: NamedTuple
+    position: NamedTuple
+    speed_law: NamedTuple
     rls: RLSParams
     startup: StartupParams
     loss_of_sync: LossOfSyncParams

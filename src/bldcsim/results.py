@@ -20,7 +20,7 @@ class Result:
     settings : Settings
         The fully resolved settings that produced it.
     frame : pandas.DataFrame
-        One row per logged sample; columns as :data:`bldcsim.engine.COLUMNS`.
+        One row per logged sample; columns as :data:`bldcsim.signals.COLUMNS`.
     metrics : dict
         Metric name to value (see :func:`bldcsim.analysis.metrics.compute_metrics`).
     status : str

@@ -22,8 +22,6 @@ from bldcsim.build import (
 from bldcsim.config import Settings
 from bldcsim.control.drive import new_controller_state
 from bldcsim.engine import (
-    COLUMNS,
-    INTEGER_COLUMNS,
     ROWS,
     STATUS_OK,
     SUBSTEP_COUNT,
@@ -31,6 +29,7 @@ from bldcsim.engine import (
     run_chunk,
 )
 from bldcsim.results import Result
+from bldcsim.signals import COLUMNS, INTEGER_COLUMNS
 
 CHUNK_SECONDS = 0.02  # simulated time between progress reports
 

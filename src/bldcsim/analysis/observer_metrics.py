@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from bldcsim.analysis.metrics import ScenarioTiming, steady_window, time_to_stay_within
-from bldcsim.control.startup import RUNNING
+from bldcsim.signals import RUNNING
 
 OBSERVER_METRIC_NAMES: tuple[str, ...] = (
     "emf_q_peak_v",
@@ -45,7 +45,7 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
     Parameters
     ----------
     frame
-        Recorded run (columns of :data:`bldcsim.engine.COLUMNS`).
+        Recorded run (columns of :data:`bldcsim.signals.COLUMNS`).
     timing
         Scenario timing.
     inertia, damping

@@ -1,6 +1,6 @@
 """Reproductions of the paper's Figs 8–12 and zoom figures of a recorded sensorless run.
 
-Every function takes recorded frames (columns of :data:`bldcsim.engine.COLUMNS`) and returns a
+Every function takes recorded frames (columns of :data:`bldcsim.signals.COLUMNS`) and returns a
 plain :class:`matplotlib.figure.Figure`, drawn with the helpers of
 :mod:`bldcsim.analysis.figures` (thinning of long traces, labels, legends) and saved with
 :func:`~bldcsim.analysis.figures.save_figures`; :func:`paper_figures` builds them all.
@@ -43,7 +43,7 @@ from bldcsim.analysis.metrics import (
     steady_window,
 )
 from bldcsim.analysis.observer_metrics import _startup_time
-from bldcsim.control.startup import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, TRIPPED, WAITING
+from bldcsim.signals import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, TRIPPED, WAITING
 
 FloatArray = NDArray[np.float64]
 

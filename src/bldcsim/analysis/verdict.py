@@ -44,9 +44,10 @@ import pandas as pd
 
 from bldcsim.build import controller_params
 from bldcsim.config import FAULT_FIELDS, Settings
+from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NAMES, PROTECTION_NONE, PROTECTION_STARTUP
-from bldcsim.control.startup import RUNNING
-from bldcsim.params import SPEED_MMRAS, ControllerParams
+from bldcsim.params import ControllerParams
+from bldcsim.signals import RUNNING
 
 OK = "ok"
 NOT_TRACKING = "not_tracking"
@@ -218,13 +219,13 @@ def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch])
     estimate = frame["speed_est_rpm"].to_numpy(dtype=float)
     control = controller_params(settings)
     inertia = settings.motor.inertia
-    law = _law_settling_time(control, inertia, settings.motor.damping, tolerance)
     judged = [s for s in stretches if s.speed_rpm != 0.0]
     for stretch in judged:
         inside = (t >= stretch.start_s) & (t < stretch.stop_s)
         start, change = _settle_from(t, speed, mode, inside, stretch)
         allowance = settings.verdict.settling_time
         if allowance is None:
+            law = _law_settling_time(control, inertia, settings.motor.damping, tolerance)
             allowance = (inertia * abs(change) * RPM_TO_RAD_S / control.torque_limit
                          + law + SETTLE_MARGIN_S)
         window = inside & (t >= start + allowance)
@@ -267,18 +268,7 @@ def _settle_from(t, speed, mode, inside, stretch: HeldStretch) -> tuple[float, f
 
 def _law_settling_time(control: ControllerParams, inertia: float, damping: float,
                        tolerance_pct: float) -> float:
-    """Time in which the speed law's second-order response settles into ``tolerance_pct``, s.
-
-    The PI's gains on the plant's true ``inertia`` and ``damping``: a PI tuned for the nominal
-    J is slower and less damped on a heavier rotor, and the drive is given that time.
-    """
-    if control.speed_controller == SPEED_MMRAS:
-        natural, zeta = control.mmras.natural_frequency, control.mmras.damping
-    else:
-        if control.ki <= 0.0:
-            pole = (control.kp + damping) / inertia
-            return math.log(100.0 / tolerance_pct) / pole
-        natural = math.sqrt(control.ki / inertia)
-        zeta = (control.kp + damping) / (2.0 * natural * inertia)
-    sigma = zeta * natural if zeta <= 1.0 else natural * (zeta - math.sqrt(zeta**2 - 1.0))
-    return (math.log(100.0 / tolerance_pct) + 2.0) / sigma
+    """Time in which the speed law's closed loop settles into ``tolerance_pct`` on the plant's
+    true ``inertia`` and ``damping``, s (the law's own design rule)."""
+    return part_of(control.speed_law).settling_time(control.speed_law, inertia, damping,
+                                                   tolerance_pct)

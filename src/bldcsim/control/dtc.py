@@ -1,4 +1,5 @@
-"""Direct torque control of the BLDC drive: hysteresis comparator and Table I (paper §III).
+"""Commutation stage ``"dtc"``: direct torque control, hysteresis comparator and Table I
+(paper §III).
 
 Bit order of the paper's 6-bit codes is ``(Sa+, Sa−, Sb+, Sb−, Sc+, Sc−)`` (paper-notes §3), so
 every vector is a two-phase-on state. In sector Θk the torque-increasing vector is V(k+1) and
@@ -6,11 +7,16 @@ the torque-decreasing one V(k+4) = −V(k+1); there is no zero vector.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bldcsim.model.backemf import wrap_angle
+from bldcsim.config import MotorSettings, Settings
+from bldcsim.control.motor_model import half_ramp_rad, shape_kind
+from bldcsim.control.parts import Part, register
+from bldcsim.control.torque import torque_estimate
+from bldcsim.emf_shapes import wrap_angle
 
 # Table I, V1…V6, in the bit order (Sa+, Sa−, Sb+, Sb−, Sc+, Sc−).
 VECTOR_CODES = ("100001", "001001", "011000", "010010", "000110", "100100")
@@ -62,3 +68,45 @@ def torque_hysteresis(increasing: bool, torque_est: float, torque_ref: float, ba
     if torque_est > torque_ref + band:
         return False
     return increasing
+
+
+class DTCParams(NamedTuple):
+    """The hysteresis band and the motor model of the torque estimate (eq. 4)."""
+
+    torque_band: float  # N·m, hysteresis half-band h
+    ke: float  # nominal V·s/rad
+    shape_kind: int
+    half_ramp_rad: float
+
+
+def build_dtc(settings: Settings, nominal: MotorSettings) -> DTCParams:
+    """The band as set; the torque estimate from the controller's motor."""
+    return DTCParams(settings.control.torque_band, nominal.ke, shape_kind(nominal),
+                     half_ramp_rad(nominal.flat_top_deg))
+
+
+def new_dtc_state(params: DTCParams, signals: np.ndarray) -> np.ndarray:
+    """The comparator's memory at power-up: TI (1)."""
+    return np.ones(1)
+
+
+@njit(cache=True, inline="always")
+def dtc_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+    """Torque estimate, hysteresis comparator and Table I; ``(vector, sector, T̂e, 1.0)``: the
+    vector is held for the whole period."""
+    torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
+                                 params.half_ramp_rad)
+    increasing = torque_hysteresis(state[0] > 0.5, torque_est, torque_ref, params.torque_band)
+    state[0] = 1.0 if increasing else 0.0
+    sector = sector_from_angle(theta_e)
+    vector = switching_vector(sector, increasing)
+    for x in range(3):
+        legs_out[x] = VECTOR_LEGS[vector - 1, x]
+        legs_after_out[x] = legs_out[x]
+    return vector, sector, torque_est, 1.0
+
+
+DTC = register(Part(
+    kind="commutation", name="dtc", params_type=DTCParams, build=build_dtc,
+    new_state=new_dtc_state, functions={"step": dtc_step},
+))

@@ -19,8 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
-from bldcsim.control.clarke import clarke
-from bldcsim.model.backemf import TWO_PI, phase_shapes, wrap_angle
+from bldcsim.emf_shapes import TWO_PI, phase_shapes, wrap_angle
+from bldcsim.signals import clarke
 
 # Layout of the EMF-position state array.
 TURN_SENSE, E_ALPHA_PREV, E_BETA_PREV, SPEED_FILTER_STARTED, SPEED_FILTERED = range(5)

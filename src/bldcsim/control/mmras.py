@@ -1,4 +1,5 @@
-"""Modified model-reference adaptive speed controller, MIT rule (paper §IV, corrected).
+"""Speed law ``"mmras"``: modified model-reference adaptive speed control, MIT rule (paper §IV,
+corrected).
 
 Behind the DTC torque loop the speed loop sees ``ω = (T* − T_L)/(J·s + B)`` (paper-notes §6;
 the printed eq. 5 is not that plant). The reference model is
@@ -18,17 +19,38 @@ speed-loop period (semi-implicit Euler for the model, forward Euler for filters 
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bldcsim.params import MMRASParams
+from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.control.motor_model import RPM_TO_RAD_S
+from bldcsim.control.parts import Part, register
+from bldcsim.control.settling import second_order_settling_time
+from bldcsim.signals import Signal
 
 # Layout of the MMRAS state array.
 THETA1, THETA2, MODEL_SPEED, MODEL_ACCELERATION, REFERENCE_FILTERED, ERROR_FILTERED = range(6)
 MMRAS_STATE_SIZE = 6
 # The model never asks for more than this share of the torque limit (paper-notes §6: 5.8 of 8).
 MODEL_TORQUE_SHARE = 0.7
+MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the reference model
+MIN_STEP_SHARE = 0.05  # the model is sized for at least this share of rated speed
+
+
+class MMRASParams(NamedTuple):
+    """Model-reference adaptive speed controller (paper §IV, paper-notes §6)."""
+
+    natural_frequency: float  # rad/s, ω_n of the reference model
+    damping: float  # ζ of the reference model
+    gamma1: float  # adaptation gain of θ₁
+    gamma2: float  # adaptation gain of θ₂
+    theta1_initial: float  # N·m·s/rad
+    theta2_initial: float  # N·m·s/rad
+    theta2_min: float
+    theta2_max: float
+    load_feedforward: bool  # add the load-torque estimate to T*
 
 
 def model_natural_frequency(inertia: float, torque_limit: float, speed_step: float) -> float:
@@ -40,11 +62,55 @@ def model_natural_frequency(inertia: float, torque_limit: float, speed_step: flo
     return math.e * MODEL_TORQUE_SHARE * torque_limit / (inertia * max(abs(speed_step), 1e-9))
 
 
-def new_mmras_state(params: MMRASParams) -> np.ndarray:
+def reference_step(settings: Settings) -> float:
+    """The speed step the model is sized for, mechanical rad/s: the step of the reference, the
+    largest change of a table."""
+    r = settings.reference
+    if r.kind == "table":
+        table_speed = np.asarray(r.table_speed_rpm, dtype=np.float64) * RPM_TO_RAD_S
+        return float(np.max(table_speed) - np.min(table_speed))
+    return r.speed_rpm * RPM_TO_RAD_S - r.initial_speed_rpm * RPM_TO_RAD_S
+
+
+def build_mmras(settings: Settings, nominal: MotorSettings) -> MMRASParams:
+    """MMRAS gains; the model's ω_n from the controller's J, the torque limit and the step.
+
+    Raises
+    ------
+    ConfigError
+        If the given ω_n is too fast for the speed-loop period.
+    """
+    mm, c = settings.control.mmras, settings.control
+    step = reference_step(settings)
+    rated = nominal.rated_speed_rpm * RPM_TO_RAD_S
+    limit = MODEL_LIMIT_TS / c.speed_period
+    if mm.natural_frequency is not None and mm.natural_frequency > limit:
+        raise ConfigError(
+            f"control.mmras.natural_frequency: must be <= {limit:g} rad/s (0.5/speed_period: "
+            f"the model is integrated at the speed-loop period; got {mm.natural_frequency:g})")
+    # A small step would ask for a very fast model: size it for 5 % of rated speed at least.
+    natural_frequency = mm.natural_frequency or min(
+        model_natural_frequency(nominal.inertia, c.torque_limit,
+                                max(abs(step), MIN_STEP_SHARE * rated)), limit)
+    return MMRASParams(
+        natural_frequency=natural_frequency,
+        damping=mm.damping,
+        gamma1=mm.gamma1,
+        gamma2=mm.gamma2,
+        theta1_initial=mm.theta1_initial,
+        theta2_initial=mm.theta2_initial,
+        theta2_min=mm.theta2_min,
+        theta2_max=mm.theta2_max,
+        load_feedforward=mm.load_feedforward,
+    )
+
+
+def new_mmras_state(params: MMRASParams, signals: np.ndarray) -> np.ndarray:
     """Initial gains, model at rest."""
     state = np.zeros(MMRAS_STATE_SIZE)
     state[THETA1] = params.theta1_initial
     state[THETA2] = params.theta2_initial
+    _publish(state, signals)
     return state
 
 
@@ -92,3 +158,41 @@ def mmras_step(state, speed_ref: float, speed_est: float, load_est: float, inert
                                            * state[MODEL_ACCELERATION])
     state[MODEL_SPEED] += period * state[MODEL_ACCELERATION]
     return torque
+
+
+@njit(cache=True, inline="always")
+def _publish(state, signals) -> None:
+    """The model's speed and the gains, for the record."""
+    signals[Signal.SPEED_MODEL_RPM] = state[MODEL_SPEED]
+    signals[Signal.MMRAS_THETA1] = state[THETA1]
+    signals[Signal.MMRAS_THETA2] = state[THETA2]
+
+
+@njit(cache=True, inline="always")
+def mmras_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+                   torque_limit, period, signals) -> float:
+    """One speed-loop update (:func:`mmras_step`); the torque reference, N·m."""
+    torque = mmras_step(state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
+                        params, period)
+    _publish(state, signals)
+    return torque
+
+
+@njit(cache=True, inline="always")
+def mmras_law_reset(params, state, speed, signals) -> None:
+    """Start afresh at ``speed`` (:func:`start_model`)."""
+    start_model(state, speed, params)
+    _publish(state, signals)
+
+
+def mmras_settling_time(params: MMRASParams, inertia: float, damping: float,
+                        tolerance_pct: float) -> float:
+    """Settling time of the reference model the law makes the drive follow, s."""
+    return second_order_settling_time(params.natural_frequency, params.damping, tolerance_pct)
+
+
+MMRAS = register(Part(
+    kind="speed_law", name="mmras", params_type=MMRASParams, build=build_mmras,
+    new_state=new_mmras_state, functions={"step": mmras_law_step, "reset": mmras_law_reset},
+    settling_time=mmras_settling_time,
+))

@@ -1,4 +1,4 @@
-"""Rotor position and speed from a position sensor: an encoder or three Hall sensors.
+"""Position source ``"sensor"``: rotor position and speed from an encoder or three Hall sensors.
 
 The Hall code convention (sensor side, :func:`bldcsim.model.sensors.hall_state`) gives sector
 Θ1 = 010, Θ2 = 011, Θ3 = 001, Θ4 = 101, Θ5 = 100, Θ6 = 110. Between Hall edges the angle is
@@ -6,27 +6,85 @@ extrapolated with the speed measured from the last two edges and kept inside the
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bldcsim.model.backemf import wrap_angle
+from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
+from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.emf_shapes import wrap_angle
 
 SECTOR_WIDTH = math.pi / 3.0
 SECTOR1_START = 5.0 * math.pi / 6.0
 # Hall code 0…7 → sector 1…6 (0 for the invalid codes 000 and 111).
 HALL_TO_SECTOR = np.array([0, 3, 1, 2, 5, 4, 6, 0], dtype=np.int64)
 
+ENCODER, HALL = range(2)
+SENSOR_KINDS = {"encoder": ENCODER, "hall": HALL}
+
 # Layout of the position state array.
-LAST_SECTOR, LAST_EDGE_TIME, SPEED_E, PREVIOUS_ANGLE_M, HAVE_EDGE = range(5)
-POSITION_STATE_SIZE = 5
+LAST_SECTOR, LAST_EDGE_TIME, SPEED_E, PREVIOUS_ANGLE_M, HAVE_EDGE, SPEED_M = range(6)
+POSITION_STATE_SIZE = 6
 
 
-def new_position_state() -> np.ndarray:
-    """Fresh state: no sector seen, no edge, zero speed."""
+class SensorSourceParams(NamedTuple):
+    """What the sensor source needs: the sensor, the motor's pole pairs and the rates."""
+
+    kind: int  # ENCODER or HALL
+    pole_pairs: float
+    control_period: float  # s, Tc
+    speed_steps: int  # control periods per speed-loop period (the encoder's speed interval)
+
+
+def build_sensor_source(settings: Settings, nominal: MotorSettings) -> SensorSourceParams:
+    """The sensor the drive reads.
+
+    Raises
+    ------
+    ConfigError
+        If the scenario has no position sensor.
+    """
+    if settings.sensors.position not in SENSOR_KINDS:
+        raise ConfigError(
+            "sensors.position: 'none' needs control.sensorless = true (a sensored drive needs "
+            "an encoder or Hall sensors)")
+    c = settings.control
+    return SensorSourceParams(
+        kind=SENSOR_KINDS[settings.sensors.position],
+        pole_pairs=nominal.poles / 2.0,
+        control_period=c.control_period,
+        speed_steps=whole_ratio(c.speed_period, c.control_period, "control.speed_period",
+                                "control.control_period"),
+    )
+
+
+def new_position_state(params: SensorSourceParams, signals: np.ndarray) -> np.ndarray:
+    """Fresh state: no sector seen, no edge, zero speed (no speed yet from an encoder)."""
     state = np.zeros(POSITION_STATE_SIZE)
     state[PREVIOUS_ANGLE_M] = math.nan
+    state[SPEED_M] = math.nan if params.kind == ENCODER else 0.0
     return state
+
+
+@njit(cache=True, inline="always")
+def sensor_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
+                    signals) -> PositionEstimate:
+    """Angle from the sensor now; speed from the encoder's angle change over each speed-loop
+    period, or from the Hall edges."""
+    p = params.pole_pairs
+    if params.kind == ENCODER:
+        theta_e = p * meas.encoder_angle_m
+        if k % params.speed_steps == 0:
+            period = params.speed_steps * params.control_period
+            state[SPEED_M] = encoder_speed(state, meas.encoder_angle_m, period)
+    else:
+        theta_e, omega_e = hall_position(state, meas.hall_state, k * params.control_period)
+        state[SPEED_M] = omega_e / p
+    speed = state[SPEED_M]
+    sense = 0.0 if math.isnan(speed) or speed == 0.0 else math.copysign(1.0, speed)
+    return PositionEstimate(theta_e, speed, sense, not math.isnan(speed), math.nan, math.nan,
+                            math.nan, math.nan)
 
 
 @njit(cache=True)
@@ -85,3 +143,9 @@ def hall_position(state, hall_code: int, t: float) -> tuple[float, float]:
     if speed > 0.0:
         return wrap_angle(start + min(speed * elapsed, SECTOR_WIDTH)), speed
     return wrap_angle(start + SECTOR_WIDTH + max(speed * elapsed, -SECTOR_WIDTH)), speed
+
+
+SENSOR = register(Part(
+    kind="position", name="sensor", params_type=SensorSourceParams, build=build_sensor_source,
+    new_state=new_position_state, functions={"estimate": sensor_estimate},
+))

@@ -28,8 +28,6 @@ import math
 import numpy as np
 from numba import njit
 
-from bldcsim.params import ObserverParams
-
 # Layout of the observer state array.
 (I_ALPHA, I_BETA, E_ALPHA, E_BETA, I_ALPHA_PREV, I_BETA_PREV, PRIMED, INDUCTANCE, IV_NUM, IV_DEN,
  IV_PERIODS, V_ALPHA_MEAN, V_BETA_MEAN) = range(13)
@@ -77,7 +75,7 @@ def sat(x: float) -> float:
 
 @njit(cache=True)
 def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: float,
-               obs: ObserverParams, period: float, identify: bool) -> None:
+               obs, period: float, identify: bool) -> None:
     """Advance the observer over the control period that just ended.
 
     Parameters
@@ -88,7 +86,8 @@ def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: flo
         Currents measured now, A.
     v_alpha, v_beta : float
         Mean stationary-frame voltage over the period that just ended, V.
-    obs : ObserverParams
+    obs : SMOParams
+        The position source's parameters (:class:`bldcsim.control.smo_source.SMOParams`).
     period : float
         Control period Tc, s.
     identify : bool
@@ -117,7 +116,7 @@ def smo_update(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: flo
 
 @njit(cache=True)
 def _identify_inductance(state, i_alpha: float, i_beta: float, v_alpha: float, v_beta: float,
-                         obs: ObserverParams, period: float, identify: bool) -> None:
+                         obs, period: float, identify: bool) -> None:
     """One period of the instrumental-variable estimate of ``L̂_s`` (module documentation).
 
     The instrument is the measured voltage less its mean over :data:`INSTRUMENT_TIME_S`: the

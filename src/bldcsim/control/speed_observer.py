@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from bldcsim.control.position import wrap_to_pi
-from bldcsim.model.backemf import wrap_angle
+from bldcsim.emf_shapes import wrap_angle
 
 # Layout of the speed-observer state array.
 ANGLE_E, SPEED, LOAD_TORQUE, EMF_SPEED = range(4)

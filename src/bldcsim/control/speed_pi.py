@@ -1,10 +1,29 @@
-"""PI speed controller with torque limit and conditional-integration anti-windup (paper-notes §6).
+"""Speed law ``"pi"``: PI with torque limit and conditional-integration anti-windup (paper-notes
+§6).
 
 Default gains place both closed-loop poles of ``ω = (T* − T_L)/(J·s + B)`` at ``−ω_n`` for
 ζ = 1: ``Kp = 2ζ·ω_n·J − B``, ``Ki = ω_n²·J``.
 """
 
+import math
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit
+
+from bldcsim.config import MotorSettings, Settings
+from bldcsim.control.parts import Part, register
+from bldcsim.control.settling import second_order_settling_time
+
+INTEGRAL = 0  # the state array's only entry, N·m
+
+
+class PIParams(NamedTuple):
+    """The PI's gains."""
+
+    kp: float  # N·m·s/rad
+    ki: float  # N·m/rad
+    anti_windup: bool
 
 
 def pi_gains(bandwidth: float, damping_ratio: float, inertia: float, damping: float):
@@ -46,3 +65,50 @@ def pi_step(
         integral += ki * error * period
     torque_ref = min(max(kp * error + integral, -limit), limit)
     return torque_ref, integral
+
+
+def build_pi(settings: Settings, nominal: MotorSettings) -> PIParams:
+    """Gains as given, or placed by :func:`pi_gains` on the controller's J and B."""
+    c = settings.control
+    kp, ki = pi_gains(c.pi.bandwidth, c.pi.damping, nominal.inertia, nominal.damping)
+    return PIParams(kp=c.pi.kp if c.pi.kp is not None else kp,
+                    ki=c.pi.ki if c.pi.ki is not None else ki,
+                    anti_windup=c.anti_windup)
+
+
+def new_pi_state(params: PIParams, signals: np.ndarray) -> np.ndarray:
+    """An empty integrator."""
+    return np.zeros(1)
+
+
+@njit(cache=True, inline="always")
+def pi_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
+                period, signals) -> float:
+    """One speed-loop update of the PI (:func:`pi_step`); the torque reference, N·m."""
+    torque_ref, state[INTEGRAL] = pi_step(state[INTEGRAL], speed_ref - speed_est, params.kp,
+                                          params.ki, period, torque_limit, params.anti_windup)
+    return torque_ref
+
+
+@njit(cache=True, inline="always")
+def pi_law_reset(params, state, speed, signals) -> None:
+    """Start afresh: the integrator empty."""
+    state[INTEGRAL] = 0.0
+
+
+def pi_settling_time(params: PIParams, inertia: float, damping: float,
+                     tolerance_pct: float) -> float:
+    """Settling time of the PI's gains on the shaft ``(inertia, damping)``, s: a PI tuned for the
+    nominal J is slower and less damped on a heavier rotor."""
+    if params.ki <= 0.0:
+        pole = (params.kp + damping) / inertia
+        return math.log(100.0 / tolerance_pct) / pole
+    natural = math.sqrt(params.ki / inertia)
+    zeta = (params.kp + damping) / (2.0 * natural * inertia)
+    return second_order_settling_time(natural, zeta, tolerance_pct)
+
+
+PI = register(Part(
+    kind="speed_law", name="pi", params_type=PIParams, build=build_pi, new_state=new_pi_state,
+    functions={"step": pi_law_step, "reset": pi_law_reset}, settling_time=pi_settling_time,
+))

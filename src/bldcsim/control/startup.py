@@ -31,10 +31,16 @@ from numba import njit
 
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
+from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING …
+    ALIGN_FIRST,
+    ALIGN_SECOND,
+    COASTING,
+    GO,
+    RUNNING,
+    TRIPPED,
+    WAITING,
+)
 
-# Modes: the start-up's, in order, then legs off waiting for a reference, tripped, and legs
-# off coasting after a loss of synchronism (bldcsim.control.loss_of_sync).
-ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING = range(7)
 # Layout of the start-up state array.
 MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED = range(7)
 STARTUP_STATE_SIZE = 7

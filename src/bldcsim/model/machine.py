@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 from numba import njit
 
-from bldcsim.model.backemf import phase_shapes
+from bldcsim.emf_shapes import phase_shapes
 from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, terminal_voltages
 from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.model.saturation import phase_inductances

@@ -8,26 +8,14 @@ phases would cancel in the Clarke transform and show nothing).
 """
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bldcsim.model.backemf import wrap_angle
+from bldcsim.emf_shapes import wrap_angle
 from bldcsim.model.faults import ActiveFaults
 from bldcsim.params import POSITION_ENCODER, POSITION_HALL, SensorParams
-
-HALL_NONE = -1
-
-
-class Measurements(NamedTuple):
-    """One control instant's measurements: all a controller may know of the plant."""
-
-    currents: tuple  # A, phases a, b, c
-    terminal_voltages: tuple  # V to the DC negative rail, averaged over the last period
-    dc_voltage: float  # V
-    encoder_angle_m: float  # mechanical rad in [0, 2π), NaN without an encoder
-    hall_state: int  # bits (H_a, H_b, H_c) as 4·H_a + 2·H_b + H_c, HALL_NONE without Halls
+from bldcsim.signals import HALL_NONE, Measurements
 
 
 @njit(cache=True)

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bldcsim.build import observer_params, rated_emf
 from bldcsim.config import Settings
+from bldcsim.control.motor_model import inductance_s, rated_emf
 from bldcsim.control.smo import observer_gains
+from bldcsim.control.smo_source import K1_LIMIT, build_smo, discrete_limit_terms
 
 SEARCH_BOUNDS = {
     "bandwidth": (2e3, 2e4),  # ω_o [rad/s]
@@ -80,7 +81,7 @@ class SlidingConditions:
     control_period : float
         Tc, s.
     emf_peak : float
-        Peak ``|e_αβ|`` at rated speed, V (:func:`bldcsim.build.rated_emf`).
+        Peak ``|e_αβ|`` at rated speed, V (:func:`bldcsim.control.motor_model.rated_emf`).
     """
 
     inductance_s: float
@@ -91,8 +92,7 @@ class SlidingConditions:
     def of(cls, settings: Settings) -> "SlidingConditions":
         """The conditions of a scenario's controller."""
         nominal = settings.control.motor.resolve(settings.motor)
-        return cls(nominal.inductance - nominal.mutual_inductance,
-                   settings.control.control_period, rated_emf(nominal))
+        return cls(inductance_s(nominal), settings.control.control_period, rated_emf(nominal))
 
     def gains(self, point: ObserverGains) -> tuple[float, float]:
         """``(k1 [A/s], k3 [V/s])`` of ``point``; ``k3 < 0``."""
@@ -102,9 +102,10 @@ class SlidingConditions:
     def constraints(self, point: ObserverGains) -> tuple[float, float, float]:
         """The constraint values of ``point`` (≤ 0: satisfied), see the module docstring."""
         k1, k3 = self.gains(point)
-        return (1.0 - k1 * self.inductance_s / self.emf_peak,
-                k1 * self.control_period / point.boundary_layer - 1.0,
-                abs(k3) * self.control_period / (k1 * self.inductance_s) - 1.0)
+        k1_term, k3_term = discrete_limit_terms(k1, k3, point.boundary_layer, self.inductance_s,
+                                                self.control_period)
+        return (1.0 - k1 * self.inductance_s / self.emf_peak, k1_term / K1_LIMIT - 1.0,
+                k3_term / k1_term - 1.0)
 
 
 def scenario_gains(settings: Settings) -> ObserverGains:
@@ -114,7 +115,7 @@ def scenario_gains(settings: Settings) -> ObserverGains:
     scenario that gives ``k1`` and ``k3`` directly.
     """
     nominal = settings.control.motor.resolve(settings.motor)
-    params = observer_params(settings, nominal)
+    params = build_smo(settings, nominal)
     phi = params.boundary_layer
     bandwidth = math.sqrt(abs(params.k3) / (params.inductance_s * phi))
     return ObserverGains(bandwidth, params.k1 / (2.0 * bandwidth * phi), phi)

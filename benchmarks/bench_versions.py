@@ -1,0 +1,91 @@
+"""Two versions of the package against each other in one run: drive speed and compile time.
+
+Each figure is taken in a fresh process per version, the versions in turn (old, new, old, new
+…) so that a drift of this shared machine's speed hits both alike:
+
+- the paper drive's simulated seconds per wall second after warm-up, sensored and sensorless
+  (PI, 1 s, best of three inside the process);
+- the first run in an empty numba cache (compile included), sensorless PI, 0.05 s.
+
+A calibration (:func:`bench_long_run.calibration_rate`, a fixed compiled loop) is printed
+before and after. ``SRC`` is a folder holding the ``bldcsim`` package (a checkout's ``src``)::
+
+    git worktree add /tmp/old <commit>
+    python benchmarks/bench_versions.py /tmp/old/src src [--rounds 3]
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from bench_long_run import calibration_rate
+
+RATE = """
+import json, sys, time
+import bldcsim
+rates = {}
+for name, sensorless in (("sensored", False), ("sensorless", True)):
+    settings = bldcsim.load_config("paper", {"control.sensorless": sensorless,
+                                             "simulation.duration": 1.0})
+    bldcsim.simulate(bldcsim.load_config("paper", {"control.sensorless": sensorless,
+                                                   "simulation.duration": 0.05}))
+    best = float("inf")
+    for _ in range(3):
+        started = time.perf_counter()
+        bldcsim.simulate(settings)
+        best = min(best, time.perf_counter() - started)
+    rates[name] = 1.0 / best
+print(json.dumps(rates))
+"""
+
+FIRST_RUN = """
+import json, time
+started = time.perf_counter()
+import bldcsim
+bldcsim.simulate(bldcsim.load_config("paper", {"simulation.duration": 0.05}))
+print(json.dumps({"first_run_s": time.perf_counter() - started}))
+"""
+
+
+def _child(source: Path, code: str, cache: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(source.resolve()), NUMBA_CACHE_DIR=str(cache))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old", type=Path)
+    parser.add_argument("new", type=Path)
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    print(f"calibration before: {calibration_rate():.1f} M iterations/s")
+    figures: dict[str, dict[str, list[float]]] = {"old": {}, "new": {}}
+    with tempfile.TemporaryDirectory() as scratch:
+        warm = {label: Path(scratch) / f"warm-{label}" for label in figures}
+        for label, source in (("old", args.old), ("new", args.new)):
+            _child(source, FIRST_RUN, warm[label])  # fill the warm caches
+        for round_ in range(args.rounds):
+            for label, source in (("old", args.old), ("new", args.new)):
+                rates = _child(source, RATE, warm[label])
+                cold = _child(source, FIRST_RUN, Path(scratch) / f"cold-{label}-{round_}")
+                for key, value in rates.items() | cold.items():
+                    figures[label].setdefault(key, []).append(value)
+    print(f"calibration after: {calibration_rate():.1f} M iterations/s")
+    for key in figures["old"]:
+        old, new = figures["old"][key], figures["new"][key]
+        ratios = [b / a for a, b in zip(old, new, strict=True)]
+        unit = "s" if key.endswith("_s") else "sim-s/s"
+        print(f"{key}: old {statistics.median(old):.3g} {unit} ({min(old):.3g}–{max(old):.3g}), "
+              f"new {statistics.median(new):.3g} ({min(new):.3g}–{max(new):.3g}); new/old "
+              f"median {statistics.median(ratios):.3f} ({min(ratios):.3f}–{max(ratios):.3f})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,42 @@
+"""The controller's nominal motor, as the design rules of its parts read it.
+
+Helpers from :class:`~bldcsim.config.MotorSettings` to the quantities the parts are sized by:
+the EMF shape's code and ramp, and the EMF magnitude at rated speed.
+"""
+
+import math
+
+import numpy as np
+
+from bldcsim.config import MotorSettings
+from bldcsim.control.emf_position import unit_emf_magnitude
+from bldcsim.emf_shapes import SHAPE_SINUSOIDAL, SHAPE_TRAPEZOIDAL
+
+RPM_TO_RAD_S = math.pi / 30.0
+
+
+def half_ramp_rad(flat_top_deg: float) -> float:
+    """Half the trapezoid's ramp width, electrical rad: ``(π − flat_top)/2``."""
+    return math.radians(180.0 - flat_top_deg) / 2.0
+
+
+def shape_kind(motor: MotorSettings) -> int:
+    """The :mod:`bldcsim.emf_shapes` code of the motor's back-EMF shape."""
+    return SHAPE_SINUSOIDAL if motor.backemf == "sinusoidal" else SHAPE_TRAPEZOIDAL
+
+
+def inductance_s(motor: MotorSettings) -> float:
+    """``L_s = L − M``, H."""
+    return motor.inductance - motor.mutual_inductance
+
+
+def unit_emf_peak(motor: MotorSettings) -> float:
+    """``max |f_αβ(θ)|`` of the unit EMF shape: 4/3 for the 120° trapezoid, 1 for a sine."""
+    half_ramp = half_ramp_rad(motor.flat_top_deg)
+    return max(unit_emf_magnitude(theta, shape_kind(motor), half_ramp)
+               for theta in np.linspace(0.0, 2.0 * math.pi, 721))
+
+
+def rated_emf(motor: MotorSettings) -> float:
+    """Peak ``|e_αβ|`` at rated speed, V: the scale of the sensorless thresholds."""
+    return motor.ke * motor.rated_speed_rpm * RPM_TO_RAD_S * unit_emf_peak(motor)

@@ -1,0 +1,340 @@
+"""The controller's parts: their kinds, each kind's compiled signature, and the registry.
+
+The controller is composed of parts chosen by settings (architecture, "The controller's parts"):
+
+- a **commutation stage** (``control.commutation``) turns the angle and the torque reference
+  into leg commands;
+- a **position source** (``control.position``) gives the angle, speed and sense of rotation
+  from the measurements;
+- a **speed law** (``control.speed_controller``) turns the speed error into a torque reference.
+
+A part is one module: its parameter record (a ``NamedTuple``, the part's identity to the
+compiler), the design rules that build that record from the settings, a state factory, and
+compiled (``@njit``) functions of its kind's signature, below. It is made known by one call of
+:func:`register`. The controller calls a part through the dispatch functions of this module
+(:func:`speed_law_step` …), which the compiler resolves from the type of the parameter record
+while it compiles the loop: each combination of parts compiles once, is cached, and costs no
+dispatch at run time. Run uncompiled (``NUMBA_DISABLE_JIT=1``) they look the part up instead.
+
+Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Signal`, which a
+part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
+
+- commutation: ``step(params, state, theta_e, currents, torque_ref, legs_out,
+  legs_after_out) -> (vector, sector, torque_est, edge)``: legs ``+1/−1/0`` into ``legs_out``
+  from the period's start and into ``legs_after_out`` from ``edge`` on, the share of the
+  control period at which a stage that modulates within the period switches (1.0: none).
+- position: ``estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
+  signals) -> PositionEstimate``. A source that needs no start-up (``sensorless=False``) needs
+  nothing more; a sensorless one also gives ``correct(params, state, estimate, torque_est,
+  inertia, damping, handover_speed) -> (speed, emf_speed)`` after the commutation,
+  ``start(params, state, theta_e, speed)`` at a hand-over, ``stop(params, state)`` at a
+  hand-back, ``catch(params, tables, state, sense, speed) -> theta_e`` for a coasting rotor and
+  ``locked(params, state, direction) -> bool``, whether its speed can be trusted for the
+  identification of the shaft.
+- speed law: ``step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+  torque_limit, period, signals) -> torque_ref`` at each speed-loop instant, and
+  ``reset(params, state, speed, signals)`` whenever the drive (re)starts with a known speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+from numba.extending import overload
+
+from bldcsim.config import ConfigError
+
+KINDS = {"commutation": "control.commutation", "position": "control.position",
+         "speed_law": "control.speed_controller"}
+
+
+class PositionEstimate(NamedTuple):
+    """What a position source knows at a control instant."""
+
+    theta_e: float  # electrical rad, the angle to commutate on
+    speed: float  # mechanical rad/s, signed; NaN while unknown
+    sense: float  # +1 / −1 the way the rotor turns, 0 unknown
+    valid: bool  # the angle and speed can be used
+    emf: float  # V, the back-EMF magnitude the source sees (NaN for a position sensor)
+    speed_emf: float  # mechanical rad/s, the speed seen from the EMF alone (NaN without)
+    speed_emf_magnitude: float  # its magnitude, also while the sense is unknown
+    load_torque: float  # N·m, the source's load-torque estimate (NaN without)
+
+
+@dataclass(frozen=True)
+class Part:
+    """One registered part.
+
+    Attributes
+    ----------
+    kind : str
+        ``"commutation"``, ``"position"`` or ``"speed_law"``.
+    name : str
+        The value of the setting that chooses it.
+    params_type : type
+        Its parameter record; the compiler picks the part's functions by it.
+    build : callable
+        ``build(settings, motor) -> params``: the design rules, from the validated settings and
+        the controller's nominal motor; raises :class:`~bldcsim.config.ConfigError`.
+    new_state : callable
+        ``new_state(params, signals) -> state`` at power-up; it may write the part's first
+        signals into ``signals``.
+    functions : dict
+        The compiled functions of the kind's signature, by name (``step``, ``reset`` …).
+    sensorless : bool
+        For a position source: it needs the start-up (no position at standstill).
+    settling_time : callable, optional
+        For a speed law: ``settling_time(params, inertia, damping, tolerance_pct) -> s``, how
+        long its closed loop takes to settle into the tolerance on that shaft; the verdict
+        allows that time after each change. Without it ``verdict.settling_time`` must be set.
+    """
+
+    kind: str
+    name: str
+    params_type: type
+    build: Callable[..., Any]
+    new_state: Callable[..., Any]
+    functions: dict
+    sensorless: bool = False
+    settling_time: Callable[..., float] | None = None
+
+    @property
+    def builtin(self) -> bool:
+        """Part of bldcsim itself (its compiled combinations may be cached on disk)."""
+        return self.params_type.__module__.startswith("bldcsim.")
+
+
+REQUIRED = {
+    "commutation": ("step",),
+    "position": ("estimate",),
+    "speed_law": ("step", "reset"),
+}
+SENSORLESS_REQUIRED = ("correct", "start", "stop", "catch", "locked")
+
+_BY_NAME: dict[tuple[str, str], Part] = {}
+_BY_TYPE: dict[type, Part] = {}
+
+
+def register(part: Part) -> Part:
+    """Make a part known by its kind and name; return it.
+
+    Raises
+    ------
+    ValueError
+        If the kind is unknown, a function of its signature is missing, or the name or the
+        parameter record is already taken by another part (a part defined again, by the
+        same name with a record of the same name and module, replaces its first definition).
+    """
+    if part.kind not in KINDS:
+        raise ValueError(f"unknown kind of part {part.kind!r} (one of {', '.join(KINDS)})")
+    needed = REQUIRED[part.kind] + (SENSORLESS_REQUIRED if part.sensorless else ())
+    missing = [name for name in needed if name not in part.functions]
+    if missing:
+        raise ValueError(f"{part.kind} {part.name!r} lacks {', '.join(missing)}")
+    for key, table in (((part.kind, part.name), _BY_NAME), (part.params_type, _BY_TYPE)):
+        known = table.get(key)
+        if known is not None and not _same_definition(known, part):
+            raise ValueError(f"{part.kind} {part.name!r}: {key!r} is already registered")
+    _BY_NAME[(part.kind, part.name)] = part
+    _BY_TYPE[part.params_type] = part
+    return part
+
+
+def _same_definition(known: Part, part: Part) -> bool:
+    """The same part defined again (its module run once more, as a notebook cell is)."""
+    def where(p: Part) -> tuple[str, str, str, str]:
+        return (p.kind, p.name, p.params_type.__module__, p.params_type.__qualname__)
+    return where(known) == where(part)
+
+
+def find(kind: str, name: str) -> Part:
+    """The part of ``kind`` registered as ``name``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the setting and the known parts, if there is none.
+    """
+    part = _BY_NAME.get((kind, name))
+    if part is None:
+        known = ", ".join(sorted(n for k, n in _BY_NAME if k == kind))
+        raise ConfigError(f"{KINDS[kind]}: unknown {kind.replace('_', ' ')} {name!r} "
+                          f"(known: {known})")
+    return part
+
+
+def names(kind: str) -> list[str]:
+    """The registered parts of ``kind``."""
+    return sorted(n for k, n in _BY_NAME if k == kind)
+
+
+def part_of(params) -> Part:
+    """The part whose parameter record ``params`` is."""
+    return _BY_TYPE[type(params)]
+
+
+def part_of_record_type(numba_type) -> Part | None:
+    """At compile time: the part whose parameter record has the numba type ``numba_type``."""
+    return _BY_TYPE.get(getattr(numba_type, "instance_class", None))
+
+
+def _compiled(numba_type, function: str):
+    """At compile time: the part function ``function`` for the numba type of the record."""
+    part = part_of_record_type(numba_type)
+    return None if part is None else part.functions.get(function)
+
+
+# The dispatch functions. Each is plain Python (used without compilation) and has an overload
+# that the compiler resolves from the parameter record's type.
+
+def commutation_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+    return part_of(params).functions["step"](params, state, theta_e, currents, torque_ref,
+                                             legs_out, legs_after_out)
+
+
+@overload(commutation_step)
+def _commutation_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+    step = _compiled(params, "step")
+    if step is None:
+        return None
+
+    def impl(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+        return step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out)
+    return impl
+
+
+def position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
+                      signals):
+    return part_of(params).functions["estimate"](params, tables, state, k, meas, last_legs,
+                                                 aligning, mode, direction, signals)
+
+
+@overload(position_estimate)
+def _position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
+                       signals):
+    estimate = _compiled(params, "estimate")
+    if estimate is None:
+        return None
+
+    def impl(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals):
+        return estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
+                        signals)
+    return impl
+
+
+def position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
+    return part_of(params).functions["correct"](params, state, estimate, torque_est, inertia,
+                                                damping, handover_speed)
+
+
+@overload(position_correct)
+def _position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
+    correct = _compiled(params, "correct")
+    if correct is None:
+        return None
+
+    def impl(params, state, estimate, torque_est, inertia, damping, handover_speed):
+        return correct(params, state, estimate, torque_est, inertia, damping, handover_speed)
+    return impl
+
+
+def position_start(params, state, theta_e, speed):
+    return part_of(params).functions["start"](params, state, theta_e, speed)
+
+
+@overload(position_start)
+def _position_start(params, state, theta_e, speed):
+    start = _compiled(params, "start")
+    if start is None:
+        return None
+
+    def impl(params, state, theta_e, speed):
+        return start(params, state, theta_e, speed)
+    return impl
+
+
+def position_stop(params, state):
+    return part_of(params).functions["stop"](params, state)
+
+
+@overload(position_stop)
+def _position_stop(params, state):
+    stop = _compiled(params, "stop")
+    if stop is None:
+        return None
+
+    def impl(params, state):
+        return stop(params, state)
+    return impl
+
+
+def position_catch(params, tables, state, sense, speed):
+    return part_of(params).functions["catch"](params, tables, state, sense, speed)
+
+
+@overload(position_catch)
+def _position_catch(params, tables, state, sense, speed):
+    catch = _compiled(params, "catch")
+    if catch is None:
+        return None
+
+    def impl(params, tables, state, sense, speed):
+        return catch(params, tables, state, sense, speed)
+    return impl
+
+
+def speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+                   torque_limit, period, signals):
+    return part_of(params).functions["step"](params, state, speed_ref, speed_est, load_est,
+                                             inertia, damping, torque_limit, period, signals)
+
+
+@overload(speed_law_step)
+def _speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+                    torque_limit, period, signals):
+    step = _compiled(params, "step")
+    if step is None:
+        return None
+
+    def impl(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
+             period, signals):
+        return step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+                    torque_limit, period, signals)
+    return impl
+
+
+def speed_law_reset(params, state, speed, signals):
+    return part_of(params).functions["reset"](params, state, speed, signals)
+
+
+@overload(speed_law_reset)
+def _speed_law_reset(params, state, speed, signals):
+    reset = _compiled(params, "reset")
+    if reset is None:
+        return None
+
+    def impl(params, state, speed, signals):
+        return reset(params, state, speed, signals)
+    return impl
+
+
+def position_locked(params, state, direction):
+    return part_of(params).functions["locked"](params, state, direction)
+
+
+@overload(position_locked)
+def _position_locked(params, state, direction):
+    locked = _compiled(params, "locked")
+    if locked is None:
+        return None
+
+    def impl(params, state, direction):
+        return locked(params, state, direction)
+    return impl
+
+
+def is_sensorless(params) -> bool:
+    """Whether the position source of this record needs the start-up (plain Python)."""
+    return part_of(params).sensorless
