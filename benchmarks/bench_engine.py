@@ -91,7 +91,7 @@ def cost_split() -> None:
     """Per control period: the plant's sub-steps alone against the whole loop."""
     settings = bldcsim.load_config("paper")
     plant = plant_params(settings)
-    decay = math.exp(-plant.resistance * 1e-6 / plant.inductance_s)
+    decay = math.exp(-plant.motor.resistance * 1e-6 / plant.motor.inductance_s)
     state = (4.0, -4.0, 0.0, 157.0, 0.0)
     steps = 2_000_000
     _plant_only(state, (1, -1, 0), plant, 10, 1e-6, decay)
@@ -107,6 +107,8 @@ def cost_split() -> None:
 
 
 def _baseline_rhs(plant, legs, torque_l, blocked):
+    motor = plant.motor
+
     def rhs(_t, y):
         i_a, i_b, i_c, omega, theta = y
         shapes, emf = phase_emf(plant, omega, theta)
@@ -115,10 +117,10 @@ def _baseline_rhs(plant, legs, torque_l, blocked):
         v, v_n, floating = terminal_voltages(legs, currents, emf, plant.dc_voltage,
                                              plant.diode_drop, NO_OPEN_PHASES)
         di = [0.0 if floating[x] else
-              (v[x] - v_n - emf[x] - plant.resistance * currents[x]) / plant.inductance_s
+              (v[x] - v_n - emf[x] - motor.resistance * currents[x]) / motor.inductance_s
               for x in range(3)]
-        torque = electromagnetic_torque(plant.ke, shapes, currents)
-        alpha = shaft_acceleration(torque, torque_l, omega, plant.inertia, plant.damping)
+        torque = electromagnetic_torque(motor.ke, shapes, currents)
+        alpha = shaft_acceleration(torque, torque_l, omega, motor.inertia, motor.damping)
         return [di[0], di[1], di[2], alpha, omega]
     return rhs
 

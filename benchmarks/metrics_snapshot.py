@@ -8,9 +8,9 @@ and the commit after, then comparing::
     python benchmarks/metrics_snapshot.py compare /tmp/before /tmp/after
 
 Each preset runs with both speed laws, sensorless and sensored (the paper preset's position
-sensor, an encoder, for every preset). ``compare`` prints each metric whose values differ in
-their 6th significant digit and the largest difference of each recorded column; it exits 1 if
-anything differs.
+sensor, an encoder, for every preset); the paper preset also on its Hall sensors. ``compare``
+prints each metric whose values differ in their 6th significant digit and the largest difference
+of each recorded column; it exits 1 if anything differs.
 """
 
 import json
@@ -22,7 +22,11 @@ import numpy as np
 import pandas as pd
 
 import bldcsim
-from bldcsim.config import preset_names
+
+try:
+    from bldcsim.scenarios import preset_names
+except ImportError:  # a version from before the scenarios module
+    from bldcsim.config import preset_names
 
 TIMING_METRICS = {"wall_time_s", "sim_s_per_wall_s", "realtime_factor"}
 
@@ -39,6 +43,10 @@ def cases() -> list[tuple[str, dict]]:
                 if not sensorless:
                     overrides["sensors.position"] = "encoder"
                 found.append((name, overrides))
+            if preset == "paper":
+                found.append((f"{preset}-{law}-hall", {
+                    "control.speed_controller": law, "control.sensorless": False,
+                    "sensors.position": "hall"}))
     return found
 
 

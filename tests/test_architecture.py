@@ -11,7 +11,7 @@ ROOT = Path(bldcsim.__file__).parent
 LAYERS = (
     ("bldcsim.signals", "bldcsim.emf_shapes", "bldcsim.profiles", "bldcsim.params",
      "bldcsim.jit_cache", "bldcsim.files", "bldcsim.progress"),
-    ("bldcsim.config",),
+    ("bldcsim.config", "bldcsim.scenarios"),
     ("bldcsim.model", "bldcsim.control"),
     ("bldcsim.engine", "bldcsim.build"),
     ("bldcsim.results",),
@@ -101,3 +101,11 @@ def test_the_checks_can_see_an_upward_import():
     assert "bldcsim.control.drive" in _graph()["bldcsim.engine"]
     assert _layer("bldcsim.control.drive") < _layer("bldcsim.engine")
     assert _layer("bldcsim.tuning.sweep") > _layer("bldcsim.simulation")
+
+
+def test_every_module_imports():
+    # An import of a name a module no longer has shows only when that module is imported.
+    import importlib
+
+    for module in sorted(_modules()):
+        importlib.import_module(module)

@@ -10,16 +10,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from bldcsim.config import (
-    ConfigError,
-    Settings,
-    load_config,
-    parse_set_options,
-    preset_names,
-    settings_to_toml,
-    whole_ratio,
-)
+from bldcsim.config import ConfigError, Settings, whole_ratio
 from bldcsim.files import write_text_atomic
+from bldcsim.scenarios import load_config, parse_set_options, preset_names, settings_to_toml
 
 
 def write(path: Path, text: str) -> str:

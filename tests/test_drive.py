@@ -8,7 +8,11 @@ import pytest
 from conftest import SENSORED
 
 import bldcsim
+from bldcsim.build import sensor_params
 from bldcsim.control.drive import controller_step
+from bldcsim.model.faults import active_faults, no_faults
+from bldcsim.model.sensors import measure
+from bldcsim.signals import EncoderReading, NoPositionReading
 
 CONTROL = Path(bldcsim.__file__).parent / "control"
 ALLOWED_OUTSIDE_CONTROL = {"bldcsim.params", "bldcsim.profiles", "bldcsim.emf_shapes",
@@ -76,6 +80,19 @@ def test_control_package_does_not_import_the_plant():
                             or module in ALLOWED_OUTSIDE_CONTROL), f"{path.name} imports {module}"
                     imported = {alias.name for alias in node.names}
                     assert not imported & PLANT_RECORDS, f"{path.name} imports {imported}"
+
+
+def test_a_sensorless_controller_is_handed_no_position_field():
+    sensorless = bldcsim.load_config("paper")
+    assert sensorless.control.sensorless and sensorless.sensors.position == "encoder"
+    state, faults = (0.0, 0.0, 0.0, 10.0, 1.0), active_faults(0.0, no_faults())
+    reading = measure(state, (0.0, 0.0, 0.0), 2e-5, 300.0, 1.0, sensor_params(sensorless),
+                      faults).position
+    assert reading == NoPositionReading() and reading._fields == ()
+    sensored = bldcsim.load_config("paper", {"control.sensorless": False})
+    reading = measure(state, (0.0, 0.0, 0.0), 2e-5, 300.0, 1.0, sensor_params(sensored),
+                      faults).position
+    assert reading == EncoderReading(1.0)
 
 
 @pytest.mark.parametrize("position", ["encoder", "hall"])

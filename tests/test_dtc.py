@@ -74,7 +74,7 @@ def test_ti_raises_and_td_lowers_torque_in_every_sector(sector):
     currents = tuple(current * leg for leg in legs)  # the TI pair carries the current
     state = (*currents, omega, theta_e)
     shapes, _ = phase_emf(plant, omega, theta_e)
-    torque_0 = electromagnetic_torque(plant.ke, shapes, currents)
+    torque_0 = electromagnetic_torque(plant.motor.ke, shapes, currents)
     assert torque_0 > 0.0
     for increase, sign in ((True, 1.0), (False, -1.0)):
         vector = switching_vector(sector, increase)
@@ -82,7 +82,7 @@ def test_ti_raises_and_td_lowers_torque_in_every_sector(sector):
         step = plant_substep(state, legs, plant, 0.0, 1e-6, math.exp(-0.4e-6 / 0.013),
                              plant.dc_voltage, NO_OPEN_PHASES)
         shapes_1, _ = phase_emf(plant, step.state[3], step.state[4])
-        torque_1 = electromagnetic_torque(plant.ke, shapes_1, step.state[:3])
+        torque_1 = electromagnetic_torque(plant.motor.ke, shapes_1, step.state[:3])
         assert sign * (torque_1 - torque_0) > 1e-3
 
 

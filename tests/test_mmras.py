@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bldcsim.config import load_config
 from bldcsim.control.mmras import MODEL_TORQUE_SHARE, build_mmras
+from bldcsim.scenarios import load_config
 
 
 @pytest.fixture(scope="module")

@@ -1,89 +1,61 @@
 """Parts added from outside the package, by the route the README documents, and the registry.
 
-The speed law and the position source below live in this file: registering them is all it
-takes for a scenario to choose them (``control.speed_controller``, ``control.position``).
+The toy parts live in ``tests/toy_parts.py``: registering them is all it takes for a scenario to
+choose them (``control.speed_controller``, ``control.position``, ``control.commutation``). Their
+runs go in a child process, which compiles without the disk cache (a process that runs an
+outside part does), so that this one keeps its cache.
 """
 
+import json
 import math
-from typing import NamedTuple
+import os
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
-from numba import njit
+import toy_parts
+from toy_parts import (
+    DUTY,
+    OFFSET_E,
+    PROPORTIONAL_GAIN,
+    ProportionalParams,
+    proportional_reset,
+    proportional_step,
+)
 
 import bldcsim
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
-from bldcsim.control.parts import Part, PositionEstimate, names, register
+from bldcsim.control.parts import Part, names, register
 
-# --- a proportional speed law -------------------------------------------------------------
-
-
-class ProportionalParams(NamedTuple):
-    gain: float  # N·m·s/rad
-
-
-@njit
-def proportional_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                      torque_limit, period, signals):
-    return min(max(params.gain * (speed_ref - speed_est), -torque_limit), torque_limit)
-
-
-@njit
-def proportional_reset(params, state, speed, signals):
-    pass
-
-
-PROPORTIONAL_GAIN = 0.5
-
-register(Part(
-    kind="speed_law", name="proportional", params_type=ProportionalParams,
-    build=lambda settings, motor: ProportionalParams(PROPORTIONAL_GAIN),
-    new_state=lambda params, signals: np.zeros(1),
-    functions={"step": proportional_step, "reset": proportional_reset},
-))
-
-# --- a position source: the encoder read with an angle offset -----------------------------
-
-
-class OffsetEncoderParams(NamedTuple):
-    pole_pairs: float
-    offset_e: float  # electrical rad added to the encoder's angle
-    control_period: float  # s
-
-
-@njit
-def offset_encoder_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
-                            direction, signals):
-    theta_e = params.pole_pairs * meas.encoder_angle_m + params.offset_e
-    previous, state[0] = state[0], meas.encoder_angle_m
-    speed = math.nan
-    if not math.isnan(previous):
-        step = (meas.encoder_angle_m - previous + math.pi) % (2.0 * math.pi) - math.pi
-        speed = step / params.control_period
-    return PositionEstimate(theta_e, speed, 1.0, not math.isnan(speed), math.nan, math.nan,
-                            math.nan, math.nan)
-
-
-OFFSET_E = math.radians(5.0)
-
-register(Part(
-    kind="position", name="offset_encoder", params_type=OffsetEncoderParams,
-    build=lambda settings, motor: OffsetEncoderParams(
-        motor.poles / 2.0, OFFSET_E, settings.control.control_period),
-    new_state=lambda params, signals: np.full(1, math.nan),
-    functions={"estimate": offset_encoder_estimate},
-))
-
+TOY_PARTS = Path(toy_parts.__file__)
 OVERRIDES = {"control.sensorless": False, "sensors.position": "encoder",
              "control.position": "offset_encoder", "control.speed_controller": "proportional",
              "load.kind": "constant", "load.torque": 2.0, "simulation.duration": 0.3,
              "verdict.settling_time": 0.1}
 
 
+def _run_in_child(overrides: dict, folder: Path) -> SimpleNamespace:
+    """A run of the paper scenario with ``overrides`` in a process of its own: its frame, its
+    summary and the settings."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(TOY_PARTS.parent), os.environ.get("PYTHONPATH", "")]))
+    # Imported by its name, as a user's module is (run as a script its classes would be
+    # __main__'s, which the cache pickles by value).
+    code = f"import toy_parts; toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r})"
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+    summary = json.loads((folder / "summary.json").read_text())
+    return SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
+                           settings=bldcsim.load_config("paper", overrides), **summary)
+
+
 @pytest.fixture(scope="module")
-def toy_run():
-    return bldcsim.simulate(bldcsim.load_config("paper", OVERRIDES))
+def toy_run(tmp_path_factory):
+    return _run_in_child(OVERRIDES, tmp_path_factory.mktemp("toy"))
 
 
 def test_the_toy_parts_are_registered_beside_the_shipped_ones():
@@ -122,7 +94,7 @@ def test_the_toy_law_droops_as_its_gain_says_and_the_verdict_sees_it(toy_run):
     reference_rad_s = settings.reference.speed_rpm * math.pi / 30.0
     expected_rad_s = ((PROPORTIONAL_GAIN * reference_rad_s - settings.load.torque)
                       / (PROPORTIONAL_GAIN + settings.motor.damping))
-    final = toy_run.metrics["final_speed_rpm"]
+    final = toy_run.final_speed_rpm
     assert final == pytest.approx(expected_rad_s * 30.0 / math.pi, abs=3.0)
     assert toy_run.status == "not_tracking"  # 3 % off: outside the 1 % band
 
@@ -135,7 +107,7 @@ def test_a_law_without_a_settling_time_needs_the_verdicts():
 
 def test_unknown_part_names_are_refused_naming_the_setting():
     with pytest.raises(ConfigError, match=r"^control\.commutation: unknown commutation 'x' "
-                                          r"\(known: dtc\)"):
+                                          r"\(known: dtc, fixed_duty\)"):
         controller_params(bldcsim.load_config("paper", {"control.commutation": "x"}))
     with pytest.raises(ConfigError, match=r"^control\.position: 'smo' is a sensorless source"):
         controller_params(bldcsim.load_config("paper", {"control.sensorless": False,
@@ -150,3 +122,29 @@ def test_registering_an_incomplete_or_clashing_part_is_refused():
         register(Part("speed_law", "pi", ProportionalParams, lambda s, m: None,
                       lambda p, s: None, {"step": proportional_step,
                                           "reset": proportional_reset}))
+
+
+def test_the_engine_switches_at_the_stages_edge_within_the_period(tmp_path):
+    run = _run_in_child({
+        "control.sensorless": False, "control.commutation": "fixed_duty", "load.kind": "locked",
+        "simulation.duration": 0.002, "simulation.log_period": 1e-6}, tmp_path)
+    settings, frame = run.settings, run.frame
+    substeps = round(settings.control.control_period / settings.simulation.step)
+    on = (frame.v_a.to_numpy() >= settings.inverter.dc_voltage - 1e-9).reshape(-1, substeps)
+    # The upper switch of a is on from each period's start to the sub-step nearest the edge.
+    edge = round(DUTY * substeps)
+    assert on[:, :edge].all() and not on[:, edge:].any()
+    assert np.all(frame.i_a.to_numpy() >= -1e-12)  # the current only ever flows one way
+    assert frame.i_a.max() > 0.01
+
+
+def test_a_process_that_ran_an_outside_part_leaves_the_disk_cache_readable(tmp_path):
+    # The toy run compiled the drive's functions for the toy records; had it saved them, this
+    # process's next run could not read the cache's index (it cannot import the toy module).
+    _run_in_child(OVERRIDES | {"simulation.duration": 0.01}, tmp_path / "toy")
+    check = ("import bldcsim; bldcsim.simulate(bldcsim.load_config('paper', "
+             "{'control.sensorless': False, 'simulation.duration': 0.01}))")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    done = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr[-2000:]

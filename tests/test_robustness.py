@@ -78,7 +78,7 @@ def test_the_controller_model_stays_at_the_nominal_motor(study):
         inductances.add(settings.motor.inductance)
         nominal_motor = settings.control.motor.resolve(settings.motor)
         assert build_smo(settings, nominal_motor).inductance_s == NOMINAL_L
-        assert controller_params(settings).inertia == 0.004
+        assert controller_params(settings).motor.inertia == 0.004
     assert len(inductances) == N and NOMINAL_L not in inductances
 
 

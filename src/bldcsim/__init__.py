@@ -9,8 +9,9 @@ from bldcsim.jit_cache import configure_cache
 
 configure_cache()  # before any compiled module is imported
 
-from bldcsim.config import ConfigError, Settings, load_config  # noqa: E402
+from bldcsim.config import ConfigError, Settings  # noqa: E402
 from bldcsim.results import Result  # noqa: E402
+from bldcsim.scenarios import load_config  # noqa: E402
 from bldcsim.simulation import simulate  # noqa: E402
 
 __all__ = ["ConfigError", "Result", "Settings", "load_config", "simulate"]

@@ -18,14 +18,15 @@ from bldcsim.control.motor_model import (
 )
 from bldcsim.control.parts import find, names
 from bldcsim.model.faults import FaultParams, no_faults
+from bldcsim.model.sensors import POSITION_SENSORS
 from bldcsim.params import (
     LOAD_KINDS,
-    POSITION_KINDS,
     REFERENCE_KINDS,
     ControllerParams,
     ControllerTables,
     LoadParams,
     LossOfSyncParams,
+    MotorParams,
     PlantParams,
     ReferenceParams,
     RLSParams,
@@ -47,20 +48,27 @@ ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
 
 
+def motor_params(motor: MotorSettings) -> MotorParams:
+    """A motor's record: the plant's true one, or the controller's nominal model."""
+    return MotorParams(
+        pole_pairs=motor.poles / 2.0,
+        resistance=motor.resistance,
+        inductance_s=inductance_s(motor),
+        ke=motor.ke,
+        inertia=motor.inertia,
+        damping=motor.damping,
+        shape_kind=shape_kind(motor),
+        half_ramp_rad=half_ramp_rad(motor.flat_top_deg),
+    )
+
+
 def plant_params(settings: Settings) -> PlantParams:
     """The true machine and inverter."""
     m, inv = settings.motor, settings.inverter
     return PlantParams(
-        pole_pairs=m.poles / 2.0,
-        resistance=m.resistance,
-        inductance_s=inductance_s(m),
+        motor=motor_params(m),
         saturation_current=m.saturation_current or math.inf,
         saturated_inductance=m.saturated_inductance or inductance_s(m),
-        ke=m.ke,
-        inertia=m.inertia,
-        damping=m.damping,
-        shape_kind=shape_kind(m),
-        half_ramp_rad=half_ramp_rad(m.flat_top_deg),
         dc_voltage=inv.dc_voltage,
         diode_drop=inv.diode_drop,
         dead_time_steps=int(round(inv.dead_time / settings.simulation.step)),
@@ -91,13 +99,15 @@ def load_params(settings: Settings) -> LoadParams:
 
 
 def sensor_params(settings: Settings) -> SensorParams:
-    """The sensors' imperfections and the position sensor kind."""
+    """The sensors' imperfections and the position sensor the controller reads: none for a
+    sensorless position source, whatever the shaft carries."""
     s = settings.sensors
+    source = find("position", controller_parts(settings)["position"])
     return SensorParams(
         current_noise=s.current_noise,
         current_offset=s.current_offset,
         voltage_noise=s.voltage_noise,
-        position_kind=POSITION_KINDS[s.position],
+        position=POSITION_SENSORS["none" if source.sensorless else s.position],
         seed=s.seed,
     )
 
@@ -298,12 +308,7 @@ def controller_params(settings: Settings) -> ControllerParams:
             f"verdict.settling_time: the speed law {c.speed_controller!r} states no settling "
             "time of its own; give the time the verdict allows after each change [s]")
     return ControllerParams(
-        pole_pairs=m.poles / 2.0,
-        ke=m.ke,
-        inertia=m.inertia,
-        damping=m.damping,
-        shape_kind=shape_kind(m),
-        half_ramp_rad=half_ramp_rad(m.flat_top_deg),
+        motor=motor_params(m),
         control_period=c.control_period,
         speed_steps=whole_ratio(c.speed_period, c.control_period, "control.speed_period",
                                 "control.control_period"),

@@ -12,7 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from bldcsim.config import ConfigError, load_config, parse_set_options
+from bldcsim.config import ConfigError
+from bldcsim.scenarios import load_config, parse_set_options
 from bldcsim.tuning.commands import add_batch_commands
 
 EXIT_BAD_INPUT = 2

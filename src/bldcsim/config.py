@@ -1,25 +1,16 @@
-"""Validated simulation settings: TOML in, fully resolved TOML out, SI units.
+"""The settings' schema: every section and field, its unit, bounds and cross-checks (SI units).
 
-A scenario is a built-in preset (``presets/<name>.toml``) or a TOML file, optionally changed by
-overrides on dotted paths (``{"motor.inertia": 0.008}``, CLI ``--set motor.inertia=0.008``).
-Every user mistake is reported as one :class:`ConfigError` line naming the setting.
+Reading and writing scenarios is :mod:`bldcsim.scenarios`'. Every user mistake is reported as
+one :class:`ConfigError` line naming the setting (:func:`validation_error` translates pydantic's).
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-import os
-import re
-import tomllib
-from collections.abc import Mapping, Sequence
-from importlib import resources
-from importlib.resources.abc import Traversable
 from itertools import pairwise
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import tomli_w
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -50,10 +41,7 @@ __all__ = [
     "SimulationSettings",
     "StartupSettings",
     "VerdictSettings",
-    "load_config",
-    "parse_set_options",
-    "preset_names",
-    "settings_to_toml",
+    "validation_error",
     "whole_ratio",
 ]
 
@@ -249,7 +237,7 @@ class _MotorModel(_Section):
             return MotorSettings.model_validate(
                 motor.model_dump() | self.model_dump(exclude_none=True))
         except ValidationError as exc:
-            raise _config_error(exc, prefix="control.motor") from None
+            raise validation_error(exc, prefix="control.motor") from None
 
 
 def _constrained(info: FieldInfo) -> Any:
@@ -675,155 +663,24 @@ def _check_table(
             f"{section}.table_time: kind 'table' needs at least 2 points (got {len(times)})"
         )
     if any(t1 <= t0 for t0, t1 in pairwise(times)):
-        raise ConfigError(f"{section}.table_time: must be strictly increasing (got {_show(times)})")
+        raise ConfigError(
+            f"{section}.table_time: must be strictly increasing (got {show_value(times)})")
 
 
-def _presets() -> Traversable:
-    """The folder of the built-in scenario files."""
-    return resources.files(__package__).joinpath("presets")
-
-
-def preset_names() -> list[str]:
-    """Return the names of the built-in scenarios, sorted."""
-    return sorted(
-        p.name.removesuffix(".toml") for p in _presets().iterdir() if p.name.endswith(".toml")
-    )
-
-
-def load_config(
-    name_or_path: str | os.PathLike[str] = "paper", overrides: Mapping[str, object] | None = None
-) -> Settings:
-    """Load, override and validate a scenario.
-
-    Parameters
-    ----------
-    name_or_path : str or os.PathLike
-        A preset name (a string without ``/`` not ending in ``.toml``) or the path of a TOML file.
-    overrides : mapping, optional
-        Values by dotted path (``"control.pi.bandwidth"``), applied before validation. String
-        values are read as TOML values (``"0.008"`` -> 0.008, ``"true"`` -> True), or kept as
-        plain strings if they are not valid TOML (``hall``).
-
-    Returns
-    -------
-    Settings
-
-    Raises
-    ------
-    ConfigError
-        On an unknown preset, an unreadable or malformed file, an unknown setting or a bad value.
-    """
-    raw = _read_scenario(name_or_path)
-    for path, value in (overrides or {}).items():
-        _set_dotted(raw, path, _parse_value(value) if isinstance(value, str) else value)
-    try:
-        return Settings.model_validate(raw)
-    except ValidationError as exc:
-        raise _config_error(exc) from None
-
-
-def parse_set_options(items: Sequence[str]) -> dict[str, object]:
-    """Turn CLI ``--set key=value`` strings into overrides for :func:`load_config`.
-
-    Values stay strings; :func:`load_config` reads them as TOML values.
-
-    Raises
-    ------
-    ConfigError
-        If an item has no ``=`` or an empty key.
-    """
-    overrides: dict[str, object] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ConfigError(f"--set {item!r}: expected key=value")
-        if not key.strip():
-            raise ConfigError(f"--set {item!r}: empty key")
-        overrides[key.strip()] = value.strip()
-    return overrides
-
-
-def settings_to_toml(settings: Settings) -> str:
-    """Return every setting (defaults included, None omitted) as TOML that reloads equal."""
-    header = "# bldcsim scenario, every setting resolved (SI units)\n"
-    return header + tomli_w.dumps(settings.model_dump(exclude_none=True))
-
-
-def _read_scenario(name_or_path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a preset (by name) or a TOML file (by path) into a raw dict."""
-    text = os.fspath(name_or_path)
-    if isinstance(name_or_path, str) and "/" not in text and not text.endswith(".toml"):
-        resource = _presets().joinpath(f"{text}.toml")
-        if not resource.is_file():
-            raise ConfigError(
-                f"scenario {text!r}: unknown preset (known: {', '.join(preset_names())})"
-            )
-        return _parse_toml(resource.read_bytes(), f"presets/{text}.toml")
-    try:
-        data = Path(text).read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"file {text!r}: not found") from None
-    except OSError as exc:
-        raise ConfigError(f"file {text!r}: cannot read ({exc.strerror})") from None
-    return _parse_toml(data, text)
-
-
-def _parse_toml(data: bytes, label: str) -> dict[str, Any]:
-    """Parse TOML bytes; errors name the file ``label`` and the line."""
-    try:
-        return tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"file {label!r}: not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        what = str(exc)
-        m = re.fullmatch(r"(.*) \((at line \d+, column \d+|at end of document)\)", what)
-        if m:
-            what = f"{m[2]}: {m[1][:1].lower()}{m[1][1:]}"
-        raise ConfigError(f"file {label!r}: TOML syntax error {what}") from None
-
-
-def _parse_value(text: str) -> object:
-    """Read an override string as a TOML value, or keep it as a plain string."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def _set_dotted(raw: dict[str, Any], path: str, value: object) -> None:
-    """Set ``raw[a][b][c] = value`` for ``path = "a.b.c"``, which must name a known setting."""
-    keys = path.split(".")
-    model: type[BaseModel] = Settings
-    node = raw
-    for i, key in enumerate(keys):
-        here = ".".join(keys[: i + 1])
-        if key not in model.model_fields:
-            raise ConfigError(_unknown(here, key, model))
-        if i == len(keys) - 1:
-            node[key] = value
-            return
-        sub = _sub_model(model, key)
-        if sub is None:
-            raise ConfigError(f"{path}: unknown setting ({here} has no sub-settings)")
-        model, node = sub, node.setdefault(key, {})
-        if not isinstance(node, dict):
-            raise ConfigError(f"{here}: must be a table (got {_show(node)})")
-
-
-def _sub_model(model: type[BaseModel], key: str) -> type[BaseModel] | None:
+def sub_model(model: type[BaseModel], key: str) -> type[BaseModel] | None:
     """Return the section model of field ``key`` of ``model``, or None for a plain value."""
     annotation = model.model_fields[key].annotation
     is_model = isinstance(annotation, type) and issubclass(annotation, BaseModel)
     return annotation if is_model else None
 
 
-def _unknown(name: str, key: str, model: type[BaseModel] | None) -> str:
+def unknown_setting(name: str, key: str, model: type[BaseModel] | None) -> str:
     """Message for an unknown setting, with the closest known name of ``model`` if any."""
     close = difflib.get_close_matches(key, list(model.model_fields) if model else [], n=1)
     return f"{name}: unknown setting" + (f" (did you mean {close[0]!r}?)" if close else "")
 
 
-def _show(value: object) -> str:
+def show_value(value: object) -> str:
     """Short repr of an offending value."""
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
@@ -838,7 +695,7 @@ _SHORT = {
 }
 
 
-def _config_error(exc: ValidationError, prefix: str = "") -> ConfigError:
+def validation_error(exc: ValidationError, prefix: str = "") -> ConfigError:
     """Translate the first pydantic error into a one-line :class:`ConfigError`; ``prefix`` is
     the dotted section the validated model sits at."""
     err = exc.errors()[0]
@@ -851,10 +708,10 @@ def _config_error(exc: ValidationError, prefix: str = "") -> ConfigError:
     if err["type"] == "extra_forbidden":
         model: type[BaseModel] | None = Settings
         for key in loc[:-1]:
-            model = _sub_model(model, key) if model else None
-        return ConfigError(_unknown(name, loc[-1], model))
+            model = sub_model(model, key) if model else None
+        return ConfigError(unknown_setting(name, loc[-1], model))
     if isinstance(cause, ValueError):
         return ConfigError(f"{name}: {cause}")
     short = _SHORT.get(err["type"])
     what = short.format(**ctx) if short else err["msg"].replace("Input should be", "must be")
-    return ConfigError(f"{name}: {what} (got {_show(err.get('input'))})")
+    return ConfigError(f"{name}: {what} (got {show_value(err.get('input'))})")

@@ -22,6 +22,7 @@ from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
+from bldcsim.jit_cache import stop_disk_cache
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
 from bldcsim.model.inverter import current_limit_reached
@@ -88,7 +89,7 @@ def _run_chunk(
     signals, legs_after = controller.signals, controller.legs_after
     legs_command, legs_applied, dead_time_left = loop.legs_command, loop.legs, loop.dead_time_left
     h = sim.step
-    decay = math.exp(-plant.resistance * h / plant.inductance_s)
+    decay = math.exp(-plant.motor.resistance * h / plant.motor.inductance_s)
     period = sim.substeps * h
     p = loop.plant
     state = (p[0], p[1], p[2], p[3], p[4])
@@ -101,7 +102,7 @@ def _run_chunk(
         t_k = k * period
         active = active_faults(t_k, faults)
         supply = supply_voltage(t_k, plant.dc_voltage, faults)
-        meas = measure(state, v_sum, period, v_dc, plant.pole_pairs, sensors, active)
+        meas = measure(state, v_sum, period, v_dc, plant.motor.pole_pairs, sensors, active)
         v_sum = (0.0, 0.0, 0.0)
         edge = controller_step(k, meas, control, tables, controller, legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
@@ -166,17 +167,21 @@ def _run_chunk(
     return status
 
 
-# Parts of bldcsim compile into a loop cached on disk; a combination with a part from outside
-# (whose record type the cache index could not name in a later process) compiles afresh.
-_run_chunk_cached = njit(cache=True, nogil=True)(_run_chunk)  # nogil: a dask worker's event
-_run_chunk_fresh = njit(nogil=True)(_run_chunk)  # loop runs alongside
+_run_chunk_compiled = njit(cache=True, nogil=True)(_run_chunk)  # nogil: a dask worker's
+# event loop runs alongside
 
 
 def run_chunk(stop_step, plant, load, sensors, control, tables, sim, loop, record, faults
               ) -> int:
-    """:func:`_run_chunk`, compiled for the controller's combination of parts."""
-    run = _run_chunk_cached if _builtin_parts(control) else _run_chunk_fresh
-    return run(stop_step, plant, load, sensors, control, tables, sim, loop, record, faults)
+    """:func:`_run_chunk`, compiled for the controller's combination of parts.
+
+    A combination with a part from outside bldcsim compiles without the disk cache
+    (:func:`bldcsim.jit_cache.stop_disk_cache`).
+    """
+    if not _builtin_parts(control):
+        stop_disk_cache()
+    return _run_chunk_compiled(stop_step, plant, load, sensors, control, tables, sim, loop,
+                               record, faults)
 
 
 def _builtin_parts(control: ControllerParams) -> bool:
@@ -229,7 +234,7 @@ def _record_row(record, row, t, start, step, torque_load, plant, signals, v_dc, 
     e_alpha, e_beta = clarke(step.emf[0], step.emf[1], step.emf[2])
     record[Signal.E_ALPHA, row] = e_alpha
     record[Signal.E_BETA, row] = e_beta
-    theta_e = plant.pole_pairs * start[4]
+    theta_e = plant.motor.pole_pairs * start[4]
     record[Signal.THETA_E, row] = theta_e % (2.0 * math.pi)
     record[Signal.SECTOR, row] = sector_from_angle(theta_e)
     record[Signal.V_DC, row] = v_dc

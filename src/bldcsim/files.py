@@ -1,15 +1,18 @@
-"""Atomic file writes: a reader sees the old file or the complete new one, never a part.
+"""How bldcsim saves: atomic file writes, and strict JSON.
 
-Everything bldcsim saves goes through here: the data go to a temporary file in the same folder,
-are flushed to disk, and then replace the target with ``os.replace``; on any failure the
-temporary file is removed and the target is untouched.
+A reader sees the old file or the complete new one, never a part. Everything bldcsim saves goes
+through here: the data go to a temporary file in the same folder, are flushed to disk, and then
+replace the target with ``os.replace``; on any failure the temporary file is removed and the
+target is untouched.
 """
 
+import math
 import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 
 @contextmanager
@@ -42,3 +45,15 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None, for strict JSON (``NaN`` is no
+    JSON); dicts, lists and tuples are converted throughout."""
+    if isinstance(value, dict):
+        return {key: json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

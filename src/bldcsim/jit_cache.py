@@ -5,13 +5,21 @@ calls (and inlined) changes in another file. The cache folder is therefore keyed
 every source file of the package that holds compiled code: any edit of one starts a fresh cache,
 an unchanged set reuses it.
 The base folder is ``NUMBA_CACHE_DIR`` if set, else ``~/.cache/bldcsim``.
+
+A process that runs a controller part from outside the package stops using the disk cache
+(:func:`stop_disk_cache`): every compiled function the part's record type passes through would
+save its specialisation there, keyed by that type, and a later process that cannot import the
+part's module could then not read the cache's index at all.
 """
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 import numba
+from numba.core.caching import NullCache
+from numba.core.dispatcher import Dispatcher
 
 
 def source_digest(package_root: Path) -> str:
@@ -33,3 +41,13 @@ def configure_cache() -> Path:
     folder = base / f"bldcsim-{source_digest(Path(__file__).parent)}"
     numba.config.CACHE_DIR = str(folder)
     return folder
+
+
+def stop_disk_cache() -> None:
+    """From now on, compile bldcsim's functions in this process without reading or writing the
+    disk cache (what is compiled already stays usable)."""
+    for name, module in list(sys.modules.items()):
+        if name == "bldcsim" or name.startswith("bldcsim."):
+            for value in vars(module).values():
+                if isinstance(value, Dispatcher):
+                    value._cache = NullCache()  # what Dispatcher.__init__ sets without caching

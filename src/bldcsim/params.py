@@ -14,19 +14,26 @@ from typing import NamedTuple
 import numpy as np
 
 
-class PlantParams(NamedTuple):
-    """The true machine, inverter and shaft (paper Table 2, paper-notes §2)."""
+class MotorParams(NamedTuple):
+    """A motor as the equations read it (paper Table 2, paper-notes §2): the plant's true one,
+    or the controller's nominal model of it."""
 
     pole_pairs: float  # P/2
     resistance: float  # Ω per phase
     inductance_s: float  # H, L_s = L − M (unsaturated)
-    saturation_current: float  # A, knee of the saturation (inf: none; model.saturation)
-    saturated_inductance: float  # H, L_s at and beyond twice the knee
     ke: float  # V·s/rad, phase EMF flat top per mechanical rad/s
     inertia: float  # kg·m²
     damping: float  # N·m·s/rad
-    shape_kind: int  # backemf.SHAPE_*
+    shape_kind: int  # emf_shapes.SHAPE_*
     half_ramp_rad: float  # half the trapezoid ramp width, electrical rad
+
+
+class PlantParams(NamedTuple):
+    """The true machine, inverter and shaft."""
+
+    motor: MotorParams
+    saturation_current: float  # A, knee of the saturation (inf: none; model.saturation)
+    saturated_inductance: float  # H, L_s at and beyond twice the knee
     dc_voltage: float  # V, the supply's (and a stiff link's) voltage
     diode_drop: float  # V
     dead_time_steps: int  # sub-steps with both switches of a reversing leg off
@@ -58,7 +65,7 @@ class SensorParams(NamedTuple):
     current_noise: float  # A rms
     current_offset: float  # A
     voltage_noise: float  # V rms
-    position_kind: int  # POSITION_*
+    position: NamedTuple  # model.sensors.EncoderSensor, HallSensors or NoPositionSensor
     seed: int
 
 
@@ -122,12 +129,7 @@ class ControllerParams(NamedTuple):
     (:mod:`bldcsim.control.parts`); their types select the parts' compiled functions.
     """
 
-    pole_pairs: float
-    ke: float  # nominal V·s/rad
-    inertia: float  # nominal kg·m²
-    damping: float  # nominal N·m·s/rad
-    shape_kind: int
-    half_ramp_rad: float
+    motor: MotorParams  # the nominal model, [control.motor] over [motor]
     control_period: float  # s, Tc
     speed_steps: int  # control periods per speed-loop period
     torque_limit: float  # N·m
@@ -167,5 +169,3 @@ LOAD_KINDS = {"none": 0, "constant": 1, "step": 2, "ramp": 3, "fan": 4, "table":
               "locked": 6}
 REFERENCE_STEP, REFERENCE_RAMP, REFERENCE_TABLE = range(3)
 REFERENCE_KINDS = {"step": 0, "ramp": 1, "table": 2}
-POSITION_ENCODER, POSITION_HALL, POSITION_NONE = range(3)
-POSITION_KINDS = {"encoder": 0, "hall": 1, "none": 2}

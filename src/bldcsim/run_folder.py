@@ -8,7 +8,6 @@ existing non-empty folder is never written into, so no earlier run is overwritte
 """
 
 import json
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,10 +25,11 @@ from bldcsim.analysis.figures import (
 )
 from bldcsim.analysis.paper_figures import MMRAS_CASE, PI_CASE, paper_figures
 from bldcsim.analysis.report import write_report
-from bldcsim.config import ConfigError, Settings, settings_to_toml
-from bldcsim.files import write_text_atomic
+from bldcsim.config import ConfigError, Settings
+from bldcsim.files import json_safe, write_text_atomic
 from bldcsim.progress import progress_bar
 from bldcsim.results import Result
+from bldcsim.scenarios import settings_to_toml
 from bldcsim.simulation import scenario_timing, simulate
 
 PROGRESS_DELAY_S = 2.0  # a progress bar appears only for runs longer than this
@@ -91,7 +91,7 @@ def write_run(settings: Settings, results: dict[str, Result], folder: Path) -> R
     verdicts = {case: {"status": result.status, "reason": result.reason}
                 for case, result in results.items()}
     document = {"scenario": settings.name, "cases": metrics, "verdicts": verdicts}
-    write_text_atomic(folder / "metrics.json", json.dumps(_json_safe(document), indent=2) + "\n")
+    write_text_atomic(folder / "metrics.json", json.dumps(json_safe(document), indent=2) + "\n")
     for result in results.values():
         result.save_timeseries(folder)
     figures = _figures(settings, results)
@@ -149,12 +149,3 @@ CAPTIONS = {
 
 def _caption(stem: str) -> str:
     return CAPTIONS.get(stem, stem.replace("_", " ").capitalize())
-
-
-def _json_safe(value):
-    """Replace NaN and infinities by None so that metrics.json is strict JSON."""
-    if isinstance(value, dict):
-        return {key: _json_safe(item) for key, item in value.items()}
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

@@ -19,21 +19,39 @@ from numba import njit
 
 RAD_S_TO_RPM = 30.0 / math.pi
 INV_SQRT3 = 1.0 / math.sqrt(3.0)
-HALL_NONE = -1
 
 # The drive's modes: the start-up's, in order, then legs off waiting for a reference, tripped,
 # and legs off coasting after a loss of synchronism (bldcsim.control.loss_of_sync).
 ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING = range(7)
 
 
+class EncoderReading(NamedTuple):
+    """An encoder's reading."""
+
+    angle_m: float  # mechanical rad in [0, 2π)
+
+
+class HallReading(NamedTuple):
+    """Three Hall sensors' reading."""
+
+    code: int  # bits (H_a, H_b, H_c) as 4·H_a + 2·H_b + H_c
+
+
+class NoPositionReading(NamedTuple):
+    """What a drive without a position sensor, or with one it may not read, gets: nothing."""
+
+
 class Measurements(NamedTuple):
-    """One control instant's measurements: all a controller may know of the plant."""
+    """One control instant's measurements: all a controller may know of the plant.
+
+    ``position`` is an :class:`EncoderReading`, a :class:`HallReading` or, for a sensorless
+    drive, a :class:`NoPositionReading`: a sensorless controller is handed no position field.
+    """
 
     currents: tuple  # A, phases a, b, c
     terminal_voltages: tuple  # V to the DC negative rail, averaged over the last period
     dc_voltage: float  # V
-    encoder_angle_m: float  # mechanical rad in [0, 2π), NaN without an encoder
-    hall_state: int  # bits (H_a, H_b, H_c) as 4·H_a + 2·H_b + H_c, HALL_NONE without Halls
+    position: NamedTuple
 
 
 @njit(cache=True)

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from functools import cache
 
 from bldcsim.analysis.report import Criterion
-from bldcsim.config import Settings, load_config
+from bldcsim.config import Settings
+from bldcsim.scenarios import load_config
 
 EMF_Q_PEAK_V = 83.8  # (4/3)·Ke·ω at 1500 rpm, paper-notes §9
 

@@ -82,7 +82,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         part_of(params.position).new_state(params.position, signals),
         part_of(params.speed_law).new_state(params.speed_law, signals),
         np.zeros(7),
-        new_rls_state(params.inertia, params.damping, params.torque_limit,
+        new_rls_state(params.motor.inertia, params.motor.damping, params.torque_limit,
                       params.rls.output_noise),
         su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
         np.zeros(3, np.int64), signals,
@@ -145,8 +145,8 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> float:
         if valid and loop[SPEED_VALID] == 0.0:
             loop[SPEED_VALID] = 1.0
             speed_law_reset(params.speed_law, state.speed_law, loop[SPEED_EST], signals)
-        _speed_loop(t, params, tables, loop, state.speed_law, valid, params.inertia,
-                    params.damping, 0.0, signals)
+        _speed_loop(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
+                    params.motor.damping, 0.0, signals)
     vector, sector, torque_est, edge = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, meas.currents,
         loop[TORQUE_REF], legs_out, state.legs_after)
@@ -241,8 +241,9 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> float:
             su.supervise(startup_state, startup.timeout_steps, startup.retries)
         sector = 0
         # Off the running modes the speed observer rests at zero: θ̂_e is the EMF angle.
-        torque_est = torque_estimate(theta_e, meas.currents, params.ke, params.shape_kind,
-                                     params.half_ramp_rad)
+        motor = params.motor
+        torque_est = torque_estimate(theta_e, meas.currents, motor.ke, motor.shape_kind,
+                                     motor.half_ramp_rad)
         loop[TORQUE_REF] = 0.0
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
@@ -341,12 +342,12 @@ def _shaft_estimates(params, rls_state) -> tuple[float, float]:
     estimator must not make the speed observer that uses them unstable.
     """
     if not (params.rls.enabled and rls_state[STARTED] > 0.0):
-        return params.inertia, params.damping
+        return params.motor.inertia, params.motor.damping
     inertia, damping, _ = rls_estimates(rls_state)
     if not (math.isfinite(inertia) and math.isfinite(damping)):
-        return params.inertia, params.damping
-    inertia = min(max(inertia, 0.25 * params.inertia), 4.0 * params.inertia)
-    damping = min(max(damping, 0.0), max(10.0 * params.damping, 0.1 * params.inertia))
+        return params.motor.inertia, params.motor.damping
+    inertia = min(max(inertia, 0.25 * params.motor.inertia), 4.0 * params.motor.inertia)
+    damping = min(max(damping, 0.0), max(10.0 * params.motor.damping, 0.1 * params.motor.inertia))
     return inertia, damping
 
 

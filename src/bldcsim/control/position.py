@@ -10,18 +10,17 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.signals import EncoderReading, HallReading
 
 SECTOR_WIDTH = math.pi / 3.0
 SECTOR1_START = 5.0 * math.pi / 6.0
 # Hall code 0…7 → sector 1…6 (0 for the invalid codes 000 and 111).
 HALL_TO_SECTOR = np.array([0, 3, 1, 2, 5, 4, 6, 0], dtype=np.int64)
-
-ENCODER, HALL = range(2)
-SENSOR_KINDS = {"encoder": ENCODER, "hall": HALL}
 
 # Layout of the position state array.
 LAST_SECTOR, LAST_EDGE_TIME, SPEED_E, PREVIOUS_ANGLE_M, HAVE_EDGE, SPEED_M = range(6)
@@ -29,9 +28,9 @@ POSITION_STATE_SIZE = 6
 
 
 class SensorSourceParams(NamedTuple):
-    """What the sensor source needs: the sensor, the motor's pole pairs and the rates."""
+    """What the sensor source needs: the motor's pole pairs and the rates (which sensor it
+    reads is the type of the measurements' position reading)."""
 
-    kind: int  # ENCODER or HALL
     pole_pairs: float
     control_period: float  # s, Tc
     speed_steps: int  # control periods per speed-loop period (the encoder's speed interval)
@@ -45,13 +44,12 @@ def build_sensor_source(settings: Settings, nominal: MotorSettings) -> SensorSou
     ConfigError
         If the scenario has no position sensor.
     """
-    if settings.sensors.position not in SENSOR_KINDS:
+    if settings.sensors.position == "none":
         raise ConfigError(
             "sensors.position: 'none' needs control.sensorless = true (a sensored drive needs "
             "an encoder or Hall sensors)")
     c = settings.control
     return SensorSourceParams(
-        kind=SENSOR_KINDS[settings.sensors.position],
         pole_pairs=nominal.poles / 2.0,
         control_period=c.control_period,
         speed_steps=whole_ratio(c.speed_period, c.control_period, "control.speed_period",
@@ -63,7 +61,7 @@ def new_position_state(params: SensorSourceParams, signals: np.ndarray) -> np.nd
     """Fresh state: no sector seen, no edge, zero speed (no speed yet from an encoder)."""
     state = np.zeros(POSITION_STATE_SIZE)
     state[PREVIOUS_ANGLE_M] = math.nan
-    state[SPEED_M] = math.nan if params.kind == ENCODER else 0.0
+    state[SPEED_M] = math.nan  # the Hall sensors give one at once, the encoder after a period
     return state
 
 
@@ -72,19 +70,45 @@ def sensor_estimate(params, tables, state, k, meas, last_legs, aligning, mode, d
                     signals) -> PositionEstimate:
     """Angle from the sensor now; speed from the encoder's angle change over each speed-loop
     period, or from the Hall edges."""
-    p = params.pole_pairs
-    if params.kind == ENCODER:
-        theta_e = p * meas.encoder_angle_m
-        if k % params.speed_steps == 0:
-            period = params.speed_steps * params.control_period
-            state[SPEED_M] = encoder_speed(state, meas.encoder_angle_m, period)
-    else:
-        theta_e, omega_e = hall_position(state, meas.hall_state, k * params.control_period)
-        state[SPEED_M] = omega_e / p
+    theta_e = _read(meas.position, params, state, k)
     speed = state[SPEED_M]
     sense = 0.0 if math.isnan(speed) or speed == 0.0 else math.copysign(1.0, speed)
     return PositionEstimate(theta_e, speed, sense, not math.isnan(speed), math.nan, math.nan,
                             math.nan, math.nan)
+
+
+def _read(reading, params, state, k) -> float:
+    """The electrical angle from ``reading`` (the speed into ``state[SPEED_M]``), uncompiled."""
+    if isinstance(reading, EncoderReading):
+        return _encoder(reading, params, state, k)
+    if isinstance(reading, HallReading):
+        return _hall(reading, params, state, k)
+    raise TypeError(f"the sensor source cannot read {type(reading).__name__}")
+
+
+@overload(_read)
+def _read_compiled(reading, params, state, k):
+    kind = getattr(reading, "instance_class", None)
+    if kind is EncoderReading:
+        return lambda reading, params, state, k: _encoder(reading, params, state, k)
+    if kind is HallReading:
+        return lambda reading, params, state, k: _hall(reading, params, state, k)
+    return None
+
+
+@njit(cache=True, inline="always")
+def _encoder(reading, params, state, k) -> float:
+    if k % params.speed_steps == 0:
+        period = params.speed_steps * params.control_period
+        state[SPEED_M] = encoder_speed(state, reading.angle_m, period)
+    return params.pole_pairs * reading.angle_m
+
+
+@njit(cache=True, inline="always")
+def _hall(reading, params, state, k) -> float:
+    theta_e, omega_e = hall_position(state, reading.code, k * params.control_period)
+    state[SPEED_M] = omega_e / params.pole_pairs
+    return theta_e
 
 
 @njit(cache=True)

@@ -56,9 +56,9 @@ def electromagnetic_torque(ke: float, shapes, currents) -> float:
 @njit(cache=True)
 def phase_emf(plant: PlantParams, omega_m: float, theta_m: float):
     """Unit shapes ``f_x`` and EMFs ``e_x = Ke·ω_m·f_x(θ_e)``, both as 3-tuples."""
-    f_a, f_b, f_c = phase_shapes(plant.pole_pairs * theta_m, plant.shape_kind,
-                                 plant.half_ramp_rad)
-    k = plant.ke * omega_m
+    f_a, f_b, f_c = phase_shapes(plant.motor.pole_pairs * theta_m, plant.motor.shape_kind,
+                                 plant.motor.half_ramp_rad)
+    k = plant.motor.ke * omega_m
     return (f_a, f_b, f_c), (k * f_a, k * f_b, k * f_c)
 
 
@@ -86,8 +86,8 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         Broken phase leads (an injected fault), whose current is zero.
     """
     i_a, i_b, i_c, omega, theta = state
-    r = plant.resistance
-    l_s = plant.inductance_s
+    r = plant.motor.resistance
+    l_s = plant.motor.inductance_s
     remaining = h
     torque_start = 0.0
     v_start = (0.0, 0.0, 0.0)
@@ -100,7 +100,7 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         inductances = phase_inductances(currents, plant)
         v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop,
                                                   open_phases, inductances, r)
-        torque = electromagnetic_torque(plant.ke, shapes, currents)
+        torque = electromagnetic_torque(plant.motor.ke, shapes, currents)
         if event == 0:
             torque_start, v_start, emf_start = torque, v_term, emf
         u_a = 0.0 if floating[0] else v_term[0] - v_n - emf[0]
@@ -132,7 +132,7 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         if blocked >= 0:
             i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, blocked)
         alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
-            torque, torque_load, omega, plant.inertia, plant.damping)
+            torque, torque_load, omega, plant.motor.inertia, plant.motor.damping)
         theta += tau * (omega + 0.5 * tau * alpha)
         omega += tau * alpha
         s_a += v_term[0] * tau

@@ -24,11 +24,11 @@ def phase_inductance(current: float, plant: PlantParams) -> float:
     """Incremental phase inductance ``L_s(i)`` of the law above, H."""
     excess = abs(current) - plant.saturation_current
     if excess <= 0.0:
-        return plant.inductance_s
+        return plant.motor.inductance_s
     if excess >= plant.saturation_current:
         return plant.saturated_inductance
-    drop = plant.inductance_s - plant.saturated_inductance
-    return plant.inductance_s - drop * excess / plant.saturation_current
+    drop = plant.motor.inductance_s - plant.saturated_inductance
+    return plant.motor.inductance_s - drop * excess / plant.saturation_current
 
 
 @njit(cache=True)

@@ -2,20 +2,39 @@
 
 Phase currents are sampled at the control instant, terminal voltages are averaged over the
 control period that just ended (as a filtered voltage-sensing channel does), the DC link is
-measured, and the rotor position comes from an ideal encoder or from three Hall sensors. Noise is
-Gaussian and seeded; the offset is that of the phase-a sensor (an offset common to all three
-phases would cancel in the Clarke transform and show nothing).
+measured, and the rotor position comes from an ideal encoder or from three Hall sensors (or
+from none: a sensorless drive is handed no position). Noise is Gaussian and seeded; the offset
+is that of the phase-a sensor (an offset common to all three phases would cancel in the Clarke
+transform and show nothing). Which position sensor there is is the type of
+``SensorParams.position``, so the measurement record's type says it too.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.model.faults import ActiveFaults
-from bldcsim.params import POSITION_ENCODER, POSITION_HALL, SensorParams
-from bldcsim.signals import HALL_NONE, Measurements
+from bldcsim.params import SensorParams
+from bldcsim.signals import EncoderReading, HallReading, Measurements, NoPositionReading
+
+
+class EncoderSensor(NamedTuple):
+    """An ideal encoder on the shaft."""
+
+
+class HallSensors(NamedTuple):
+    """Three Hall sensors (:func:`hall_state`)."""
+
+
+class NoPositionSensor(NamedTuple):
+    """No position sensor the controller may read."""
+
+
+POSITION_SENSORS = {"encoder": EncoderSensor(), "hall": HallSensors(), "none": NoPositionSensor()}
 
 
 @njit(cache=True)
@@ -60,14 +79,40 @@ def measure(state, v_integral, period: float, dc_voltage: float, pole_pairs: flo
         _noisy(v_integral[1] / period, sensors.voltage_noise),
         _noisy(v_integral[2] / period, sensors.voltage_noise),
     )
-    angle = math.nan
-    hall = HALL_NONE
-    theta_m = state[4]
-    if sensors.position_kind == POSITION_ENCODER:
-        angle = wrap_angle(theta_m)
-    elif sensors.position_kind == POSITION_HALL:
-        hall = (hall_state(pole_pairs * theta_m) & ~faults.hall_mask) | faults.hall_bits
-    return Measurements(currents, voltages, dc_voltage, angle, hall)
+    position = read_position(sensors.position, state[4], pole_pairs, faults)
+    return Measurements(currents, voltages, dc_voltage, position)
+
+
+def read_position(sensor, theta_m: float, pole_pairs: float, faults):
+    """The position sensor's reading at the rotor angle ``theta_m`` (mechanical rad).
+
+    Compiled, the reader is chosen by the type of ``sensor`` (an overload), run uncompiled by
+    its value.
+    """
+    if isinstance(sensor, EncoderSensor):
+        return EncoderReading(wrap_angle(theta_m))
+    if isinstance(sensor, HallSensors):
+        return HallReading(_hall_code(theta_m, pole_pairs, faults))
+    return NoPositionReading()
+
+
+@overload(read_position)
+def _read_position(sensor, theta_m, pole_pairs, faults):
+    kind = getattr(sensor, "instance_class", None)
+    if kind is EncoderSensor:
+        return lambda sensor, theta_m, pole_pairs, faults: EncoderReading(wrap_angle(theta_m))
+    if kind is HallSensors:
+        return lambda sensor, theta_m, pole_pairs, faults: HallReading(
+            _hall_code(theta_m, pole_pairs, faults))
+    if kind is NoPositionSensor:
+        return lambda sensor, theta_m, pole_pairs, faults: NoPositionReading()
+    return None
+
+
+@njit(cache=True)
+def _hall_code(theta_m: float, pole_pairs: float, faults) -> int:
+    """The Hall code with the injected stuck bits."""
+    return (hall_state(pole_pairs * theta_m) & ~faults.hall_mask) | faults.hall_bits
 
 
 @njit(cache=True)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel
 
-from bldcsim.config import ConfigError, Settings, load_config
+from bldcsim.config import ConfigError, Settings
+from bldcsim.scenarios import load_config
 from bldcsim.tuning.values import setting_value
 
 Case = dict[str, object]

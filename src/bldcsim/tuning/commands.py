@@ -12,13 +12,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from bldcsim.config import (
-    ConfigError,
-    Settings,
-    load_config,
-    parse_set_options,
-    settings_to_toml,
-)
+from bldcsim.config import ConfigError, Settings
+from bldcsim.scenarios import load_config, parse_set_options, settings_to_toml
 from bldcsim.tuning.cases import (
     Case,
     grid,

@@ -13,14 +13,13 @@ needs to compute only the rest.
 """
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bldcsim.config import ConfigError
-from bldcsim.files import write_text_atomic
+from bldcsim.files import json_safe, write_text_atomic
 
 RUN_FILE = "run.json"
 RECORDS_FOLDER = "records"
@@ -84,7 +83,7 @@ class RecordStore:
 
     def save(self, name: str, record: Mapping[str, Any]) -> None:
         """Write ``records/<name>.json`` atomically; NaN and infinities are stored as null."""
-        text = json.dumps(_json_safe(dict(record)), indent=1, sort_keys=True, allow_nan=False)
+        text = json.dumps(json_safe(dict(record)), indent=1, sort_keys=True, allow_nan=False)
         write_text_atomic(self.folder / RECORDS_FOLDER / f"{name}.json", text + "\n")
 
 
@@ -101,14 +100,3 @@ def _saved_sessions(folder: Path, spec: dict[str, Any]) -> int:
         raise ConfigError(f"--resume: the run in '{folder}' was started with other options "
                           f"(differing: {', '.join(changed)})")
     return int(saved["sessions"])
-
-
-def _json_safe(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(value, dict):
-        return {key: _json_safe(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

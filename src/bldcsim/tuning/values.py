@@ -8,7 +8,10 @@ the validated object itself.
 from collections.abc import Mapping
 from typing import Any
 
-from bldcsim.config import Settings
+from pydantic import ValidationError
+
+from bldcsim.config import Settings, validation_error
+from bldcsim.scenarios import set_dotted
 
 
 def setting_value(settings: Settings, key: str) -> Any:
@@ -32,17 +35,13 @@ def with_values(settings: Settings, values: Mapping[str, object]) -> Settings:
 
     Raises
     ------
-    KeyError
-        If a key names no setting.
-    ValueError
-        If a value is not valid there (a pydantic ``ValidationError`` or a
-        :class:`~bldcsim.config.ConfigError`).
+    ConfigError
+        If a key names no setting or a value is not valid there.
     """
     raw = settings.model_dump()
     for key, value in values.items():
-        *sections, name = key.split(".")
-        node = raw
-        for section in sections:
-            node = node[section]
-        node[name] = value
-    return Settings.model_validate(raw)
+        set_dotted(raw, key, value)
+    try:
+        return Settings.model_validate(raw)
+    except ValidationError as exc:
+        raise validation_error(exc) from None

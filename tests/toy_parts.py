@@ -1,0 +1,113 @@
+"""Parts defined outside the package, as a user's own module would define them.
+
+Imported, it registers a proportional speed law, a position source (the encoder read with an
+angle offset) and a commutation stage that modulates within the period; ``tests/test_parts.py``
+runs scenarios that choose them, each in a process of its own (a process that runs an outside
+part compiles without the disk cache) through :func:`main`, which saves the result.
+"""
+
+import json
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+import bldcsim
+from bldcsim.control.parts import Part, PositionEstimate, register
+
+# --- a proportional speed law -------------------------------------------------------------
+
+
+class ProportionalParams(NamedTuple):
+    gain: float  # N·m·s/rad
+
+
+@njit
+def proportional_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
+                      torque_limit, period, signals):
+    return min(max(params.gain * (speed_ref - speed_est), -torque_limit), torque_limit)
+
+
+@njit
+def proportional_reset(params, state, speed, signals):
+    pass
+
+
+PROPORTIONAL_GAIN = 0.5
+
+register(Part(
+    kind="speed_law", name="proportional", params_type=ProportionalParams,
+    build=lambda settings, motor: ProportionalParams(PROPORTIONAL_GAIN),
+    new_state=lambda params, signals: np.zeros(1),
+    functions={"step": proportional_step, "reset": proportional_reset},
+))
+
+# --- a position source: the encoder read with an angle offset -----------------------------
+
+
+class OffsetEncoderParams(NamedTuple):
+    pole_pairs: float
+    offset_e: float  # electrical rad added to the encoder's angle
+    control_period: float  # s
+
+
+@njit
+def offset_encoder_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
+                            direction, signals):
+    angle_m = meas.position.angle_m  # an EncoderReading: the scenario has an encoder
+    theta_e = params.pole_pairs * angle_m + params.offset_e
+    previous, state[0] = state[0], angle_m
+    speed = math.nan
+    if not math.isnan(previous):
+        step = (angle_m - previous + math.pi) % (2.0 * math.pi) - math.pi
+        speed = step / params.control_period
+    return PositionEstimate(theta_e, speed, 1.0, not math.isnan(speed), math.nan, math.nan,
+                            math.nan, math.nan)
+
+
+OFFSET_E = math.radians(5.0)
+
+register(Part(
+    kind="position", name="offset_encoder", params_type=OffsetEncoderParams,
+    build=lambda settings, motor: OffsetEncoderParams(
+        motor.poles / 2.0, OFFSET_E, settings.control.control_period),
+    new_state=lambda params, signals: np.full(1, math.nan),
+    functions={"estimate": offset_encoder_estimate},
+))
+
+
+# --- a commutation stage that modulates within the period ---------------------------------
+
+
+class FixedDutyParams(NamedTuple):
+    duty: float  # share of the control period the vector is on
+
+
+@njit
+def fixed_duty_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+    legs_out[0], legs_out[1], legs_out[2] = 1, 0, -1  # V1: a upper, c lower
+    for x in range(3):
+        legs_after_out[x] = 0  # then every leg off
+    return 1, 1, 0.0, params.duty
+
+
+DUTY = 0.3
+
+register(Part(
+    kind="commutation", name="fixed_duty", params_type=FixedDutyParams,
+    build=lambda settings, motor: FixedDutyParams(DUTY),
+    new_state=lambda params, signals: np.zeros(1),
+    functions={"step": fixed_duty_step},
+))
+
+
+def main(overrides_json: str, out: str) -> None:
+    result = bldcsim.simulate(bldcsim.load_config("paper", json.loads(overrides_json)))
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    result.frame.to_parquet(folder / "frame.parquet")
+    summary = {"status": result.status, "reason": result.reason,
+               "final_speed_rpm": result.metrics["final_speed_rpm"]}
+    (folder / "summary.json").write_text(json.dumps(summary))
