@@ -131,9 +131,11 @@ def test_the_engine_switches_at_the_stages_edge_within_the_period(tmp_path):
     settings, frame = run.settings, run.frame
     substeps = round(settings.control.control_period / settings.simulation.step)
     on = (frame.v_a.to_numpy() >= settings.inverter.dc_voltage - 1e-9).reshape(-1, substeps)
-    # The upper switch of a is on from each period's start to the sub-step nearest the edge.
-    edge = round(DUTY * substeps)
-    assert on[:, :edge].all() and not on[:, edge:].any()
+    # The upper switch of a is on between the sub-steps nearest the two edges, about the middle
+    # of each period (0.35 and 0.65 of it: sub-steps 7 to 12 of 20).
+    first, second = round((0.5 - 0.5 * DUTY) * substeps), round((0.5 + 0.5 * DUTY) * substeps)
+    assert (first, second) == (7, 13)
+    assert on[:, first:second].all() and not on[:, :first].any() and not on[:, second:].any()
     assert np.all(frame.i_a.to_numpy() >= -1e-12)  # the current only ever flows one way
     assert frame.i_a.max() > 0.01
 

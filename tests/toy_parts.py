@@ -86,11 +86,13 @@ class FixedDutyParams(NamedTuple):
 
 
 @njit
-def fixed_duty_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
-    legs_out[0], legs_out[1], legs_out[2] = 1, 0, -1  # V1: a upper, c lower
+def fixed_duty_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
+    # Centre-aligned: every leg off, V1 (a upper, c lower) for the duty about the middle, off.
     for x in range(3):
-        legs_after_out[x] = 0  # then every leg off
-    return 1, 1, 0.0, params.duty
+        legs_out[x] = 0
+        later_legs_out[1, x] = 0
+    later_legs_out[0, 0], later_legs_out[0, 1], later_legs_out[0, 2] = 1, 0, -1
+    return 1, 1, 0.0, 0.5 - 0.5 * params.duty, 0.5 + 0.5 * params.duty
 
 
 DUTY = 0.3

@@ -81,12 +81,12 @@ def _run_chunk(
 
     The loop state's arrays are taken out of their record once, before the loop: every
     extraction inside it would be reference-counted. A commutation stage that switches within
-    the period (its edge below 1) has its second leg states applied from the sub-step nearest
-    the edge.
+    the period (edges below 1) has its later leg states applied from the sub-step nearest each
+    edge.
     """
     counters = loop.counters
     controller = loop.controller
-    signals, legs_after = controller.signals, controller.legs_after
+    signals, later_legs = controller.signals, controller.later_legs
     legs_command, legs_applied, dead_time_left = loop.legs_command, loop.legs, loop.dead_time_left
     h = sim.step
     decay = math.exp(-plant.motor.resistance * h / plant.motor.inductance_s)
@@ -104,32 +104,33 @@ def _run_chunk(
         supply = supply_voltage(t_k, plant.dc_voltage, faults)
         meas = measure(state, v_sum, period, v_dc, plant.motor.pole_pairs, sensors, active)
         v_sum = (0.0, 0.0, 0.0)
-        edge = controller_step(k, meas, control, tables, controller, legs_command)
+        first, second = controller_step(k, meas, control, tables, controller, legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
             counters[PROTECTION] = latched_protection(int(signals[Signal.PROTECTION]), meas,
                                                       control)
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
-            edge = 1.0
+            first, second = 1.0, 1.0
         vector = int(signals[Signal.VECTOR])
         if k > 0 and vector != counters[LAST_VECTOR]:
             counters[SWITCH_EVENTS] += 1
         counters[LAST_VECTOR] = vector
         signals[Signal.SWITCH_EVENTS] = counters[SWITCH_EVENTS]
         signals[Signal.PROTECTION] = counters[PROTECTION]
-        edge_substep = int(round(edge * sim.substeps))
+        first_substep = int(round(first * sim.substeps))
+        second_substep = int(round(second * sim.substeps))
         _apply_dead_time(legs_command, legs_applied, dead_time_left, plant.dead_time_steps)
         legs = faulty_legs(legs_applied, active)
         state = open_phase_currents(state, active.phase_open)
         torque_load = load_torque(t_k, state[3], load)
         limited = False
         for j in range(sim.substeps):
-            if j == edge_substep and not limited:
-                _apply_dead_time(legs_after, legs_applied, dead_time_left,
-                                 plant.dead_time_steps)
-                for x in range(3):
-                    legs_command[x] = legs_after[x]
-                legs = faulty_legs(legs_applied, active)
+            if not limited and j == second_substep:  # (the later row where the edges meet)
+                legs = _take_later_legs(later_legs, 1, legs_command, legs_applied,
+                                        dead_time_left, plant.dead_time_steps, active)
+            elif not limited and j == first_substep:
+                legs = _take_later_legs(later_legs, 0, legs_command, legs_applied,
+                                        dead_time_left, plant.dead_time_steps, active)
             if not limited and current_limit_reached(state, plant.current_limit):
                 limited = True  # the comparator opens every leg until the next period
                 open_all_legs(legs_applied)
@@ -187,6 +188,17 @@ def run_chunk(stop_step, plant, load, sensors, control, tables, sim, loop, recor
 def _builtin_parts(control: ControllerParams) -> bool:
     return all(part_of(record).builtin
                for record in (control.commutation, control.position, control.speed_law))
+
+
+@njit(cache=True)
+def _take_later_legs(later_legs, segment: int, command, legs, dead_time_left,
+                     dead_time_steps: int, active):
+    """At an edge within the period: the commutation's legs of ``segment`` become the command
+    (a reversing leg is held off for the dead time); the legs the faulty inverter applies."""
+    for x in range(3):
+        command[x] = later_legs[segment, x]
+    _apply_dead_time(command, legs, dead_time_left, dead_time_steps)
+    return faulty_legs(legs, active)
 
 
 @njit(cache=True)

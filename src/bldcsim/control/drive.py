@@ -70,7 +70,7 @@ class ControllerState(NamedTuple):
     startup: np.ndarray  # see bldcsim.control.startup
     loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
     last_legs: np.ndarray  # (3,) int, legs commanded at the start of the previous period
-    legs_after: np.ndarray  # (3,) int, legs from the commutation's edge on
+    later_legs: np.ndarray  # (2, 3) int, legs from the commutation's first and second edge on
     signals: np.ndarray  # what the drive reports, indexed by bldcsim.signals.Signal
 
 
@@ -85,7 +85,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         new_rls_state(params.motor.inertia, params.motor.damping, params.torque_limit,
                       params.rls.output_noise),
         su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
-        np.zeros(3, np.int64), signals,
+        np.zeros((2, 3), np.int64), signals,
     )
 
 
@@ -93,24 +93,23 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
 def controller_step(
     k: int, meas: Measurements, params: ControllerParams, tables: ControllerTables,
     state: ControllerState, legs_out
-) -> float:
+) -> tuple[float, float]:
     """Run the controller at control instant ``k``; write the leg commands into ``legs_out``
     and the drive's signals into ``state.signals``.
 
     Returns
     -------
-    float
-        The commutation's edge: the share of the period after which ``state.legs_after``
-        applies (1.0: none).
+    (first_edge, second_edge) : tuple of float
+        The shares of the period from which the rows of ``state.later_legs`` apply (1.0: none).
     """
-    edge = _period(k, meas, params, tables, state, legs_out)
+    edges = _period(k, meas, params, tables, state, legs_out)
     last_legs = state.last_legs
     for x in range(3):
         last_legs[x] = legs_out[x]
-    return edge
+    return edges
 
 
-def _period(k, meas, params, tables, state, legs_out) -> float:
+def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
     """The sensorless or the sensored period, by the position source (uncompiled runs)."""
     if is_sensorless(params.position):
         return _sensorless_step(k, meas, params, tables, state, legs_out)
@@ -131,7 +130,7 @@ def _period_compiled(k, meas, params, tables, state, legs_out):
 
 
 @njit(cache=True, inline="always")
-def _sensored_step(k, meas, params, tables, state, legs_out) -> float:
+def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
     """Position and speed from the sensor, then the speed loop and the commutation."""
     t = k * params.control_period
     loop, signals = state.speed_loop, state.signals
@@ -147,20 +146,20 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> float:
             speed_law_reset(params.speed_law, state.speed_law, loop[SPEED_EST], signals)
         _speed_loop(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
                     params.motor.damping, 0.0, signals)
-    vector, sector, torque_est, edge = commutation_step(
+    vector, sector, torque_est, first, second = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, meas.currents,
-        loop[TORQUE_REF], legs_out, state.legs_after)
+        loop[TORQUE_REF], legs_out, state.later_legs)
     _report(signals, vector, sector, estimate.theta_e, torque_est, loop, RUNNING,
             PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan
     signals[Signal.DAMPING_EST] = math.nan
     signals[Signal.LOAD_TORQUE_EST] = math.nan
-    return edge
+    return first, second
 
 
 @njit(cache=True, inline="always")
-def _sensorless_step(k, meas, params, tables, state, legs_out) -> float:
+def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
     """Start-up, then run on the position source; hand back, coast and catch.
 
     The start-up takes its direction from the speed reference now (:func:`su.follow_reference`);
@@ -187,14 +186,14 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> float:
     protection = _protection(startup_state, sync)  # of this period's mode, like the record's
     inertia, damping = _shaft_estimates(params, state.rls)
     load = estimate.load_torque
-    edge = 1.0
+    first, second = 1.0, 1.0
     if mode == RUNNING:
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, True, inertia, damping, load,
                         signals)
-        vector, sector, torque_est, edge = commutation_step(
+        vector, sector, torque_est, first, second = commutation_step(
             params.commutation, state.commutation, theta_e, meas.currents, loop[TORQUE_REF],
-            legs_out, state.legs_after)
+            legs_out, state.later_legs)
         speed, emf_speed = position_correct(params.position, state.position, estimate,
                                             torque_est, inertia, damping,
                                             startup.handover_speed)
@@ -207,16 +206,16 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> float:
                 startup.handover_speed, params.loss_of_sync.filter_weight,
                 params.loss_of_sync.detection_steps):
             _lose_sync(params, state, legs_out)
-            vector, edge = 0, 1.0
+            vector, first, second = 0, 1.0, 1.0
     elif mode == GO:
         loop[TORQUE_REF] = direction * startup.go_torque
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
                         signals)
         sector = su.GO_SECTOR
-        vector, _, torque_est, edge = commutation_step(
+        vector, _, torque_est, first, second = commutation_step(
             params.commutation, state.commutation, su.GO_ANGLE_RAD, meas.currents,
-            loop[TORQUE_REF], legs_out, state.legs_after)
+            loop[TORQUE_REF], legs_out, state.later_legs)
         handover = su.ready_to_hand_over(startup_state, estimate.emf, estimate.sense,
                                          direction, startup.handover_emf,
                                          startup.handover_hold_steps, tc)
@@ -257,7 +256,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> float:
     signals[Signal.INERTIA_EST] = inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
-    return edge
+    return first, second
 
 
 @njit(cache=True, inline="always")

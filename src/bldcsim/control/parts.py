@@ -14,17 +14,25 @@ compiled (``@njit``) functions of its kind's signature, below. It is made known 
 :func:`register`. The controller calls a part through the dispatch functions of this module
 (:func:`speed_law_step` …), which the compiler resolves from the type of the parameter record
 while it compiles the loop: each combination of parts compiles once, is cached, and costs no
-dispatch at run time. Run uncompiled (``NUMBA_DISABLE_JIT=1``) they look the part up instead.
+dispatch at run time (a combination with a part from outside the package is not cached on
+disk: :func:`bldcsim.jit_cache.stop_disk_cache`). Run uncompiled (``NUMBA_DISABLE_JIT=1``)
+they look the part up instead.
 
 Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Signal`, which a
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
 
 - commutation: ``step(params, state, theta_e, currents, torque_ref, legs_out,
-  legs_after_out) -> (vector, sector, torque_est, edge)``: legs ``+1/−1/0`` into ``legs_out``
-  from the period's start and into ``legs_after_out`` from ``edge`` on, the share of the
-  control period at which a stage that modulates within the period switches (1.0: none).
+  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge)``: leg commands
+  ``+1/−1/0`` for the period's start into ``legs_out`` (3,), and, for a stage that modulates
+  within the period, those from ``first_edge`` and from ``second_edge`` on into the rows of
+  ``later_legs_out`` (2, 3); the edges are shares of the control period, ``0 ≤ first ≤ second
+  ≤ 1``, 1.0 for none (a centre-aligned PWM period is off, on, off).
 - position: ``estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-  signals) -> PositionEstimate``. A source that needs no start-up (``sensorless=False``) needs
+  signals) -> PositionEstimate`` at control instant ``k`` from the measurements ``meas``
+  (:class:`bldcsim.signals.Measurements`) and the legs commanded over the last period;
+  ``aligning`` says that the start-up's open-loop alignment drives the motor now (a source may
+  identify the machine then), ``mode`` and ``direction`` are the drive's mode and commanded
+  sense (:mod:`bldcsim.signals`). A source that needs no start-up (``sensorless=False``) needs
   nothing more; a sensorless one also gives ``correct(params, state, estimate, torque_est,
   inertia, damping, handover_speed) -> (speed, emf_speed)`` after the commutation,
   ``start(params, state, theta_e, speed)`` at a hand-over, ``stop(params, state)`` at a
@@ -189,19 +197,19 @@ def _compiled(numba_type, function: str):
 # The dispatch functions. Each is plain Python (used without compilation) and has an overload
 # that the compiler resolves from the parameter record's type.
 
-def commutation_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+def commutation_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
     return part_of(params).functions["step"](params, state, theta_e, currents, torque_ref,
-                                             legs_out, legs_after_out)
+                                             legs_out, later_legs_out)
 
 
 @overload(commutation_step)
-def _commutation_step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
+def _commutation_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
     step = _compiled(params, "step")
     if step is None:
         return None
 
-    def impl(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out):
-        return step(params, state, theta_e, currents, torque_ref, legs_out, legs_after_out)
+    def impl(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
+        return step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out)
     return impl
 
 
