@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import bldcsim
 from bldcsim.control.dtc import VECTOR_LEGS
 
 RPM = math.pi / 30.0
@@ -56,11 +57,14 @@ def test_dead_time_and_diode_drop(run_sensored):
     legs = VECTOR_LEGS[frame.vector.to_numpy() - 1]  # what the controller commands
     reversals = 0
     for n, x in enumerate("abc"):
-        v = frame[f"v_{x}"].to_numpy()
+        v, i = frame[f"v_{x}"].to_numpy(), frame[f"i_{x}"].to_numpy()
         reversed_at = np.flatnonzero((legs[1:, n] * legs[:-1, n]) == -1) + 1
         for k in reversed_at:
-            # Both switches off for the three dead-time sub-steps: a diode clamps the phase.
-            assert np.all((np.abs(v[k:k + 3] + 1.5) < 1e-9) | (np.abs(v[k:k + 3] - 301.5) < 1e-9))
+            # Both switches off for the three dead-time sub-steps: a diode clamps the phase,
+            # or, once its current has died out, the phase floats between the rails.
+            clamped = (np.abs(v[k:k + 3] + 1.5) < 1e-9) | (np.abs(v[k:k + 3] - 301.5) < 1e-9)
+            floating = (i[k:k + 3] == 0.0) & (v[k:k + 3] > 0.0) & (v[k:k + 3] < 300.0)
+            assert np.all(clamped | floating)
             assert v[k + 3] in (0.0, 300.0)  # then the commanded switch conducts
         reversals += len(reversed_at)
     assert reversals > 20
@@ -150,3 +154,20 @@ def test_sinusoidal_back_emf_drive_runs_to_speed(run_sensored):
     steady = result.frame[result.frame.t > 0.2]
     peak = steady.e_a.abs().max()
     assert peak == pytest.approx(KE * steady.speed_rpm.mean() * RPM, rel=0.01)
+
+
+def test_the_rotor_angle_is_the_integral_of_its_speed_through_diode_chatter():
+    # Six-step high-side PWM coasting at 1850 rpm: the freewheeling currents cross zero many
+    # times in some sub-steps. Each sub-step must still cover its whole length (a sub-step cut
+    # short after its allowed events once lost 10 % of the rotor's angle).
+    settings = bldcsim.load_config("paper", {
+        "control.sensorless": False, "sensors.position": "hall",
+        "control.commutation": "six_step", "control.control_period": 5e-5,
+        "load.kind": "none", "reference.speed_rpm": 1850.0, "simulation.duration": 0.3})
+    frame = bldcsim.simulate(settings).frame
+    late = frame[frame.t > 0.15]
+    t = late.t.to_numpy()
+    angle_m = np.unwrap(late.theta_e.to_numpy()) / (settings.motor.poles / 2)
+    speed = late.speed_rpm.to_numpy() * np.pi / 30.0
+    integral = np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))
+    assert angle_m[-1] - angle_m[0] == pytest.approx(integral, rel=1e-4)

@@ -26,8 +26,8 @@ class ProportionalParams(NamedTuple):
 
 @njit
 def proportional_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                      torque_limit, period, signals):
-    return min(max(params.gain * (speed_ref - speed_est), -torque_limit), torque_limit)
+                      torque_min, torque_max, period, signals):
+    return min(max(params.gain * (speed_ref - speed_est), torque_min), torque_max)
 
 
 @njit
@@ -86,7 +86,8 @@ class FixedDutyParams(NamedTuple):
 
 
 @njit
-def fixed_duty_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
+def fixed_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
+                    later_legs_out):
     # Centre-aligned: every leg off, V1 (a upper, c lower) for the duty about the middle, off.
     for x in range(3):
         legs_out[x] = 0

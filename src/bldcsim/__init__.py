@@ -5,9 +5,10 @@
 >>> result.metrics["final_speed_rpm"]  # doctest: +SKIP
 """
 
-from bldcsim.jit_cache import configure_cache
+from bldcsim.jit_cache import configure_cache, quiet_inlining_check
 
 configure_cache()  # before any compiled module is imported
+quiet_inlining_check()
 
 from bldcsim.config import ConfigError, Settings  # noqa: E402
 from bldcsim.results import Result  # noqa: E402

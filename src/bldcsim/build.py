@@ -307,16 +307,19 @@ def controller_params(settings: Settings) -> ControllerParams:
         raise ConfigError(
             f"verdict.settling_time: the speed law {c.speed_controller!r} states no settling "
             "time of its own; give the time the verdict allows after each change [s]")
+    commutation = chosen["commutation"].build(settings, m)
+    brakes = chosen["commutation"].brakes is None or chosen["commutation"].brakes(commutation)
     return ControllerParams(
         motor=motor_params(m),
         control_period=c.control_period,
         speed_steps=whole_ratio(c.speed_period, c.control_period, "control.speed_period",
                                 "control.control_period"),
         torque_limit=c.torque_limit,
+        commutation_brakes=brakes,
         trip_current=settings.protection.trip_current or math.inf,
         overvoltage=settings.protection.overvoltage or math.inf,
         reference=reference_params(settings),
-        commutation=chosen["commutation"].build(settings, m),
+        commutation=commutation,
         position=chosen["position"].build(settings, m),
         speed_law=chosen["speed_law"].build(settings, m),
         rls=rls_params(settings, m),

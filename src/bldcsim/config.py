@@ -26,6 +26,7 @@ __all__ = [
     "ConfigError",
     "ControlSettings",
     "ControllerMotorSettings",
+    "CurrentSettings",
     "FaultSettings",
     "InverterSettings",
     "MMRASSettings",
@@ -33,6 +34,7 @@ __all__ = [
     "MotorSettings",
     "ObserverSettings",
     "PISettings",
+    "PWMSettings",
     "ProtectionSettings",
     "RLSSettings",
     "ReferenceSettings",
@@ -355,6 +357,36 @@ class StartupSettings(_Section):
     )
 
 
+class PWMSettings(_Section):
+    """The six-step stage's PWM (control.commutation = "six_step")."""
+
+    frequency: float = Field(
+        20e3, gt=0, description="PWM frequency [Hz]; the stage runs once per PWM period, so "
+        "control.control_period must be 1/frequency"
+    )
+    mode: Literal["high_side", "low_side", "complementary"] = Field(
+        "high_side", description="high_side: chop the upper switch, the lower one on; "
+        "low_side: chop the lower one; complementary: chop the upper one and turn its "
+        "leg's lower switch on in the off-time (synchronous rectification, with the "
+        "inverter's dead time)"
+    )
+    advance_deg: float = Field(
+        0.0, ge=-30.0, le=30.0, description="commutation timing advance [electrical degrees]"
+    )
+
+
+class CurrentSettings(_Section):
+    """The six-step stage's PI on the conducting pair's current."""
+
+    bandwidth: float | None = Field(
+        None, gt=0, description="closed-loop bandwidth [rad/s]; None: 2*pi*frequency/20"
+    )
+    kp: float | None = Field(None, ge=0, description="proportional gain [V/A]; None: "
+                             "2*L_s*bandwidth (the pair's pole cancelled)")
+    ki: float | None = Field(None, ge=0, description="integral gain [V/(A*s)]; None: "
+                             "2*R*bandwidth")
+
+
 class ControlSettings(_Section):
     """Drive controller: DTC torque loop and outer speed loop."""
 
@@ -383,6 +415,8 @@ class ControlSettings(_Section):
     motor: ControllerMotorSettings = Field(
         ControllerMotorSettings(), description="the controller's model of the motor"
     )
+    pwm: PWMSettings = Field(PWMSettings(), description="six-step PWM")
+    current: CurrentSettings = Field(CurrentSettings(), description="six-step current loop")
 
 
 class SimulationSettings(_Section):

@@ -15,11 +15,13 @@ part's module could then not read the cache's index at all.
 import hashlib
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import numba
 from numba.core.caching import NullCache
 from numba.core.dispatcher import Dispatcher
+from numba.core.errors import NumbaIRAssumptionWarning
 
 
 def source_digest(package_root: Path) -> str:
@@ -33,6 +35,15 @@ def source_digest(package_root: Path) -> str:
         digest.update(path.relative_to(package_root).as_posix().encode())
         digest.update(source)
     return digest.hexdigest()[:16]
+
+
+def quiet_inlining_check() -> None:
+    """Hide numba's pedantic SSA check that fires on the parts' nested ``inline="always"``
+    functions ("variable ... is not in scope"): an internal consistency warning of numba's
+    inliner, not a fault of the compiled code (the recorded runs are bit-identical to those of
+    the same functions called without inlining)."""
+    warnings.filterwarnings("ignore", message=r"variable '.*' is not in scope",
+                            category=NumbaIRAssumptionWarning)
 
 
 def configure_cache() -> Path:

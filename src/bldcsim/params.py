@@ -133,6 +133,7 @@ class ControllerParams(NamedTuple):
     control_period: float  # s, Tc
     speed_steps: int  # control periods per speed-loop period
     torque_limit: float  # N·m
+    commutation_brakes: bool  # the commutation stage can produce a torque against the rotation
     trip_current: float  # A, latched over-current trip on the measured currents (inf: none)
     overvoltage: float  # V, latched over-voltage trip on the measured link voltage (inf: none)
     reference: ReferenceParams

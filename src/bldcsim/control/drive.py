@@ -147,7 +147,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
         _speed_loop(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
                     params.motor.damping, 0.0, signals)
     vector, sector, torque_est, first, second = commutation_step(
-        params.commutation, state.commutation, estimate.theta_e, meas.currents,
+        params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
         loop[TORQUE_REF], legs_out, state.later_legs)
     _report(signals, vector, sector, estimate.theta_e, torque_est, loop, RUNNING,
             PROTECTION_NONE)
@@ -192,8 +192,8 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             _speed_loop(t, params, tables, loop, state.speed_law, True, inertia, damping, load,
                         signals)
         vector, sector, torque_est, first, second = commutation_step(
-            params.commutation, state.commutation, theta_e, meas.currents, loop[TORQUE_REF],
-            legs_out, state.later_legs)
+            params.commutation, state.commutation, theta_e, estimate.speed, meas,
+            loop[TORQUE_REF], legs_out, state.later_legs)
         speed, emf_speed = position_correct(params.position, state.position, estimate,
                                             torque_est, inertia, damping,
                                             startup.handover_speed)
@@ -213,8 +213,9 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
                         signals)
         sector = su.GO_SECTOR
+        # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
         vector, _, torque_est, first, second = commutation_step(
-            params.commutation, state.commutation, su.GO_ANGLE_RAD, meas.currents,
+            params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
             loop[TORQUE_REF], legs_out, state.later_legs)
         handover = su.ready_to_hand_over(startup_state, estimate.emf, estimate.sense,
                                          direction, startup.handover_emf,
@@ -374,14 +375,27 @@ def _accumulate_for_rls(k, params, loop, rls_state, torque_est, speed, emf, runn
 @njit(cache=True, inline="always")
 def _speed_loop(t, params, tables, loop, law_state, active: bool, inertia: float,
                 damping: float, load: float, signals) -> None:
-    """Speed reference at ``t`` and, when ``active``, the speed law's torque reference."""
+    """Speed reference at ``t`` and, when ``active``, the speed law's torque reference.
+
+    The law works within what the commutation stage can produce: ``±`` the torque limit, or,
+    for a stage that cannot brake, from 0 in the sense of the speed estimate (of the
+    reference at standstill).
+    """
     loop[SPEED_REF] = _reference(t, params, tables)
     if not active:
         return
     period = params.speed_steps * params.control_period
+    limit = params.torque_limit
+    low, high = -limit, limit
+    if not params.commutation_brakes:
+        speed = loop[SPEED_EST]
+        if speed > 0.0 or (speed == 0.0 and loop[SPEED_REF] >= 0.0):
+            low = 0.0
+        else:
+            high = 0.0
     loop[TORQUE_REF] = speed_law_step(params.speed_law, law_state, loop[SPEED_REF],
-                                      loop[SPEED_EST], load, inertia, damping,
-                                      params.torque_limit, period, signals)
+                                      loop[SPEED_EST], load, inertia, damping, low, high,
+                                      period, signals)
 
 
 @njit(cache=True, inline="always")

@@ -134,14 +134,15 @@ def start_model(state, speed: float, mm: MMRASParams) -> None:
 
 @njit(cache=True)
 def mmras_step(state, speed_ref: float, speed_est: float, load_est: float, inertia: float,
-               damping: float, torque_limit: float, mm: MMRASParams, period: float) -> float:
+               damping: float, torque_min: float, torque_max: float, mm: MMRASParams,
+               period: float) -> float:
     """One speed-loop update; returns the torque reference, N·m."""
     error = speed_est - state[MODEL_SPEED]
     torque = state[THETA1] * speed_ref - state[THETA2] * error
     if mm.load_feedforward:
         torque += load_est
-    saturated = abs(torque) > torque_limit
-    torque = min(max(torque, -torque_limit), torque_limit)
+    saturated = torque > torque_max or torque < torque_min
+    torque = min(max(torque, torque_min), torque_max)
     # Sensitivity filter G_f = p/(s + p); p·Ts kept below 1 for the forward Euler step.
     weight = min((damping + state[THETA2]) / inertia * period, 1.0)
     state[REFERENCE_FILTERED] += weight * (speed_ref - state[REFERENCE_FILTERED])
@@ -170,10 +171,10 @@ def _publish(state, signals) -> None:
 
 @njit(cache=True, inline="always")
 def mmras_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                   torque_limit, period, signals) -> float:
+                   torque_min, torque_max, period, signals) -> float:
     """One speed-loop update (:func:`mmras_step`); the torque reference, N·m."""
-    torque = mmras_step(state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
-                        params, period)
+    torque = mmras_step(state, speed_ref, speed_est, load_est, inertia, damping, torque_min,
+                        torque_max, params, period)
     _publish(state, signals)
     return torque
 

@@ -21,8 +21,10 @@ they look the part up instead.
 Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Signal`, which a
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
 
-- commutation: ``step(params, state, theta_e, currents, torque_ref, legs_out,
-  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge)``: leg commands
+- commutation: ``step(params, state, theta_e, speed, meas, torque_ref, legs_out,
+  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge)`` from the angle to
+  commutate on, the position source's speed (mechanical rad/s, NaN while unknown) and the
+  measurements (:class:`bldcsim.signals.Measurements`): leg commands
   ``+1/−1/0`` for the period's start into ``legs_out`` (3,), and, for a stage that modulates
   within the period, those from ``first_edge`` and from ``second_edge`` on into the rows of
   ``later_legs_out`` (2, 3); the edges are shares of the control period, ``0 ≤ first ≤ second
@@ -40,7 +42,9 @@ part may write its own signals into; speeds are mechanical rad/s, angles electri
   ``locked(params, state, direction) -> bool``, whether its speed can be trusted for the
   identification of the shaft.
 - speed law: ``step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-  torque_limit, period, signals) -> torque_ref`` at each speed-loop instant, and
+  torque_min, torque_max, period, signals) -> torque_ref`` at each speed-loop instant, within
+  the range the commutation stage can produce (``±`` the torque limit, or, for a stage that
+  cannot brake, from 0 in the sense of rotation), and
   ``reset(params, state, speed, signals)`` whenever the drive (re)starts with a known speed.
 """
 
@@ -93,6 +97,9 @@ class Part:
         The compiled functions of the kind's signature, by name (``step``, ``reset`` …).
     sensorless : bool
         For a position source: it needs the start-up (no position at standstill).
+    brakes : callable, optional
+        For a commutation stage: ``brakes(params) -> bool``, whether it can produce a torque
+        against the rotation (without it: it can).
     settling_time : callable, optional
         For a speed law: ``settling_time(params, inertia, damping, tolerance_pct) -> s``, how
         long its closed loop takes to settle into the tolerance on that shaft; the verdict
@@ -106,6 +113,7 @@ class Part:
     new_state: Callable[..., Any]
     functions: dict
     sensorless: bool = False
+    brakes: Callable[..., bool] | None = None
     settling_time: Callable[..., float] | None = None
 
     @property
@@ -197,19 +205,21 @@ def _compiled(numba_type, function: str):
 # The dispatch functions. Each is plain Python (used without compilation) and has an overload
 # that the compiler resolves from the parameter record's type.
 
-def commutation_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
-    return part_of(params).functions["step"](params, state, theta_e, currents, torque_ref,
+def commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
+                     later_legs_out):
+    return part_of(params).functions["step"](params, state, theta_e, speed, meas, torque_ref,
                                              legs_out, later_legs_out)
 
 
-@overload(commutation_step)
-def _commutation_step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
+@overload(commutation_step, inline="always")
+def _commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
+                      later_legs_out):
     step = _compiled(params, "step")
     if step is None:
         return None
 
-    def impl(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out):
-        return step(params, state, theta_e, currents, torque_ref, legs_out, later_legs_out)
+    def impl(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
+        return step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out)
     return impl
 
 
@@ -219,7 +229,7 @@ def position_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
                                                  aligning, mode, direction, signals)
 
 
-@overload(position_estimate)
+@overload(position_estimate, inline="always")
 def _position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
                        signals):
     estimate = _compiled(params, "estimate")
@@ -237,7 +247,7 @@ def position_correct(params, state, estimate, torque_est, inertia, damping, hand
                                                 damping, handover_speed)
 
 
-@overload(position_correct)
+@overload(position_correct, inline="always")
 def _position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
     correct = _compiled(params, "correct")
     if correct is None:
@@ -252,7 +262,7 @@ def position_start(params, state, theta_e, speed):
     return part_of(params).functions["start"](params, state, theta_e, speed)
 
 
-@overload(position_start)
+@overload(position_start, inline="always")
 def _position_start(params, state, theta_e, speed):
     start = _compiled(params, "start")
     if start is None:
@@ -267,7 +277,7 @@ def position_stop(params, state):
     return part_of(params).functions["stop"](params, state)
 
 
-@overload(position_stop)
+@overload(position_stop, inline="always")
 def _position_stop(params, state):
     stop = _compiled(params, "stop")
     if stop is None:
@@ -282,7 +292,7 @@ def position_catch(params, tables, state, sense, speed):
     return part_of(params).functions["catch"](params, tables, state, sense, speed)
 
 
-@overload(position_catch)
+@overload(position_catch, inline="always")
 def _position_catch(params, tables, state, sense, speed):
     catch = _compiled(params, "catch")
     if catch is None:
@@ -294,22 +304,23 @@ def _position_catch(params, tables, state, sense, speed):
 
 
 def speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                   torque_limit, period, signals):
+                   torque_min, torque_max, period, signals):
     return part_of(params).functions["step"](params, state, speed_ref, speed_est, load_est,
-                                             inertia, damping, torque_limit, period, signals)
+                                             inertia, damping, torque_min, torque_max, period,
+                                             signals)
 
 
-@overload(speed_law_step)
+@overload(speed_law_step, inline="always")
 def _speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                    torque_limit, period, signals):
+                    torque_min, torque_max, period, signals):
     step = _compiled(params, "step")
     if step is None:
         return None
 
-    def impl(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
-             period, signals):
+    def impl(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_min,
+             torque_max, period, signals):
         return step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                    torque_limit, period, signals)
+                    torque_min, torque_max, period, signals)
     return impl
 
 
@@ -317,7 +328,7 @@ def speed_law_reset(params, state, speed, signals):
     return part_of(params).functions["reset"](params, state, speed, signals)
 
 
-@overload(speed_law_reset)
+@overload(speed_law_reset, inline="always")
 def _speed_law_reset(params, state, speed, signals):
     reset = _compiled(params, "reset")
     if reset is None:
@@ -332,7 +343,7 @@ def position_locked(params, state, direction):
     return part_of(params).functions["locked"](params, state, direction)
 
 
-@overload(position_locked)
+@overload(position_locked, inline="always")
 def _position_locked(params, state, direction):
     locked = _compiled(params, "locked")
     if locked is None:

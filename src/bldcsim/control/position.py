@@ -18,6 +18,7 @@ from bldcsim.emf_shapes import wrap_angle
 from bldcsim.signals import EncoderReading, HallReading
 
 SECTOR_WIDTH = math.pi / 3.0
+INSIDE_MARGIN = 1e-6  # rad: how far inside its sector a Hall angle is held
 SECTOR1_START = 5.0 * math.pi / 6.0
 # Hall code 0…7 → sector 1…6 (0 for the invalid codes 000 and 111).
 HALL_TO_SECTOR = np.array([0, 3, 1, 2, 5, 4, 6, 0], dtype=np.int64)
@@ -164,9 +165,13 @@ def hall_position(state, hall_code: int, t: float) -> tuple[float, float]:
     elapsed = t - state[LAST_EDGE_TIME]
     if elapsed * abs(speed) > SECTOR_WIDTH:  # slower than the last interval: no edge came yet
         speed = math.copysign(SECTOR_WIDTH / elapsed, speed)
+    # Held inside the sector: the next sector begins at its Hall edge, not where the angle
+    # extrapolated from the last interval says (an angle at the border would already read as
+    # the next sector, and a slowing rotor would be commutated a sector early).
     if speed > 0.0:
-        return wrap_angle(start + min(speed * elapsed, SECTOR_WIDTH)), speed
-    return wrap_angle(start + SECTOR_WIDTH + max(speed * elapsed, -SECTOR_WIDTH)), speed
+        return wrap_angle(start + min(speed * elapsed, SECTOR_WIDTH - INSIDE_MARGIN)), speed
+    return wrap_angle(start + SECTOR_WIDTH + max(speed * elapsed,
+                                                 INSIDE_MARGIN - SECTOR_WIDTH)), speed
 
 
 SENSOR = register(Part(

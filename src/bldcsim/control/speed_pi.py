@@ -33,8 +33,8 @@ def pi_gains(bandwidth: float, damping_ratio: float, inertia: float, damping: fl
 
 @njit(cache=True)
 def pi_step(
-    integral: float, error: float, kp: float, ki: float, period: float, limit: float,
-    anti_windup: bool,
+    integral: float, error: float, kp: float, ki: float, period: float, low: float,
+    high: float, anti_windup: bool,
 ) -> tuple[float, float]:
     """One speed-loop update.
 
@@ -48,8 +48,9 @@ def pi_step(
         Gains, N·m·s/rad and N·m/rad.
     period : float
         Speed-loop period, s.
-    limit : float
-        Torque limit, N·m.
+    low, high : float
+        The torque range, N·m: ``±`` the torque limit, or from 0 for a commutation stage that
+        cannot brake.
     anti_windup : bool
         Conditional integration: the integrator is frozen while the output is saturated and the
         error would drive it further into saturation. Off, the integrator always integrates.
@@ -59,11 +60,11 @@ def pi_step(
     (torque_ref, integral) : tuple of float
     """
     unsaturated = kp * error + integral
-    saturated_high = unsaturated > limit and error > 0.0
-    saturated_low = unsaturated < -limit and error < 0.0
+    saturated_high = unsaturated > high and error > 0.0
+    saturated_low = unsaturated < low and error < 0.0
     if not anti_windup or not (saturated_high or saturated_low):
         integral += ki * error * period
-    torque_ref = min(max(kp * error + integral, -limit), limit)
+    torque_ref = min(max(kp * error + integral, low), high)
     return torque_ref, integral
 
 
@@ -82,11 +83,12 @@ def new_pi_state(params: PIParams, signals: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def pi_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_limit,
-                period, signals) -> float:
+def pi_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_min,
+                torque_max, period, signals) -> float:
     """One speed-loop update of the PI (:func:`pi_step`); the torque reference, N·m."""
     torque_ref, state[INTEGRAL] = pi_step(state[INTEGRAL], speed_ref - speed_est, params.kp,
-                                          params.ki, period, torque_limit, params.anti_windup)
+                                          params.ki, period, torque_min, torque_max,
+                                          params.anti_windup)
     return torque_ref
 
 

@@ -33,7 +33,7 @@ from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.model.saturation import phase_inductances
 from bldcsim.params import PlantParams
 
-MAX_EVENTS_PER_STEP = 3
+MAX_EVENTS_PER_STEP = 6
 
 
 class Substep(NamedTuple):
@@ -141,6 +141,20 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         remaining -= tau
         if remaining <= 1e-12 * h:
             break
+    if remaining > 1e-12 * h:
+        # More events than allowed (diode currents ending one after another at the sub-step's
+        # end): the rest of the sub-step passes with the currents held where the last event
+        # left them, so that the sub-step still covers its whole length.
+        alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
+            electromagnetic_torque(plant.motor.ke, shapes, (i_a, i_b, i_c)), torque_load, omega,
+            plant.motor.inertia, plant.motor.damping)
+        theta += remaining * (omega + 0.5 * remaining * alpha)
+        omega += remaining * alpha
+        charge += remaining * (_upper_rail_current(legs[0], i_a) + _upper_rail_current(legs[1], i_b)
+                               + _upper_rail_current(legs[2], i_c))
+        s_a += v_term[0] * remaining
+        s_b += v_term[1] * remaining
+        s_c += v_term[2] * remaining
     return Substep((i_a, i_b, i_c, omega, theta), torque_start, v_start, emf_start,
                    (s_a, s_b, s_c), charge)
 
@@ -173,6 +187,12 @@ def _diode_zero_time(leg: int, current: float, drive: float, r: float, l_s: floa
     if leg != LEG_OFF or current == 0.0 or drive * current >= 0.0:
         return math.inf
     return l_s / r * math.log1p(-r * current / drive)
+
+
+@njit(cache=True)
+def _upper_rail_current(leg: int, current: float) -> float:
+    """The current a phase draws from the positive rail now (see :func:`_upper_rail_mean`)."""
+    return current if leg == LEG_UPPER or (leg == LEG_OFF and current < 0.0) else 0.0
 
 
 @njit(cache=True)

@@ -1,0 +1,93 @@
+"""Six-step commutation with a centre-aligned 20 kHz PWM, on the paper's motor with Halls."""
+
+import numpy as np
+import pytest
+
+import bldcsim
+
+PWM_HZ = 20e3
+SIX_STEP = {"control.sensorless": False, "sensors.position": "hall",
+            "control.commutation": "six_step", "control.pwm.frequency": PWM_HZ,
+            "control.control_period": 1.0 / PWM_HZ}
+MODES = ("high_side", "low_side", "complementary")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_each_mode_holds_1500_rpm_through_the_load_step(mode):
+    result = bldcsim.simulate(bldcsim.load_config("paper", SIX_STEP | {
+        "control.pwm.mode": mode, "load.time": 0.5, "simulation.duration": 1.0}))
+    assert result.status == "ok", result.reason
+    assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
+
+
+@pytest.fixture(scope="module")
+def steady():
+    """1500 rpm under the 3 N·m load, high-side PWM, logged at every 1 µs sub-step."""
+    settings = bldcsim.load_config("paper", SIX_STEP | {
+        "simulation.initial_speed_rpm": 1500.0, "reference.initial_speed_rpm": 1500.0,
+        "load.kind": "constant", "simulation.duration": 0.12, "simulation.log_period": 1e-6})
+    frame = bldcsim.simulate(settings).frame
+    return settings, frame[frame.t >= 0.08]
+
+
+def _periods(settings, frame):
+    """The PWM periods (rows of 50 sub-steps, each from one control instant to the next)."""
+    substeps = round(settings.control.control_period / settings.simulation.step)
+    rows = len(frame) // substeps
+    return substeps, {name: frame[name].to_numpy()[:rows * substeps].reshape(rows, substeps)
+                      for name in ("i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "sector")}
+
+
+def test_the_chopped_switch_runs_at_the_pwm_frequency(steady):
+    settings, frame = steady
+    vdc = settings.inverter.dc_voltage
+    upper_on = np.column_stack([frame[f"v_{x}"].to_numpy() >= vdc - 1e-9 for x in "abc"])
+    # One on-pulse of the chopped switch per period, centred on the control instant: the
+    # intervals between the rising edges of each upper switch. (After each commutation the new
+    # pair's current rises at full duty for a few periods, which have no edge: 2 % of them.)
+    t = frame.t.to_numpy()
+    intervals = np.concatenate([np.diff(t[1:][upper_on[1:, x] & ~upper_on[:-1, x]])
+                                for x in range(3)])
+    assert len(intervals) > 700  # 0.04 s at 20 kHz
+    assert 1.0 / np.median(intervals) == pytest.approx(PWM_HZ, rel=0.02)
+    assert np.mean(intervals < 1.5 / PWM_HZ) > 0.9
+
+
+def test_the_current_ripple_is_the_pwm_ripple_of_the_pair(steady):
+    # Over a period inside a sector the pair current rises by (Vdc − u)·D·T/(2·L_s) in the
+    # on-time, u = D·Vdc the pair's mean voltage: p-p = Vdc·D·(1 − D)/(2·L_s·f).
+    settings, frame = steady
+    substeps, periods = _periods(settings, frame)
+    vdc, l_s = settings.inverter.dc_voltage, settings.motor.inductance
+    inside = np.all(periods["sector"] == periods["sector"][:, :1], axis=1)
+    ripples, expected = [], []
+    for row in np.flatnonzero(inside):
+        on = np.column_stack([periods[f"v_{x}"][row] >= vdc - 1e-9 for x in "abc"])
+        up = int(np.argmax(on.sum(axis=0)))
+        duty = on[:, up].mean()
+        current = periods[f"i_{'abc'[up]}"][row]
+        ripples.append(current.max() - current.min())
+        expected.append(vdc * duty * (1.0 - duty) / (2.0 * l_s * PWM_HZ))
+    assert len(ripples) > 500
+    assert np.median(ripples) == pytest.approx(np.median(expected), rel=0.10)
+
+
+@pytest.mark.parametrize("mode", ["complementary", "high_side"])
+def test_only_complementary_pwm_returns_the_braking_current_to_the_link(mode):
+    # A step down from 1500 to 500 rpm without load: complementary PWM brakes with a reversed
+    # pair current, which flows back into the DC link; high-side PWM cannot reverse it (its
+    # off-time would short the EMF) and coasts.
+    result = bldcsim.simulate(bldcsim.load_config("paper", SIX_STEP | {
+        "control.pwm.mode": mode, "simulation.initial_speed_rpm": 1500.0,
+        "reference.initial_speed_rpm": 1500.0, "reference.speed_rpm": 500.0,
+        "reference.time": 0.02, "load.kind": "none", "simulation.duration": 0.08}))
+    frame = result.frame
+    braking = frame[(frame.t > 0.025) & (frame.t < 0.05)]
+    link_current = braking.i_dc.mean()
+    slowing = (braking.speed_rpm.iloc[0] - braking.speed_rpm.iloc[-1]) / 0.025  # rpm/s
+    if mode == "complementary":
+        assert link_current < -1.0
+        assert slowing > 20_000.0  # near the 8 N·m limit's 19 100 rpm/s, with the friction
+    else:
+        assert link_current > -1e-3
+        assert slowing < 1_000.0  # friction alone: B·ω/J = 1 200 rpm/s at most
