@@ -3,8 +3,9 @@
 Each figure is taken in a fresh process per version, the versions in turn (old, new, old, new
 …) so that a drift of this shared machine's speed hits both alike:
 
-- the paper drive's simulated seconds per wall second after warm-up, sensored and sensorless
-  (PI, 1 s, best of three inside the process);
+- the paper drive's simulated seconds per wall second and per CPU second of the process after
+  warm-up, sensored and sensorless (PI, 1 s, best of three inside the process; the CPU-time
+  rate does not count the time another process had the core);
 - the first run in an empty numba cache (compile included), sensorless PI, 0.05 s.
 
 A calibration (:func:`bench_long_run.calibration_rate`, a fixed compiled loop) is printed
@@ -34,12 +35,14 @@ for name, sensorless in (("sensored", False), ("sensorless", True)):
                                              "simulation.duration": 1.0})
     bldcsim.simulate(bldcsim.load_config("paper", {"control.sensorless": sensorless,
                                                    "simulation.duration": 0.05}))
-    best = float("inf")
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(3):
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         bldcsim.simulate(settings)
         best = min(best, time.perf_counter() - started)
+        best_cpu = min(best_cpu, time.process_time() - started_cpu)
     rates[name] = 1.0 / best
+    rates[name + " per CPU-s"] = 1.0 / best_cpu
 print(json.dumps(rates))
 """
 
@@ -81,7 +84,7 @@ def main() -> None:
     for key in figures["old"]:
         old, new = figures["old"][key], figures["new"][key]
         ratios = [b / a for a, b in zip(old, new, strict=True)]
-        unit = "s" if key.endswith("_s") else "sim-s/s"
+        unit = "s" if key.endswith("_s") else "sim-s/s" if "CPU" not in key else "sim-s/CPU-s"
         print(f"{key}: old {statistics.median(old):.3g} {unit} ({min(old):.3g}–{max(old):.3g}), "
               f"new {statistics.median(new):.3g} ({min(new):.3g}–{max(new):.3g}); new/old "
               f"median {statistics.median(ratios):.3f} ({min(ratios):.3f}–{max(ratios):.3f})")
