@@ -106,7 +106,7 @@ def test_a_law_without_a_settling_time_needs_the_verdicts():
 
 
 def test_unknown_part_names_are_refused_naming_the_setting():
-    with pytest.raises(ConfigError, match=r"^control\.commutation: unknown commutation 'x' "
+    with pytest.raises(ConfigError, match=r"^control\.commutation: unknown commutation stage 'x' "
                                           r"\(known: dtc, fixed_duty, six_step\)"):
         controller_params(bldcsim.load_config("paper", {"control.commutation": "x"}))
     with pytest.raises(ConfigError, match=r"^control\.position: 'smo' is a sensorless source"):
@@ -150,3 +150,17 @@ def test_a_process_that_ran_an_outside_part_leaves_the_disk_cache_readable(tmp_p
     done = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True,
                           text=True)
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_the_shaft_estimator_follows_the_rls_switch_where_not_given():
+    from bldcsim.control.nominal_shaft import NominalShaftParams
+    from bldcsim.control.rls import RLSParams
+
+    chosen = controller_params(bldcsim.load_config("paper", {"control.shaft_estimator": "none"}))
+    switched_off = controller_params(bldcsim.load_config("paper",
+                                                         {"observer.rls.enabled": False}))
+    assert chosen == switched_off and chosen.shaft == NominalShaftParams()
+    assert isinstance(controller_params(bldcsim.load_config("paper")).shaft, RLSParams)
+    with pytest.raises(ConfigError, match=r"^control\.shaft_estimator: 'rls', but observer\.rls"):
+        controller_params(bldcsim.load_config("paper", {"observer.rls.enabled": False,
+                                                        "control.shaft_estimator": "rls"}))

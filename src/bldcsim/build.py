@@ -29,7 +29,6 @@ from bldcsim.params import (
     MotorParams,
     PlantParams,
     ReferenceParams,
-    RLSParams,
     SensorParams,
     SimulationParams,
     StartupParams,
@@ -39,10 +38,6 @@ from bldcsim.signals import COLUMNS
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
 STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
-RLS_OUTPUT_NOISE_SHARE = 0.02  # default RLS output noise, share of the largest acceleration
-RLS_WARMUP_TIME_CONSTANTS = 3.0  # filter time constants of data before the first RLS update
-RLS_SETTLE_FILTER_SHARE = 0.5  # time constant of the settling test's filter / settle_time
-RLS_LOCK_TIME_S = 5e-3  # the speed observer stays locked this long before the RLS starts
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
@@ -142,26 +137,6 @@ def _angle_table(settings: Settings, nominal: MotorSettings) -> tuple[float, np.
                 f"{name}: the sensorless drive needs a flat top of at most 120° ({error}: "
                 "the EMF vector stands still at the hexagon's corners)") from error
         return identity_angle_table()  # never used by a sensored drive
-
-
-def rls_params(settings: Settings, nominal: MotorSettings) -> RLSParams:
-    """Estimation schedule, thresholds scaled by the motor's rated EMF."""
-    r, ts = settings.observer.rls, settings.control.speed_period
-    return RLSParams(
-        enabled=r.enabled,
-        period=ts,
-        forgetting=r.forgetting,
-        filter_weight=ts / (r.filter_time_constant + ts),
-        warmup_steps=int(math.ceil(RLS_WARMUP_TIME_CONSTANTS * r.filter_time_constant / ts)) + 1,
-        start_emf=r.start_emf_fraction * rated_emf(nominal),
-        lock_steps=max(1, int(math.ceil(RLS_LOCK_TIME_S / ts))),
-        settle_band=r.settle_band,
-        settle_steps=max(1, int(math.ceil(r.settle_time / ts))),
-        settle_weight=ts / (RLS_SETTLE_FILTER_SHARE * r.settle_time + ts),
-        load_random_walk=r.load_random_walk,
-        output_noise=r.output_noise or RLS_OUTPUT_NOISE_SHARE * settings.control.torque_limit
-        / nominal.inertia,
-    )
 
 
 def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
@@ -266,12 +241,14 @@ def loss_of_sync_params(settings: Settings, nominal: MotorSettings) -> LossOfSyn
 def controller_parts(settings: Settings) -> dict[str, str]:
     """The parts the settings choose, by kind (:mod:`bldcsim.control.parts`).
 
-    ``control.position`` left out is ``"smo"`` for a sensorless drive, ``"sensor"`` else.
+    ``control.position`` left out is ``"smo"`` for a sensorless drive, ``"sensor"`` else;
+    ``control.shaft_estimator`` left out is ``"rls"`` unless ``observer.rls.enabled`` is off.
     """
     c = settings.control
     position = c.position or ("smo" if c.sensorless else "sensor")
+    shaft = c.shaft_estimator or ("rls" if settings.observer.rls.enabled else "none")
     return {"commutation": c.commutation, "position": position,
-            "speed_law": c.speed_controller}
+            "speed_law": c.speed_controller, "shaft": shaft}
 
 
 def _check_sense_of_source(settings: Settings, source_sensorless: bool) -> None:
@@ -303,6 +280,10 @@ def controller_params(settings: Settings) -> ControllerParams:
     m = c.motor.resolve(settings.motor)
     chosen = {kind: find(kind, name) for kind, name in controller_parts(settings).items()}
     _check_sense_of_source(settings, chosen["position"].sensorless)
+    if not settings.observer.rls.enabled and c.shaft_estimator not in (None, "none"):
+        raise ConfigError(
+            f"control.shaft_estimator: {c.shaft_estimator!r}, but observer.rls.enabled = false "
+            "asks for none (leave one of them out)")
     if chosen["speed_law"].settling_time is None and settings.verdict.settling_time is None:
         raise ConfigError(
             f"verdict.settling_time: the speed law {c.speed_controller!r} states no settling "
@@ -322,7 +303,7 @@ def controller_params(settings: Settings) -> ControllerParams:
         commutation=commutation,
         position=chosen["position"].build(settings, m),
         speed_law=chosen["speed_law"].build(settings, m),
-        rls=rls_params(settings, m),
+        shaft=chosen["shaft"].build(settings, m),
         startup=startup_params(settings, m),
         loss_of_sync=loss_of_sync_params(settings, m),
     )

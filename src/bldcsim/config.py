@@ -405,6 +405,11 @@ class ControlSettings(_Section):
     speed_controller: str = Field(
         "pi", description="speed law: 'pi', 'mmras' or a registered one"
     )
+    shaft_estimator: str | None = Field(
+        None, description="shaft estimator of a sensorless drive: 'rls', 'none' (the nominal J "
+        "and B throughout) or a registered one; None: 'rls' if observer.rls.enabled, else "
+        "'none'"
+    )
     control_period: float = Field(20e-6, gt=0, description="control (DTC) period Tc [s]")
     speed_period: float = Field(1e-3, gt=0, description="speed-loop period [s]")
     torque_band: float = Field(0.1, ge=0, description="torque hysteresis half-band h [N*m]")

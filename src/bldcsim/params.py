@@ -79,23 +79,6 @@ class ReferenceParams(NamedTuple):
     ramp_duration: float
 
 
-class RLSParams(NamedTuple):
-    """Inertia / damping / load estimation schedule (paper-notes §5)."""
-
-    enabled: bool
-    period: float  # s, the speed-loop period Ts
-    forgetting: float
-    filter_weight: float  # Ts/(τ + Ts) of the regressor low-pass
-    warmup_steps: int  # speed periods of filtering before the first update
-    start_emf: float  # V
-    lock_steps: int  # speed periods the speed observer must stay locked before the start
-    settle_band: float  # relative
-    settle_steps: int  # speed periods
-    settle_weight: float  # Ts/(τ + Ts) of the speed-error low-pass of the settling test
-    load_random_walk: float  # (rad/s²)² per speed period
-    output_noise: float  # rad/s², standard deviation of the RLS output y
-
-
 class StartupParams(NamedTuple):
     """Two-step alignment, go, hand-over (paper-notes §4), and its supervision."""
 
@@ -125,8 +108,8 @@ class LossOfSyncParams(NamedTuple):
 class ControllerParams(NamedTuple):
     """The controller's own, nominal view of the drive, its parts and its tuning.
 
-    ``commutation``, ``position`` and ``speed_law`` are the chosen parts' own records
-    (:mod:`bldcsim.control.parts`); their types select the parts' compiled functions.
+    ``commutation``, ``position``, ``speed_law`` and ``shaft`` are the chosen parts' own
+    records (:mod:`bldcsim.control.parts`); their types select the parts' compiled functions.
     """
 
     motor: MotorParams  # the nominal model, [control.motor] over [motor]
@@ -140,7 +123,7 @@ class ControllerParams(NamedTuple):
     commutation: NamedTuple
     position: NamedTuple
     speed_law: NamedTuple
-    rls: RLSParams
+    shaft: NamedTuple  # the shaft estimator's record (bldcsim.control.parts)
     startup: StartupParams
     loss_of_sync: LossOfSyncParams
 

@@ -32,7 +32,7 @@ DRIVE_SETTINGS = ("motor", "inverter.dc_voltage", "inverter.dead_time", "inverte
 ESTIMATION_SETTINGS = DRIVE_SETTINGS + ("control.sensorless", "sensors.current_noise",
                                         "sensors.voltage_noise", "sensors.current_offset")
 """Those the estimation criteria depend on besides: sensorless, with §9's ideal sensors."""
-RLS_SETTINGS = ESTIMATION_SETTINGS + ("observer.rls.enabled",)
+RLS_SETTINGS = ESTIMATION_SETTINGS + ("observer.rls.enabled", "control.shaft_estimator")
 
 
 @dataclass(frozen=True)

@@ -1,3 +1,12 @@
 """The parts bldcsim ships: importing this module registers them (:mod:`bldcsim.control.parts`)."""
 
-from bldcsim.control import dtc, mmras, position, six_step, smo_source, speed_pi  # noqa: F401
+from bldcsim.control import (  # noqa: F401
+    dtc,
+    mmras,
+    nominal_shaft,
+    position,
+    rls,
+    six_step,
+    smo_source,
+    speed_pi,
+)

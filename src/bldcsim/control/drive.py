@@ -5,8 +5,8 @@ tables and its own state only; it has no access to the plant (architecture: the 
 measurements only). It runs the parts chosen by the settings (:mod:`bldcsim.control.parts`):
 the position source, the speed law and the commutation stage. With a sensorless source the
 drive also runs the start-up (:mod:`bldcsim.control.startup`) and watches for a loss of
-synchronism (:mod:`bldcsim.control.loss_of_sync`); the RLS (:mod:`bldcsim.control.rls`)
-identifies the shaft for the speed law and the source's speed observer.
+synchronism (:mod:`bldcsim.control.loss_of_sync`), and its shaft estimator identifies J and B
+for the speed law and the source's speed observer.
 
 The helpers take the state arrays and the parameters they use rather than the whole records:
 compiled code reference-counts every array of a record handed on, and at every control period
@@ -33,11 +33,13 @@ from bldcsim.control.parts import (
     position_locked,
     position_start,
     position_stop,
+    shaft_estimates,
+    shaft_restart,
+    shaft_update,
     speed_law_reset,
     speed_law_step,
 )
 from bldcsim.control.protection import PROTECTION_NONE, open_all_legs
-from bldcsim.control.rls import STARTED, new_rls_state, rls_estimates, rls_restart, rls_update
 from bldcsim.control.torque import torque_estimate
 from bldcsim.params import ControllerParams, ControllerTables
 from bldcsim.profiles import profile_value
@@ -66,7 +68,7 @@ class ControllerState(NamedTuple):
     position: Any  # the position source's state
     speed_law: Any  # the speed law's state
     speed_loop: np.ndarray  # TORQUE_REF … SPEED_VALID
-    rls: np.ndarray  # see bldcsim.control.rls
+    shaft: Any  # the shaft estimator's state
     startup: np.ndarray  # see bldcsim.control.startup
     loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
     last_legs: np.ndarray  # (3,) int, legs commanded at the start of the previous period
@@ -82,8 +84,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         part_of(params.position).new_state(params.position, signals),
         part_of(params.speed_law).new_state(params.speed_law, signals),
         np.zeros(7),
-        new_rls_state(params.motor.inertia, params.motor.damping, params.torque_limit,
-                      params.rls.output_noise),
+        part_of(params.shaft).new_state(params.shaft, signals),
         su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
         np.zeros((2, 3), np.int64), signals,
     )
@@ -184,7 +185,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
                                  state.last_legs, aligning, mode, direction, signals)
     theta_e = estimate.theta_e
     protection = _protection(startup_state, sync)  # of this period's mode, like the record's
-    inertia, damping = _shaft_estimates(params, state.rls)
+    inertia, damping, _ = _shaft_estimates(params, state.shaft)
     load = estimate.load_torque
     first, second = 1.0, 1.0
     if mode == RUNNING:
@@ -249,10 +250,13 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
                         signals)
     running = mode == RUNNING
-    _accumulate_for_rls(k, params, loop, state.rls, torque_est, estimate.speed_emf,
-                        estimate.emf, running,
-                        running and position_locked(params.position, state.position, direction))
-    identified = params.rls.enabled and state.rls[STARTED] > 0.0
+    _accumulate_for_shaft(k, params, loop, state.shaft, torque_est, estimate.speed_emf,
+                          estimate.emf, running,
+                          running and position_locked(params.position, state.position,
+                                                      direction))
+    # Identified as of the end of the period (this period's update may have started it), the
+    # values the period ran with.
+    identified = shaft_estimates(params.shaft, state.shaft)[2]
     _report(signals, vector, sector, theta_e, torque_est, loop, mode, protection)
     signals[Signal.INERTIA_EST] = inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = damping if identified else math.nan
@@ -279,12 +283,12 @@ def _hand_back(params, state) -> None:
     """From running back to the start-up, which begins again in the reference's direction.
 
     The position source stops tracking (the record shows no estimate during a start-up, as at
-    power-up) and the RLS waits for the lock again; the hand-over itself restarts the source
-    and the speed law.
+    power-up) and the shaft estimator waits for the lock again; the hand-over itself restarts
+    the source and the speed law.
     """
     su.hand_back(state.startup)
     position_stop(params.position, state.position)
-    rls_restart(state.rls)
+    shaft_restart(params.shaft, state.shaft)
     state.speed_loop[SPEED_EST] = 0.0
 
 
@@ -318,7 +322,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     With the legs off the currents are zero and the source sees the EMF of the floating
     terminals. Above the hand-over speed, and with a turning sense, the source restarts from
     that EMF in that sense at the coast's low-passed EMF speed, and the speed law starts afresh
-    as at a hand-over; the RLS waits for the lock again.
+    as at a hand-over; the shaft estimator waits for the lock again.
     """
     speed = state.loss_of_sync[ls.CATCH_SPEED]
     if speed <= params.startup.handover_speed or sense == 0.0:
@@ -326,7 +330,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
         return
     speed = sense * speed
     position_catch(params.position, tables, state.position, sense, speed)
-    rls_restart(state.rls)
+    shaft_restart(params.shaft, state.shaft)
     state.speed_loop[SPEED_EST] = speed
     speed_law_reset(params.speed_law, state.speed_law, speed, state.signals)
     ls.restart_detection(state.loss_of_sync)
@@ -334,27 +338,29 @@ def _after_coast(params, tables, state, sense: float) -> None:
 
 
 @njit(cache=True, inline="always")
-def _shaft_estimates(params, rls_state) -> tuple[float, float]:
-    """``(Ĵ, B̂)``: the RLS's J and B once it runs, the nominal ones before.
+def _shaft_estimates(params, shaft_state) -> tuple[float, float, bool]:
+    """``(Ĵ, B̂, identified)``: the shaft estimator's J and B once identified (the nominal ones
+    before).
 
-    The RLS values are clipped to ``[J/4, 4·J]`` and ``[0, max(10·B, 0.1 s⁻¹·J)]`` of the
-    nominal ones (the second term gives B room when the nominal B is 0): a transient of the
-    estimator must not make the speed observer that uses them unstable.
+    Its values are clipped to ``[J/4, 4·J]`` and ``[0, max(10·B, 0.1 s⁻¹·J)]`` of the nominal
+    ones (the second term gives B room when the nominal B is 0): a transient of the estimator
+    must not make the speed observer that uses them unstable.
     """
-    if not (params.rls.enabled and rls_state[STARTED] > 0.0):
-        return params.motor.inertia, params.motor.damping
-    inertia, damping, _ = rls_estimates(rls_state)
+    nominal = params.motor
+    inertia, damping, identified = shaft_estimates(params.shaft, shaft_state)
+    if not identified:
+        return nominal.inertia, nominal.damping, False
     if not (math.isfinite(inertia) and math.isfinite(damping)):
-        return params.motor.inertia, params.motor.damping
-    inertia = min(max(inertia, 0.25 * params.motor.inertia), 4.0 * params.motor.inertia)
-    damping = min(max(damping, 0.0), max(10.0 * params.motor.damping, 0.1 * params.motor.inertia))
-    return inertia, damping
+        return nominal.inertia, nominal.damping, True
+    inertia = min(max(inertia, 0.25 * nominal.inertia), 4.0 * nominal.inertia)
+    damping = min(max(damping, 0.0), max(10.0 * nominal.damping, 0.1 * nominal.inertia))
+    return inertia, damping, True
 
 
 @njit(cache=True, inline="always")
-def _accumulate_for_rls(k, params, loop, rls_state, torque_est, speed, emf, running: bool,
-                        locked: bool) -> None:
-    """Average torque and EMF speed over each speed period, then update the RLS.
+def _accumulate_for_shaft(k, params, loop, shaft_state, torque_est, speed, emf, running: bool,
+                          locked: bool) -> None:
+    """Average torque and EMF speed over each speed period, then update the shaft estimator.
 
     The EMF speed ``|ê|/(Ke·|f_αβ|)`` is instantaneous and uses no estimate of J or B.
     """
@@ -363,10 +369,10 @@ def _accumulate_for_rls(k, params, loop, rls_state, torque_est, speed, emf, runn
     loop[SAMPLES] += 1.0
     if (k + 1) % params.speed_steps != 0:
         return
-    if params.rls.enabled and running:
-        rls_update(rls_state, loop[SPEED_SUM] / loop[SAMPLES],
-                   loop[TORQUE_SUM] / loop[SAMPLES], loop[SPEED_REF], loop[SPEED_EST], emf,
-                   locked, params.rls)
+    if running:
+        shaft_update(params.shaft, shaft_state, loop[SPEED_SUM] / loop[SAMPLES],
+                     loop[TORQUE_SUM] / loop[SAMPLES], loop[SPEED_REF], loop[SPEED_EST], emf,
+                     locked)
     loop[TORQUE_SUM] = 0.0
     loop[SPEED_SUM] = 0.0
     loop[SAMPLES] = 0.0

@@ -6,7 +6,9 @@ The controller is composed of parts chosen by settings (architecture, "The contr
   into leg commands;
 - a **position source** (``control.position``) gives the angle, speed and sense of rotation
   from the measurements;
-- a **speed law** (``control.speed_controller``) turns the speed error into a torque reference.
+- a **speed law** (``control.speed_controller``) turns the speed error into a torque reference;
+- a **shaft estimator** (``control.shaft_estimator``) identifies J and B for the speed law and
+  the sensorless source's speed observer.
 
 A part is one module: its parameter record (a ``NamedTuple``, the part's identity to the
 compiler), the design rules that build that record from the settings, a state factory, and
@@ -46,6 +48,12 @@ part may write its own signals into; speeds are mechanical rad/s, angles electri
   the range the commutation stage can produce (``±`` the torque limit, or, for a stage that
   cannot brake, from 0 in the sense of rotation), and
   ``reset(params, state, speed, signals)`` whenever the drive (re)starts with a known speed.
+- shaft estimator (run by a sensorless drive): ``update(params, state, speed, torque_mean,
+  speed_ref, speed_smooth, emf, locked)`` at each speed-loop instant while running, from the
+  period's mean EMF speed and torque estimate, the reference, the speed observer's estimate,
+  ``|ê|`` and whether the observer is locked; ``estimates(params, state) -> (inertia, damping,
+  identified)``, used once ``identified`` (the nominal J and B before); ``restart(params,
+  state)`` after a hand-back to the start-up.
 """
 
 from __future__ import annotations
@@ -59,7 +67,10 @@ from numba.extending import overload
 from bldcsim.config import ConfigError
 
 KINDS = {"commutation": "control.commutation", "position": "control.position",
-         "speed_law": "control.speed_controller"}
+         "speed_law": "control.speed_controller", "shaft": "control.shaft_estimator"}
+"""The setting that chooses each kind of part."""
+KIND_NAMES = {"commutation": "commutation stage", "position": "position source",
+              "speed_law": "speed law", "shaft": "shaft estimator"}
 
 
 class PositionEstimate(NamedTuple):
@@ -126,6 +137,7 @@ REQUIRED = {
     "commutation": ("step",),
     "position": ("estimate",),
     "speed_law": ("step", "reset"),
+    "shaft": ("update", "estimates", "restart"),
 }
 SENSORLESS_REQUIRED = ("correct", "start", "stop", "catch", "locked")
 
@@ -176,8 +188,7 @@ def find(kind: str, name: str) -> Part:
     part = _BY_NAME.get((kind, name))
     if part is None:
         known = ", ".join(sorted(n for k, n in _BY_NAME if k == kind))
-        raise ConfigError(f"{KINDS[kind]}: unknown {kind.replace('_', ' ')} {name!r} "
-                          f"(known: {known})")
+        raise ConfigError(f"{KINDS[kind]}: unknown {KIND_NAMES[kind]} {name!r} (known: {known})")
     return part
 
 
@@ -351,6 +362,52 @@ def _position_locked(params, state, direction):
 
     def impl(params, state, direction):
         return locked(params, state, direction)
+    return impl
+
+
+def shaft_update(params, state, speed, torque_mean, speed_ref, speed_smooth, emf, locked):
+    return part_of(params).functions["update"](params, state, speed, torque_mean, speed_ref,
+                                               speed_smooth, emf, locked)
+
+
+@overload(shaft_update, inline="always")
+def _shaft_update(params, state, speed, torque_mean, speed_ref, speed_smooth, emf, locked):
+    update = _compiled(params, "update")
+    if update is None:
+        return None
+
+    def impl(params, state, speed, torque_mean, speed_ref, speed_smooth, emf, locked):
+        return update(params, state, speed, torque_mean, speed_ref, speed_smooth, emf, locked)
+    return impl
+
+
+def shaft_estimates(params, state):
+    return part_of(params).functions["estimates"](params, state)
+
+
+@overload(shaft_estimates, inline="always")
+def _shaft_estimates(params, state):
+    estimates = _compiled(params, "estimates")
+    if estimates is None:
+        return None
+
+    def impl(params, state):
+        return estimates(params, state)
+    return impl
+
+
+def shaft_restart(params, state):
+    return part_of(params).functions["restart"](params, state)
+
+
+@overload(shaft_restart, inline="always")
+def _shaft_restart(params, state):
+    restart = _compiled(params, "restart")
+    if restart is None:
+        return None
+
+    def impl(params, state):
+        return restart(params, state)
     return impl
 
 

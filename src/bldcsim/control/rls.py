@@ -1,4 +1,5 @@
-"""Recursive least squares of the shaft parameters (paper eqs. 22–25, corrected: paper-notes §5).
+"""Shaft estimator ``"rls"``: recursive least squares of the shaft parameters (paper eqs. 22–25,
+corrected: paper-notes §5).
 
 The shaft ``J·dω/dt = Te − T_L − B·ω`` is written, between two speed-loop periods, as
 ``y = φᵀ·θ`` with ``ω_k`` the mean speed over period k, ``y = (ω_k − ω_{k−1})/Ts``,
@@ -20,11 +21,60 @@ ago.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bldcsim.params import RLSParams
+from bldcsim.config import MotorSettings, Settings
+from bldcsim.control.motor_model import rated_emf
+from bldcsim.control.parts import Part, register
+
+OUTPUT_NOISE_SHARE = 0.02  # default output noise, share of the largest acceleration
+WARMUP_TIME_CONSTANTS = 3.0  # filter time constants of data before the first update
+SETTLE_FILTER_SHARE = 0.5  # time constant of the settling test's filter / settle_time
+LOCK_TIME_S = 5e-3  # the speed observer stays locked this long before the updates start
+
+
+class RLSParams(NamedTuple):
+    """Inertia / damping / load estimation schedule (paper-notes §5)."""
+
+    period: float  # s, the speed-loop period Ts
+    forgetting: float
+    filter_weight: float  # Ts/(τ + Ts) of the regressor low-pass
+    warmup_steps: int  # speed periods of filtering before the first update
+    start_emf: float  # V
+    lock_steps: int  # speed periods the speed observer must stay locked before the start
+    settle_band: float  # relative
+    settle_steps: int  # speed periods
+    settle_weight: float  # Ts/(τ + Ts) of the speed-error low-pass of the settling test
+    load_random_walk: float  # (rad/s²)² per speed period
+    output_noise: float  # rad/s², standard deviation of the RLS output y
+    inertia: float  # kg·m², the controller's nominal J (the prior)
+    damping: float  # N·m·s/rad, the nominal B
+    torque_limit: float  # N·m, the prior's scale of T_L
+
+
+def build_rls(settings: Settings, nominal: MotorSettings) -> RLSParams:
+    """Estimation schedule, thresholds scaled by the motor's rated EMF."""
+    r, ts = settings.observer.rls, settings.control.speed_period
+    return RLSParams(
+        period=ts,
+        forgetting=r.forgetting,
+        filter_weight=ts / (r.filter_time_constant + ts),
+        warmup_steps=int(math.ceil(WARMUP_TIME_CONSTANTS * r.filter_time_constant / ts)) + 1,
+        start_emf=r.start_emf_fraction * rated_emf(nominal),
+        lock_steps=max(1, int(math.ceil(LOCK_TIME_S / ts))),
+        settle_band=r.settle_band,
+        settle_steps=max(1, int(math.ceil(r.settle_time / ts))),
+        settle_weight=ts / (SETTLE_FILTER_SHARE * r.settle_time + ts),
+        load_random_walk=r.load_random_walk,
+        output_noise=r.output_noise or OUTPUT_NOISE_SHARE * settings.control.torque_limit
+        / nominal.inertia,
+        inertia=nominal.inertia,
+        damping=nominal.damping,
+        torque_limit=settings.control.torque_limit,
+    )
 
 # Layout of the RLS state array.
 THETA = 0  # 3 values
@@ -178,3 +228,37 @@ def _load_update(state, random_walk: float) -> None:
     state[COVARIANCE + 8] = p_33 * (1.0 - gain * phi_3)
     if not math.isfinite(state[THETA + 2]):
         state[THETA + 2] = 0.0
+
+
+def new_rls_part_state(params: RLSParams, signals: np.ndarray) -> np.ndarray:
+    """:func:`new_rls_state` from the nominal shaft."""
+    return new_rls_state(params.inertia, params.damping, params.torque_limit,
+                         params.output_noise)
+
+
+@njit(cache=True, inline="always")
+def rls_part_update(params, state, speed, torque_mean, speed_ref, speed_smooth, emf,
+                    locked) -> None:
+    """:func:`rls_update`."""
+    rls_update(state, speed, torque_mean, speed_ref, speed_smooth, emf, locked, params)
+
+
+@njit(cache=True, inline="always")
+def rls_part_estimates(params, state):
+    """``(Ĵ, B̂, identified)``: the estimates once the updates have started."""
+    inertia, damping, _ = rls_estimates(state)
+    return inertia, damping, state[STARTED] > 0.0
+
+
+@njit(cache=True, inline="always")
+def rls_part_restart(params, state) -> None:
+    """:func:`rls_restart`."""
+    rls_restart(state)
+
+
+RLS = register(Part(
+    kind="shaft", name="rls", params_type=RLSParams, build=build_rls,
+    new_state=new_rls_part_state,
+    functions={"update": rls_part_update, "estimates": rls_part_estimates,
+               "restart": rls_part_restart},
+))
