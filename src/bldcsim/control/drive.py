@@ -241,7 +241,8 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
             su.supervise(startup_state, startup.timeout_steps, startup.retries)
         sector = 0
-        # Off the running modes the speed observer rests at zero: θ̂_e is the EMF angle.
+        # Off the running modes the torque is estimated on the source's angle (the smo's EMF
+        # angle: its speed observer rests at zero then).
         motor = params.motor
         torque_est = torque_estimate(theta_e, meas.currents, motor.ke, motor.shape_kind,
                                      motor.half_ramp_rad)
