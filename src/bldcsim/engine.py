@@ -186,8 +186,9 @@ def run_chunk(stop_step, plant, load, sensors, control, tables, sim, loop, recor
 
 
 def _builtin_parts(control: ControllerParams) -> bool:
-    return all(part_of(record).builtin
-               for record in (control.commutation, control.position, control.speed_law))
+    """Every part of the controller is bldcsim's own."""
+    return all(part_of(record).builtin for record in (control.commutation, control.position,
+                                                      control.speed_law, control.shaft))
 
 
 @njit(cache=True)
