@@ -1,13 +1,14 @@
 """Engine speed: simulated seconds per wall second, against a solve_ivp baseline.
 
-Run with ``make bench`` (or ``python benchmarks/bench_engine.py``). Prints, for the sensored
-paper drive (1 µs plant step, Tc = 20 µs):
+Run with ``make bench`` (or ``python benchmarks/bench_engine.py``). Prints, for the paper
+drive (Tc = 20 µs, the plant advanced from event to event with its longest interval Tc):
 
 - simulated seconds per wall second of the sensored and the sensorless drive after warm-up, and
   how a control period's time splits between the plant and the rest;
-- the same at plant steps of 0.5, 1, 2, 5 and 10 µs, sensored and sensorless, with the
-  deviation of each from the 0.5 µs run (final speed, RMS current, torque ripple), so a larger
-  step is only taken where it is as accurate;
+- the same with the longest plant interval (``simulation.step``) at 0.5, 1, 2, 5, 10 and 20 µs,
+  sensored, sensorless and six-step PWM at 20 kHz on Hall sensors, with the deviation of each
+  from the 0.5 µs run (final speed, RMS current, torque ripple): the accuracy the default
+  buys;
 - a ``scipy.integrate.solve_ivp`` (RK45, event-located diode turn-off) integration of the same
   plant under the same recorded switching, its rate and the ratio;
 - the first run in a fresh numba cache (compile included) and the peak memory of a 2 s run,
@@ -34,7 +35,7 @@ from bldcsim.build import load_params, plant_params
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.model.faults import NO_OPEN_PHASES
 from bldcsim.model.inverter import terminal_voltages
-from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_substep
+from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_interval
 from bldcsim.model.mechanics import load_torque, shaft_acceleration
 
 DURATION_S = 1.0
@@ -42,9 +43,12 @@ DURATION_S = 1.0
 SENSORED = {"control.sensorless": False, "load.time": 0.5, "simulation.duration": DURATION_S}
 # The sensorless paper drive as the preset has it: load step at 1.0 s, steady from 1.2 s.
 SENSORLESS = {"control.sensorless": True}
-STEADY_FROM_S = {"sensored": 0.7, "sensorless": 1.2}
+# Six-step PWM at 20 kHz (one control period a PWM period) on Hall sensors, sensored PI.
+SIX_STEP = {**SENSORED, "control.commutation": "six_step", "sensors.position": "hall",
+            "control.control_period": 50e-6}
+STEADY_FROM_S = {"sensored": 0.7, "sensorless": 1.2, "six-step": 0.7}
 BASELINE_WINDOW_S = (0.55, 0.60)  # loaded steady state, a few commutations
-STEPS_US = (0.5, 1.0, 2.0, 5.0, 10.0)
+STEPS_US = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
 
 
 def _rate(overrides: dict, repeats: int = 3) -> tuple[float, bldcsim.Result]:
@@ -65,8 +69,8 @@ def _summary(result: bldcsim.Result, steady_from: float) -> tuple[float, float, 
 
 
 def step_sweep(label: str, overrides: dict) -> None:
-    print(f"{label}: plant step | sim-s per wall-s | final speed dev | RMS current dev | "
-          "ripple dev")
+    print(f"{label}: longest plant interval | sim-s per wall-s | final speed dev | "
+          "RMS current dev | ripple dev")
     reference = None
     for step_us in STEPS_US:
         rate, result = _rate({**overrides, "simulation.step": step_us * 1e-6})
@@ -80,24 +84,23 @@ def step_sweep(label: str, overrides: dict) -> None:
 
 
 @njit
-def _plant_only(state, legs, plant, steps, h, decay):
+def _plant_only(state, legs, plant, steps, h):
     for _ in range(steps):
-        state = plant_substep(state, legs, plant, 0.0, h, decay, plant.dc_voltage,
-                              NO_OPEN_PHASES).state
+        state = plant_interval(state, legs, plant, 0.0, h, plant.dc_voltage,
+                               NO_OPEN_PHASES).state
     return state
 
 
 def cost_split() -> None:
-    """Per control period: the plant's sub-steps alone against the whole loop."""
+    """Per control period: the plant's 20 µs interval alone against the whole loop."""
     settings = bldcsim.load_config("paper")
     plant = plant_params(settings)
-    decay = math.exp(-plant.motor.resistance * 1e-6 / plant.motor.inductance_s)
     state = (4.0, -4.0, 0.0, 157.0, 0.0)
     steps = 2_000_000
-    _plant_only(state, (1, -1, 0), plant, 10, 1e-6, decay)
+    _plant_only(state, (1, -1, 0), plant, 10, 20e-6)
     started = time.perf_counter()
-    _plant_only(state, (1, -1, 0), plant, steps, 1e-6, decay)
-    plant_s = (time.perf_counter() - started) / steps * 20  # 20 sub-steps per 20 µs period
+    _plant_only(state, (1, -1, 0), plant, steps, 20e-6)
+    plant_s = (time.perf_counter() - started) / steps
     for label, overrides in (("sensored", SENSORED), ("sensorless", SENSORLESS)):
         rate, _ = _rate(overrides)
         period_s = 20e-6 / rate
@@ -115,7 +118,8 @@ def _baseline_rhs(plant, legs, torque_l, blocked):
         currents = (0.0 if blocked[0] else i_a, 0.0 if blocked[1] else i_b,
                     0.0 if blocked[2] else i_c)
         v, v_n, floating = terminal_voltages(legs, currents, emf, plant.dc_voltage,
-                                             plant.diode_drop, NO_OPEN_PHASES)
+                                             plant.diode_drop, NO_OPEN_PHASES,
+                                             (motor.inductance_s,) * 3, motor.resistance)
         di = [0.0 if floating[x] else
               (v[x] - v_n - emf[x] - motor.resistance * currents[x]) / motor.inductance_s
               for x in range(3)]
@@ -166,7 +170,7 @@ def baseline() -> None:
     rate_engine, _ = _rate(SENSORED)
     print(f"solve_ivp baseline: {rate_base:.4f} sim-s per wall-s over {simulated * 1e3:.0f} ms "
           f"(end speed differs from bldcsim by {speed_gap:.3f} rpm)")
-    print(f"bldcsim (1 µs step) / solve_ivp: {rate_engine / rate_base:.0f}x")
+    print(f"bldcsim / solve_ivp: {rate_engine / rate_base:.0f}x")
 
 
 # Peak memory from the kernel's VmHWM of the fresh process: ru_maxrss would carry over the
@@ -220,5 +224,6 @@ if __name__ == "__main__":
     cost_split()
     step_sweep("sensored", SENSORED)
     step_sweep("sensorless", SENSORLESS)
+    step_sweep("six-step", SIX_STEP)
     baseline()
     first_run_and_memory()

@@ -1,12 +1,17 @@
-"""Two versions of the package against each other in one run: drive speed and compile time.
+"""Two versions of the package against each other in one run: drive speed, compile time and
+accuracy.
 
 Each figure is taken in a fresh process per version, the versions in turn (old, new, old, new
 …) so that a drift of this shared machine's speed hits both alike:
 
 - the paper drive's simulated seconds per wall second and per CPU second of the process after
-  warm-up, sensored and sensorless (PI, 1 s, best of three inside the process; the CPU-time
-  rate does not count the time another process had the core);
-- the first run in an empty numba cache (compile included), sensorless PI, 0.05 s.
+  warm-up, sensored DTC, sensorless DTC and six-step PWM at 20 kHz on Hall sensors (PI, 1 s,
+  best of three inside the process; the CPU-time rate does not count the time another process
+  had the core);
+- the first run in an empty numba cache (compile included), sensorless PI, 0.05 s;
+- with ``--accuracy STEP``: the old version with ``simulation.step = STEP`` against the new one
+  at its defaults, the paper's 1.5 s scenario in the same three drives: final speed, RMS phase
+  current and torque ripple (peak to peak) from 1.2 s on, and the new one's deviations.
 
 A calibration (:func:`bench_long_run.calibration_rate`, a fixed compiled loop) is printed
 before and after. ``SRC`` is a folder holding the ``bldcsim`` package (a checkout's ``src``)::
@@ -26,15 +31,22 @@ from pathlib import Path
 
 from bench_long_run import calibration_rate
 
-RATE = """
+CASES = """
+CASES = {
+    "sensored": {"control.sensorless": False},
+    "sensorless": {"control.sensorless": True},
+    "six-step": {"control.sensorless": False, "control.commutation": "six_step",
+                 "sensors.position": "hall", "control.control_period": 5e-5},
+}
+"""
+
+RATE = CASES + """
 import json, sys, time
 import bldcsim
 rates = {}
-for name, sensorless in (("sensored", False), ("sensorless", True)):
-    settings = bldcsim.load_config("paper", {"control.sensorless": sensorless,
-                                             "simulation.duration": 1.0})
-    bldcsim.simulate(bldcsim.load_config("paper", {"control.sensorless": sensorless,
-                                                   "simulation.duration": 0.05}))
+for name, case in CASES.items():
+    settings = bldcsim.load_config("paper", {**case, "simulation.duration": 1.0})
+    bldcsim.simulate(bldcsim.load_config("paper", {**case, "simulation.duration": 0.05}))
     best, best_cpu = float("inf"), float("inf")
     for _ in range(3):
         started, started_cpu = time.perf_counter(), time.process_time()
@@ -55,9 +67,24 @@ print(json.dumps({"first_run_s": time.perf_counter() - started}))
 """
 
 
-def _child(source: Path, code: str, cache: Path) -> dict:
+ACCURACY = CASES + """
+import json, math, sys
+import bldcsim
+step = json.loads(sys.argv[1])
+figures = {}
+for name, case in CASES.items():
+    result = bldcsim.simulate(bldcsim.load_config("paper", {**case, **step}))
+    steady = result.frame[result.frame.t > 1.2]
+    rms = math.sqrt((steady[["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean())
+    figures[name] = [result.metrics["final_speed_rpm"], rms,
+                     float(steady.torque.max() - steady.torque.min())]
+print(json.dumps(figures))
+"""
+
+
+def _child(source: Path, code: str, cache: Path, *args: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(source.resolve()), NUMBA_CACHE_DIR=str(cache))
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+    done = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
                           text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -67,7 +94,13 @@ def main() -> None:
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--accuracy", type=float, metavar="STEP",
+                        help="compare the old version at this simulation.step (s) with the new "
+                             "one at its defaults, instead of the speeds")
     args = parser.parse_args()
+    if args.accuracy is not None:
+        accuracy(args.old, args.new, args.accuracy)
+        return
     print(f"calibration before: {calibration_rate():.1f} M iterations/s")
     figures: dict[str, dict[str, list[float]]] = {"old": {}, "new": {}}
     with tempfile.TemporaryDirectory() as scratch:
@@ -88,6 +121,21 @@ def main() -> None:
         print(f"{key}: old {statistics.median(old):.3g} {unit} ({min(old):.3g}–{max(old):.3g}), "
               f"new {statistics.median(new):.3g} ({min(new):.3g}–{max(new):.3g}); new/old "
               f"median {statistics.median(ratios):.3f} ({min(ratios):.3f}–{max(ratios):.3f})")
+
+
+def accuracy(old: Path, new: Path, step: float) -> None:
+    """The new version's defaults against the old one at ``step``: the deviations."""
+    with tempfile.TemporaryDirectory() as scratch:
+        reference = _child(old, ACCURACY, Path(scratch) / "old", json.dumps(
+            {"simulation.step": step}))
+        figures = _child(new, ACCURACY, Path(scratch) / "new", json.dumps({}))
+    print(f"old at simulation.step = {step:g} s against new at its defaults")
+    for name, (speed, rms, ripple) in figures.items():
+        ref = reference[name]
+        print(f"{name}: final speed {ref[0]:.4f} → {speed:.4f} rpm "
+              f"({100 * (speed / ref[0] - 1):+.4f} %), RMS current {ref[1]:.5f} → {rms:.5f} A "
+              f"({100 * (rms / ref[1] - 1):+.3f} %), torque ripple {ref[2]:.4f} → {ripple:.4f} "
+              f"N·m ({100 * (ripple / ref[2] - 1):+.2f} %)")
 
 
 if __name__ == "__main__":

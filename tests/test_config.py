@@ -56,7 +56,7 @@ def test_paper_preset_has_table2_values() -> None:
     assert c.sensorless and s.sensors.position == "encoder"
     assert s.cases == ["pi", "mmras"]
     assert c.pi.kp is None and c.pi.ki is None
-    assert (s.simulation.duration, s.simulation.step, s.simulation.log_period) == (1.5, 1e-6, 20e-6)
+    assert (s.simulation.duration, s.simulation.step, s.simulation.log_period) == (1.5, None, 20e-6)
 
 
 def test_defaults_are_the_paper_motor_sensored() -> None:
@@ -238,13 +238,10 @@ def test_folder_is_not_a_file(tmp_path: Path) -> None:
     ("overrides", "expected"),
     [
         (
-            {"simulation.step": 3e-6},
-            "control.control_period: must be a whole number of simulation.step "
-            "(2e-05 / 3e-06 = 6.67)",
+            {"control.speed_period": 1.01e-3},
+            "control.speed_period: must be a whole number of control.control_period "
+            "(0.00101 / 2e-05 = 50.5)",
         ),
-        ({"control.speed_period": 1.01e-3}, "control.speed_period: must be a whole number of"),
-        ({"simulation.log_period": 2.5e-6}, "simulation.log_period: must be a whole number of"),
-        ({"simulation.log_period": 0.5e-6}, "simulation.log_period: must be a whole number of"),
         ({"simulation.duration": 5e-4}, "simulation.duration: must be >= control.speed_period"),
         ({"inverter.dead_time": 20e-6}, "inverter.dead_time: must be < control.control_period"),
         ({"motor.mutual_inductance": 0.013}, "motor.mutual_inductance: must be < motor.inductance"),
@@ -255,8 +252,8 @@ def test_cross_field_checks(overrides: dict[str, object], expected: str) -> None
 
 
 def test_whole_multiples_within_tolerance_pass() -> None:
-    s = load_config("paper", {"simulation.step": 20e-6 / 3, "control.speed_period": 0.1e-3 * 3})
-    assert s.simulation.step == pytest.approx(6.667e-6, rel=1e-3)
+    s = load_config("paper", {"control.speed_period": 0.1e-3 * 3})
+    assert s.control.speed_period == pytest.approx(3e-4, rel=1e-12)
     assert whole_ratio(1e-3, 20e-6, "a", "b") == 50
     assert whole_ratio(0.3, 0.1, "a", "b") == 3
 

@@ -29,7 +29,7 @@ def test_braking_charges_the_link_as_the_charge_balance_says(unprotected):
     first, last = int(np.flatnonzero(v <= 300.0)[-1]) + 1, len(v) - 2
     rise = v[last] - v[first]
     assert rise > 100.0  # the link really charges
-    # C·Δv = −∫ i_dc dt, each logged v at the start of the sub-step that i_dc is the mean over.
+    # C·Δv = −∫ i_dc dt, each logged v at the start of the 1 µs that i_dc is the mean over.
     assert C_F * (v[last + 1] - v[first]) == pytest.approx(-np.sum(i_dc[first:last + 1]) * dt,
                                                             rel=1e-6)
 
@@ -87,9 +87,17 @@ def test_a_brake_chopper_holds_the_link_and_completes_the_stop():
     ({"inverter.brake_resistance": 50.0, "inverter.brake_voltage": 380.0},
      "inverter.brake_resistance: a brake chopper needs inverter.dc_capacitance"),
     ({"protection.overvoltage": 250.0}, "protection.overvoltage: must be > inverter.dc_voltage"),
-    ({"inverter.dc_capacitance": 1e-6},
-     "inverter.dc_capacitance: must be >= 10 simulation.step"),
 ])
 def test_inconsistent_dc_link_settings_are_refused(overrides, message):
     with pytest.raises(ConfigError, match="^" + message.replace(".", r"\.")):
         bldcsim.load_config("paper", overrides)
+
+
+def test_the_plant_resolves_the_links_time_constant():
+    from bldcsim.build import simulation_params
+
+    stiff = simulation_params(bldcsim.load_config("paper"))
+    assert stiff.period / stiff.intervals == pytest.approx(20e-6)  # the control period
+    # C·R_s = 100 µF · 0.1 Ω = 10 µs: intervals of at most 1 µs
+    sim = simulation_params(bldcsim.load_config("paper", {"inverter.dc_capacitance": 100e-6}))
+    assert sim.period / sim.intervals == pytest.approx(1e-6)

@@ -19,7 +19,7 @@ from bldcsim.control.dtc import (
 )
 from bldcsim.control.position import HALL_TO_SECTOR
 from bldcsim.model.faults import NO_OPEN_PHASES
-from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_substep
+from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_interval
 from bldcsim.model.sensors import hall_state
 
 
@@ -79,8 +79,7 @@ def test_ti_raises_and_td_lowers_torque_in_every_sector(sector):
     for increase, sign in ((True, 1.0), (False, -1.0)):
         vector = switching_vector(sector, increase)
         legs = tuple(int(v) for v in VECTOR_LEGS[vector - 1])
-        step = plant_substep(state, legs, plant, 0.0, 1e-6, math.exp(-0.4e-6 / 0.013),
-                             plant.dc_voltage, NO_OPEN_PHASES)
+        step = plant_interval(state, legs, plant, 0.0, 1e-6, plant.dc_voltage, NO_OPEN_PHASES)
         shapes_1, _ = phase_emf(plant, step.state[3], step.state[4])
         torque_1 = electromagnetic_torque(plant.motor.ke, shapes_1, step.state[:3])
         assert sign * (torque_1 - torque_0) > 1e-3

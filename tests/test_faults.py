@@ -46,11 +46,16 @@ def test_an_open_phase_carries_no_current_and_the_drive_does_not_ride_through():
     assert result.metrics["final_speed_rpm"] < 1400.0
 
 
-def test_an_open_upper_switch_passes_no_positive_current_once_its_freewheeling_ends():
+def test_an_open_upper_switch_never_connects_its_phase_to_the_positive_rail():
     frame = _run("open_switch").frame
-    assert frame.i_a[frame.t < FAULT_TIME_S].max() > 3.0
-    assert frame.i_a[frame.t >= FAULT_TIME_S + 5e-3].max() < 1e-9
-    assert frame.i_a[frame.t >= FAULT_TIME_S + 5e-3].min() < -3.0  # the lower one still works
+    before, after = frame[frame.t < FAULT_TIME_S], frame[frame.t >= FAULT_TIME_S]
+    vdc = 300.0
+    assert ((before.v_a == vdc) & (before.i_a > 3.0)).any()  # it drove current before
+    # After it a positive current of phase a can only be the lower diode's (v_a at the lower
+    # rail): the switch that would drive it from the positive rail is gone.
+    assert after.v_a[after.i_a > 1e-9].max() <= 0.0
+    assert not ((after.v_a >= vdc) & (after.i_a > 0.0)).any()
+    assert after.i_a.min() < -3.0  # the lower switch still works
 
 
 def test_a_stuck_hall_sensor_fails_the_hall_drive_and_not_the_sensorless_one():

@@ -85,7 +85,7 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     coasts = _entries(frame, su.COASTING)
     handovers = _entries(frame, su.RUNNING)
     # Measured: hand-over at 0.338 s, the loss of sync detected 0.501 s later (both laws);
-    # tripped at 2.30 s (PI) and 2.68 s (MMRAS).
+    # tripped at 2.74 s (PI) and 2.61 s (MMRAS).
     assert coasts[0] - handovers[0] == pytest.approx(0.501, abs=0.01)
     assert len(coasts) == 2  # two restarts, then the trip
     assert result.status == "tripped"
@@ -98,17 +98,27 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     assert PROTECTION_LOSS_OF_SYNC in PROTECTION_NAMES
 
 
+# A current sensor whose gain doubles at 1.2 s: the sensorless drive loses synchronism at speed.
+GAIN_FAULT = {"faults": [{"kind": "current_sensor_gain", "time": 1.2, "phase": "b",
+                          "value": 2.0}], "simulation.duration": 2.0}
+
+
 def test_coast_floats_the_legs_then_hands_back_or_catches():
-    frame = _run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"))).frame
-    coasting = frame[frame["mode"] == su.COASTING]
-    assert (coasting.vector == 0).all()
-    modes = frame["mode"].to_numpy()
-    leaving = np.flatnonzero((modes[:-1] == su.COASTING) & (modes[1:] != su.COASTING)) + 1
-    ends = modes[leaving]
-    # The rotor stood after the first loss (hand back to the start-up, waiting → alignment);
-    # it turned at 1400 rpm after the second and was caught.
-    assert ends[0] in (su.WAITING, su.ALIGN_FIRST)
-    assert ends[1] == su.RUNNING
+    handover = _detector()[1]
+    ends = []
+    for frame in (_run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"))).frame,
+                  bldcsim.simulate(bldcsim.load_config("paper", GAIN_FAULT)).frame):
+        coasting = frame[frame["mode"] == su.COASTING]
+        assert len(coasting) and (coasting.vector == 0).all()
+        modes = frame["mode"].to_numpy()
+        leaving = np.flatnonzero((modes[:-1] == su.COASTING) & (modes[1:] != su.COASTING)) + 1
+        # A rotor that turns faster than the hand-over speed is caught from its EMF; one that
+        # does not goes back to the start-up (waiting for the alignment, or aligning).
+        for k in leaving:
+            fast = abs(frame.speed_rpm.iloc[k]) * RPM > handover
+            ends.append((fast, int(modes[k])))
+            assert modes[k] == su.RUNNING if fast else modes[k] in (su.WAITING, su.ALIGN_FIRST)
+    assert {fast for fast, _ in ends} == {True, False}  # both reactions were seen
 
 
 @pytest.mark.parametrize("preset,extra", [

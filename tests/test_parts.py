@@ -129,10 +129,10 @@ def test_the_engine_switches_at_the_stages_edge_within_the_period(tmp_path):
         "control.sensorless": False, "control.commutation": "fixed_duty", "load.kind": "locked",
         "simulation.duration": 0.002, "simulation.log_period": 1e-6}, tmp_path)
     settings, frame = run.settings, run.frame
-    substeps = round(settings.control.control_period / settings.simulation.step)
+    substeps = round(settings.control.control_period / settings.simulation.log_period)
     on = (frame.v_a.to_numpy() >= settings.inverter.dc_voltage - 1e-9).reshape(-1, substeps)
-    # The upper switch of a is on between the sub-steps nearest the two edges, about the middle
-    # of each period (0.35 and 0.65 of it: sub-steps 7 to 12 of 20).
+    # The upper switch of a is on between the two edges, about the middle of each period (0.35
+    # and 0.65 of it: the samples 7 to 12 of 20, 1 µs apart; the plant stops at each edge).
     first, second = round((0.5 - 0.5 * DUTY) * substeps), round((0.5 + 0.5 * DUTY) * substeps)
     assert (first, second) == (7, 13)
     assert on[:, first:second].all() and not on[:, :first].any() and not on[:, second:].any()

@@ -15,8 +15,8 @@ R, L_S, KE, J, B, VDC = 0.4, 0.013, 0.4, 0.004, 0.002, 300.0
 def _energy_residual(frame, t0: float, t1: float, step: float) -> tuple[float, float]:
     """Electrical energy in at the terminals vs copper, magnetic, kinetic, damping, load.
 
-    Uses only logged terminal voltages, currents, speed and load torque, sampled every
-    sub-step; currents are averaged over each sub-step (trapezoid) since the voltage is held.
+    Uses only logged terminal voltages, currents, speed and load torque, sampled at every
+    plant interval; currents are averaged over each (trapezoid) since the voltage is held.
     """
     window = frame[(frame.t >= t0) & (frame.t <= t1)]
     i = window[["i_a", "i_b", "i_c"]].to_numpy()
@@ -60,8 +60,8 @@ def test_dead_time_and_diode_drop(run_sensored):
         v, i = frame[f"v_{x}"].to_numpy(), frame[f"i_{x}"].to_numpy()
         reversed_at = np.flatnonzero((legs[1:, n] * legs[:-1, n]) == -1) + 1
         for k in reversed_at:
-            # Both switches off for the three dead-time sub-steps: a diode clamps the phase,
-            # or, once its current has died out, the phase floats between the rails.
+            # Both switches off for the three dead-time samples (1 µs apart): a diode clamps the
+            # phase, or, once its current has died out, the phase floats between the rails.
             clamped = (np.abs(v[k:k + 3] + 1.5) < 1e-9) | (np.abs(v[k:k + 3] - 301.5) < 1e-9)
             floating = (i[k:k + 3] == 0.0) & (v[k:k + 3] > 0.0) & (v[k:k + 3] < 300.0)
             assert np.all(clamped | floating)
@@ -125,20 +125,30 @@ def test_floating_phase_follows_its_back_emf_and_freewheeling_ends_at_zero(run_s
 
 
 @pytest.mark.parametrize("saturation", [
-    {},  # and with L_s falling from 2.5 A to 5 mH at 5 A (tests/test_saturation.py's law)
+    {},
+    # L_s falling from 2.5 A to 5 mH at 5 A (tests/test_saturation.py's law), held over each
+    # interval: its default intervals are 1 µs at the most.
     {"motor__saturation_current": 2.5, "motor__saturated_inductance": 0.005},
-])
-def test_halving_the_step_converges(run_sensored, saturation):
+], ids=["unsaturated", "saturated"])
+def test_the_event_driven_plant_agrees_with_half_microsecond_intervals(run_sensored, saturation):
+    # The default (intervals up to the 20 µs control period, cut at every event) against
+    # intervals of at most 0.5 µs: final speed, RMS current and torque ripple under load.
+    # Measured: 2e-6, 5e-5 and 0.8 % unsaturated; 3e-6, 1.5e-4 and 0.8 % saturated.
     coarse = run_sensored(simulation__duration=0.7, load__time=0.4, **saturation)
     fine = run_sensored(simulation__duration=0.7, load__time=0.4, simulation__step=0.5e-6,
                         **saturation)
-    f_c, f_f = coarse.metrics["final_speed_rpm"], fine.metrics["final_speed_rpm"]
-    assert abs(f_c - f_f) / f_f < 1e-3
+    assert coarse.settings.simulation.step is None
     rms = [
         math.sqrt((r.frame[r.frame.t > 0.45][["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean())
         for r in (coarse, fine)
     ]
-    assert abs(rms[0] - rms[1]) / rms[1] < 0.01
+    deviations = (
+        abs(coarse.metrics["final_speed_rpm"] / fine.metrics["final_speed_rpm"] - 1.0),
+        abs(rms[0] / rms[1] - 1.0),
+        abs(coarse.metrics["torque_ripple_pp_nm"] / fine.metrics["torque_ripple_pp_nm"] - 1.0),
+    )
+    assert all(d < bound for d, bound in zip(deviations, (2e-4, 2e-3, 0.04), strict=True)), \
+        deviations
 
 
 def test_mutual_inductance_only_enters_as_l_minus_m(run_sensored):
@@ -158,8 +168,8 @@ def test_sinusoidal_back_emf_drive_runs_to_speed(run_sensored):
 
 def test_the_rotor_angle_is_the_integral_of_its_speed_through_diode_chatter():
     # Six-step high-side PWM coasting at 1850 rpm: the freewheeling currents cross zero many
-    # times in some sub-steps. Each sub-step must still cover its whole length (a sub-step cut
-    # short after its allowed events once lost 10 % of the rotor's angle).
+    # times in some intervals. Each interval must still cover its whole length (one cut short
+    # after its allowed events once lost 10 % of the rotor's angle).
     settings = bldcsim.load_config("paper", {
         "control.sensorless": False, "sensors.position": "hall",
         "control.commutation": "six_step", "control.control_period": 5e-5,

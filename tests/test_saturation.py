@@ -31,10 +31,10 @@ def stored_energy(current: np.ndarray, knee: float, l0: float, l_sat: float) -> 
 
 def _power_balance(frame, t0: float, t1: float, step: float, energy) -> tuple[float, float]:
     """DC-link energy in against copper losses, mechanical work and the stored magnetic energy,
-    from the recorded v_dc, i_dc, phase currents, torque and speed (one row per sub-step)."""
+    from the recorded v_dc, i_dc, phase currents, torque and speed (one row per interval)."""
     w = frame[(frame.t >= t0) & (frame.t <= t1)]
     i = w[["i_a", "i_b", "i_c"]].to_numpy()
-    power_in = w.v_dc.to_numpy() * w.i_dc.to_numpy()  # mean over the sub-step from the row
+    power_in = w.v_dc.to_numpy() * w.i_dc.to_numpy()  # mean from the row to the next
     mechanical = w.torque.to_numpy() * w.speed_rpm.to_numpy() * RPM
     energy_in = step * np.sum(power_in[:-1])
     copper = step * R * np.sum(0.5 * (i[:-1] ** 2 + i[1:] ** 2))
@@ -68,9 +68,10 @@ def test_bad_saturation_settings_are_one_line_naming_the_setting(overrides, mess
 
 
 def test_a_knee_never_reached_is_the_unsaturated_plant_bit_for_bit(run_sensored):
-    plain = run_sensored(simulation__duration=0.1)
-    far = run_sensored(simulation__duration=0.1, motor__saturation_current=1e6,
-                       motor__saturated_inductance=L_SAT)
+    # (At the same longest interval: a saturating plant's default is shorter.)
+    plain = run_sensored(simulation__duration=0.1, simulation__step=1e-6)
+    far = run_sensored(simulation__duration=0.1, simulation__step=1e-6,
+                       motor__saturation_current=1e6, motor__saturated_inductance=L_SAT)
     np.testing.assert_array_equal(far.frame.to_numpy(), plain.frame.to_numpy())
 
 
@@ -108,8 +109,8 @@ def test_dc_link_power_is_copper_mechanical_and_magnetic(run_sensored, extra, en
 
 
 def test_on_the_slope_of_the_law_the_power_balance_converges_at_first_order(run_sensored):
-    # L_s held at the sub-step's start current misses ½·i·L_s'(i)·Δi² of stored energy per
-    # sub-step: 0.9 % of the energy in at 1 µs, half of it at 0.5 µs.
+    # L_s held at the interval's start current misses ½·i·L_s'(i)·Δi² of stored energy per
+    # interval: 0.9 % of the energy in at 1 µs, half of it at 0.5 µs.
     residuals = []
     for step in (1e-6, 0.5e-6):
         frame = run_sensored(simulation__duration=0.2, simulation__step=step,

@@ -22,7 +22,7 @@ def test_each_mode_holds_1500_rpm_through_the_load_step(mode):
 
 @pytest.fixture(scope="module")
 def steady():
-    """1500 rpm under the 3 N·m load, high-side PWM, logged at every 1 µs sub-step."""
+    """1500 rpm under the 3 N·m load, high-side PWM, logged every 1 µs."""
     settings = bldcsim.load_config("paper", SIX_STEP | {
         "simulation.initial_speed_rpm": 1500.0, "reference.initial_speed_rpm": 1500.0,
         "load.kind": "constant", "simulation.duration": 0.12, "simulation.log_period": 1e-6})
@@ -31,8 +31,8 @@ def steady():
 
 
 def _periods(settings, frame):
-    """The PWM periods (rows of 50 sub-steps, each from one control instant to the next)."""
-    substeps = round(settings.control.control_period / settings.simulation.step)
+    """The PWM periods (rows of 50 samples 1 µs apart, from one control instant to the next)."""
+    substeps = round(settings.control.control_period / settings.simulation.log_period)
     rows = len(frame) // substeps
     return substeps, {name: frame[name].to_numpy()[:rows * substeps].reshape(rows, substeps)
                       for name in ("i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "sector")}

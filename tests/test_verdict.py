@@ -90,9 +90,10 @@ def test_a_long_run_keeps_its_record_within_the_budget():
     settings = bldcsim.load_config("paper", {"simulation.duration": 100000})
     check_buildable(settings)
     sim = simulation_params(settings)
-    rows = math.ceil(sim.control_steps * sim.substeps / sim.log_every)
-    assert rows * len(COLUMNS) * 8 <= settings.simulation.max_record_mb * 1e6
-    assert sim.log_every % 20 == 0  # a whole multiple of the 20 µs log period
+    assert sim.rows == math.ceil(100000 / sim.log_period - 1e-9)
+    assert sim.rows * len(COLUMNS) * 8 <= settings.simulation.max_record_mb * 1e6
+    factor = sim.log_period / 20e-6  # a whole multiple of the 20 µs log period
+    assert factor > 1 and factor == pytest.approx(round(factor), abs=1e-9)
 
 
 def test_a_record_budget_beyond_the_machine_is_refused():
@@ -136,7 +137,8 @@ def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):
 def test_the_cycle_by_cycle_limit_holds_the_current(run_paper):
     result = run_paper(load__kind="locked", inverter__current_limit=6.0)
     peak = result.frame[["i_a", "i_b", "i_c"]].abs().to_numpy().max()
-    assert 0.9 * 6.0 <= peak <= 1.1 * 6.0  # reached, and held
+    # Reached, and held: the plant stops where the comparator trips, within the interval.
+    assert peak == pytest.approx(6.0, rel=1e-6)
 
 
 def test_an_over_current_trip_latches_and_opens_the_legs(run_paper):

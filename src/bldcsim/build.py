@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
+from bldcsim.config import ConfigError, MotorSettings, Settings, plant_step, whole_ratio
 from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.emf_position import angle_table, identity_angle_table
@@ -66,7 +66,7 @@ def plant_params(settings: Settings) -> PlantParams:
         saturated_inductance=m.saturated_inductance or inductance_s(m),
         dc_voltage=inv.dc_voltage,
         diode_drop=inv.diode_drop,
-        dead_time_steps=int(round(inv.dead_time / settings.simulation.step)),
+        dead_time=inv.dead_time,
         current_limit=inv.current_limit or math.inf,
         shaft_locked=settings.load.kind == "locked",
         dc_capacitance=inv.dc_capacitance or 0.0,
@@ -379,21 +379,21 @@ def simulation_params(settings: Settings) -> SimulationParams:
     """The loop's rates and initial state (a locked shaft starts, and stays, at rest)."""
     s, c = settings.simulation, settings.control
     control_steps = int(math.floor(s.duration / c.control_period + 1e-9))
-    substeps = whole_ratio(c.control_period, s.step, "control.control_period",
-                           "simulation.step")
+    log_period = recording_period(settings, control_steps * c.control_period)
     locked = settings.load.kind == "locked"
     return SimulationParams(
-        step=s.step,
-        substeps=substeps,
+        period=c.control_period,
+        intervals=max(1, math.ceil(c.control_period / plant_step(settings) - 1e-9)),
         control_steps=control_steps,
-        log_every=recording_steps(settings, control_steps * substeps),
+        log_period=log_period,
+        rows=max(1, math.ceil(control_steps * c.control_period / log_period - 1e-9)),
         initial_angle_m=math.radians(s.initial_angle_deg),
         initial_speed_m=0.0 if locked else s.initial_speed_rpm * RPM_TO_RAD_S,
     )
 
 
-def recording_steps(settings: Settings, total_substeps: int) -> int:
-    """Plant sub-steps between logged samples.
+def recording_period(settings: Settings, duration: float) -> float:
+    """Seconds between logged samples over a run of ``duration`` (s).
 
     ``simulation.log_period``, or its smallest whole multiple that keeps the record (every
     signal of :data:`bldcsim.signals.COLUMNS`, 8 bytes a sample) within
@@ -411,10 +411,9 @@ def recording_steps(settings: Settings, total_substeps: int) -> int:
         raise ConfigError(
             f"simulation.max_record_mb: {s.max_record_mb:g} MB is more than half of this "
             f"machine's memory ({physical_memory_bytes() / 1e6:.0f} MB)")
-    log_every = whole_ratio(s.log_period, s.step, "simulation.log_period", "simulation.step")
     max_samples = max(1, int(budget // (8 * len(COLUMNS))))
-    factor = max(1, math.ceil(math.ceil(total_substeps / log_every) / max_samples))
-    return log_every * factor
+    factor = max(1, math.ceil(math.ceil(duration / s.log_period - 1e-9) / max_samples))
+    return s.log_period * factor
 
 
 def physical_memory_bytes() -> int:

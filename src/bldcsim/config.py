@@ -428,10 +428,14 @@ class SimulationSettings(_Section):
     """Time grid and initial state."""
 
     duration: float = Field(1.0, gt=0, description="simulated time [s]")
-    step: float = Field(1e-6, gt=0, description="plant integration sub-step [s]")
+    step: float | None = Field(
+        None, gt=0, description="longest plant interval [s]; unset: the control period (1 us "
+        "for a saturating motor). The plant also stops at every switching edge, dead-time end, "
+        "diode current zero, EMF corner and logged instant"
+    )
     log_period: float = Field(
         20e-6, gt=0, description="recording period [s]; lengthened for a run whose record "
-        "would exceed max_record_mb (see bldcsim.build.recording_steps)"
+        "would exceed max_record_mb (see bldcsim.build.recording_period)"
     )
     max_record_mb: float = Field(
         100.0, gt=0, description="largest record kept in memory [MB]: a longer run is logged "
@@ -551,11 +555,9 @@ class Settings(_Section):
     @model_validator(mode="after")
     def _cross_checks(self) -> Settings:
         ctl, sim = self.control, self.simulation
-        whole_ratio(ctl.control_period, sim.step, "control.control_period", "simulation.step")
         whole_ratio(
             ctl.speed_period, ctl.control_period, "control.speed_period", "control.control_period"
         )
-        whole_ratio(sim.log_period, sim.step, "simulation.log_period", "simulation.step")
         _require(
             sim.log_period <= sim.duration,
             "simulation.log_period",
@@ -570,8 +572,6 @@ class Settings(_Section):
             sim.duration,
             ctl.speed_period,
         )
-        if self.inverter.dead_time > 0.0:
-            whole_ratio(self.inverter.dead_time, sim.step, "inverter.dead_time", "simulation.step")
         _require(
             self.inverter.dead_time < ctl.control_period,
             "inverter.dead_time",
@@ -614,8 +614,8 @@ class Settings(_Section):
 
     def _check_dc_link(self) -> None:
         """The chopper's settings go together and with a capacitance; thresholds above the
-        supply; the link's time constant R_s*C resolved by the step."""
-        inv, sim = self.inverter, self.simulation
+        supply."""
+        inv = self.inverter
         if (inv.brake_resistance is None) != (inv.brake_voltage is None):
             missing = ("inverter.brake_voltage" if inv.brake_voltage is None
                        else "inverter.brake_resistance")
@@ -631,12 +631,6 @@ class Settings(_Section):
                 raise ConfigError("inverter.brake_resistance: a brake chopper needs "
                                   "inverter.dc_capacitance (a stiff link never rises)")
             return
-        fastest = inv.dc_capacitance * min(inv.supply_resistance,
-                                           inv.brake_resistance or math.inf)
-        _require(fastest >= 10.0 * sim.step, "inverter.dc_capacitance",
-                 ">= 10 simulation.step / min(supply_resistance, brake_resistance) (the "
-                 "link's time constant resolved by the step)", inv.dc_capacitance,
-                 10.0 * sim.step / min(inv.supply_resistance, inv.brake_resistance or math.inf))
 
 
 def _check_saturation(motor: MotorSettings) -> None:
@@ -651,6 +645,35 @@ def _check_saturation(motor: MotorSettings) -> None:
         _require(motor.saturated_inductance < motor.inductance - motor.mutual_inductance,
                  "motor.saturated_inductance", "< motor.inductance - motor.mutual_inductance",
                  motor.saturated_inductance, motor.inductance - motor.mutual_inductance)
+
+
+LINK_RESOLUTION = 10
+"""Plant intervals at least to the DC link's fastest time constant."""
+
+
+SATURATING_STEP = 1e-6
+"""s, the longest plant interval of a saturating plant when ``simulation.step`` is unset."""
+
+
+def plant_step(settings: Settings) -> float:
+    """The plant's longest interval, s.
+
+    ``simulation.step``; unset, the control period, or :data:`SATURATING_STEP` for a plant
+    whose inductance saturates (it holds each phase's ``L_s`` over an interval: first order in
+    it). At most 1/:data:`LINK_RESOLUTION` of the DC link's fastest time constant ``C·R``
+    (supply or chopper resistance), over which the plant holds the link voltage.
+    """
+    step = settings.simulation.step
+    if step is None:
+        step = settings.control.control_period
+        if settings.motor.saturation_current is not None:
+            step = min(step, SATURATING_STEP)
+    inv = settings.inverter
+    if inv.dc_capacitance is not None:
+        fastest = inv.dc_capacitance * min(inv.supply_resistance,
+                                           inv.brake_resistance or math.inf)
+        step = min(step, fastest / LINK_RESOLUTION)
+    return step
 
 
 def whole_ratio(a: float, b: float, name: str, b_name: str) -> int:

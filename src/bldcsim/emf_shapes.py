@@ -72,3 +72,28 @@ def phase_shapes(theta_e: float, shape_kind: int, half_ramp_rad: float):
         shape(theta_b, shape_kind, half_ramp_rad),
         shape(theta_c, shape_kind, half_ramp_rad),
     )
+
+
+@njit(cache=True)
+def angle_to_next_corner(theta_e: float, forward: bool, shape_kind: int,
+                         half_ramp_rad: float) -> float:
+    """Electrical angle (rad, > 0) from ``theta_e`` to the next corner of any phase's shape.
+
+    Between corners every phase's EMF is linear in the angle, so an interval that ends at a
+    corner sees each EMF change linearly. A trapezoid has corners at ``±h`` and ``π ± h`` of
+    each phase (``h`` the half ramp), a sine has none (``inf``). ``forward``: the angle rises.
+    """
+    if shape_kind == SHAPE_SINUSOIDAL:
+        return math.inf
+    nearest = math.inf
+    for shift in (0.0, THIRD_TURN, -THIRD_TURN):
+        theta = wrap_angle(theta_e - shift)
+        if not forward:
+            theta = wrap_angle(-theta)  # backwards, the corners mirror about 0
+        for corner in (half_ramp_rad, math.pi - half_ramp_rad, math.pi + half_ramp_rad,
+                       TWO_PI - half_ramp_rad, TWO_PI + half_ramp_rad):
+            gap = corner - theta
+            if gap > 1e-12:  # the corners are in rising order: the first ahead is the next
+                nearest = min(nearest, gap)
+                break
+    return nearest

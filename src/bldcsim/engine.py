@@ -1,15 +1,17 @@
-"""The compiled time loop: plant sub-steps, control instants, speed-loop instants, recorder.
+"""The compiled time loop: plant intervals, control instants, speed-loop instants, recorder.
 
 This is the only place that knows the order of the calls and the three rates (architecture):
 at each control instant the sensors are read, the controller computes leg commands from those
-measurements alone, and the plant is advanced over the control period in sub-steps with the
-commands held (zero-order hold, optional dead time on reversing legs); the load torque is
-evaluated at each control instant and held likewise. A protection that has latched (the
-controller's, or the over-current trip on the measured currents) opens every leg; the
-inverter's cycle-by-cycle current limit opens them for the rest of a period once a phase
-current reaches it. Injected faults (:mod:`bldcsim.model.faults`) are taken at each control
-instant. Samples are logged every ``log_every`` sub-steps. The loop runs in chunks
-so that Python can report progress.
+measurements alone, and the plant is advanced over the control period from event to event with
+the commands held between them (zero-order hold): the commutation stage's edges within the
+period, the end of a reversing leg's dead time, the logged instants, and at most
+``simulation.step`` apart; the plant itself cuts at diode current zeros and at the corners of
+the EMF (:mod:`bldcsim.model.machine`). The load torque is evaluated at each control instant
+and held likewise. A protection that has latched (the controller's, or the over-current trip
+on the measured currents) opens every leg; the inverter's cycle-by-cycle current limit opens
+them for the rest of a period from the instant a phase current reaches it. Injected faults
+(:mod:`bldcsim.model.faults`) are taken at each control instant. Samples are logged every
+``sim.log_period``. The loop runs in chunks so that Python can report progress.
 """
 
 import math
@@ -25,8 +27,8 @@ from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open
 from bldcsim.jit_cache import stop_disk_cache
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
-from bldcsim.model.inverter import current_limit_reached
-from bldcsim.model.machine import open_phase_currents, plant_substep
+from bldcsim.model.inverter import current_limit_reached, limit_crossing_share
+from bldcsim.model.machine import open_phase_currents, plant_interval, plant_outputs
 from bldcsim.model.mechanics import load_torque
 from bldcsim.model.sensors import measure
 from bldcsim.params import (
@@ -40,11 +42,15 @@ from bldcsim.params import (
 from bldcsim.signals import DRIVE_SIGNALS, RAD_S_TO_RPM, RECORD_SCALE, Signal, clarke
 
 # Layout of the loop's integer counters.
-NEXT_CONTROL_STEP, SUBSTEP_COUNT, ROWS, SWITCH_EVENTS, LAST_VECTOR, PROTECTION = range(6)
+NEXT_CONTROL_STEP, ROWS, SWITCH_EVENTS, LAST_VECTOR, PROTECTION = range(5)
+# Layout of the logging accumulator: the charge drawn since the last logged row, and its time.
+LOG_CHARGE, LOG_TIME = range(2)
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 DIVERGED_SPEED = 1e5  # rad/s: a speed estimate beyond this means the estimation diverged
+NO_DEAD_TIME = -1.0  # a leg's dead-time end when it is not in one
+TIME_TOLERANCE = 1e-9  # share of a plant interval within which two instants are one
 
 
 class LoopState(NamedTuple):
@@ -54,9 +60,10 @@ class LoopState(NamedTuple):
     controller: ControllerState
     legs_command: np.ndarray  # (3,) what the controller asks for
     legs: np.ndarray  # (3,) what the inverter applies (after dead time)
-    dead_time_left: np.ndarray  # (3,) sub-steps left with the leg off
+    dead_time_end: np.ndarray  # (3,) s, when a leg held off for the dead time takes its command
     v_integral: np.ndarray  # (3,) ∫ v_xN dt over the running control period
     dc_link: np.ndarray  # (2,) link voltage (V), chopper conducting (1) or not (0)
+    since_log: np.ndarray  # (2,) see LOG_CHARGE, LOG_TIME
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
 
 
@@ -68,8 +75,8 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
     plant[3] = sim.initial_speed_m
     plant[4] = sim.initial_angle_m
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
-                     np.zeros(3, np.int64), np.zeros(3), np.array([dc_voltage, 0.0]),
-                     np.zeros(6, np.int64))
+                     np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
+                     np.zeros(2), np.zeros(5, np.int64))
 
 
 def _run_chunk(
@@ -79,18 +86,20 @@ def _run_chunk(
 ) -> int:
     """Run control periods up to (not including) ``stop_step``; return a status code.
 
-    The loop state's arrays are taken out of their record once, before the loop: every
-    extraction inside it would be reference-counted. A commutation stage that switches within
-    the period (edges below 1) has its later leg states applied from the sub-step nearest each
-    edge.
+    Each control period is advanced from event to event (:func:`_next_instant`): the
+    commutation stage's edges within the period (edges below 1), the end of a reversing leg's
+    dead time, the logged instants and the plant's longest interval (``sim.intervals`` to a
+    period); the cycle-by-cycle current limit is located within its interval. The loop state's
+    arrays are taken out of their record once, before the loop: every extraction inside it
+    would be reference-counted.
     """
-    counters = loop.counters
+    counters, since_log = loop.counters, loop.since_log
     controller = loop.controller
     signals, later_legs = controller.signals, controller.later_legs
-    legs_command, legs_applied, dead_time_left = loop.legs_command, loop.legs, loop.dead_time_left
-    h = sim.step
-    decay = math.exp(-plant.motor.resistance * h / plant.motor.inductance_s)
-    period = sim.substeps * h
+    legs_command, legs_applied, dead_time_end = loop.legs_command, loop.legs, loop.dead_time_end
+    period = sim.period
+    longest = period / sim.intervals
+    tolerance = TIME_TOLERANCE * longest
     p = loop.plant
     state = (p[0], p[1], p[2], p[3], p[4])
     v_sum = (loop.v_integral[0], loop.v_integral[1], loop.v_integral[2])
@@ -117,41 +126,59 @@ def _run_chunk(
         counters[LAST_VECTOR] = vector
         signals[Signal.SWITCH_EVENTS] = counters[SWITCH_EVENTS]
         signals[Signal.PROTECTION] = counters[PROTECTION]
-        first_substep = int(round(first * sim.substeps))
-        second_substep = int(round(second * sim.substeps))
-        _apply_dead_time(legs_command, legs_applied, dead_time_left, plant.dead_time_steps)
-        legs = faulty_legs(legs_applied, active)
+        # Instants within the period, s from its start; inf: none (any more).
+        edges = (first * period if first < 1.0 else math.inf,
+                 second * period if second < 1.0 else math.inf)
+        edges_taken = 0
+        _apply_dead_time(legs_command, legs_applied, dead_time_end, plant.dead_time, t_k)
         state = open_phase_currents(state, active.phase_open)
         torque_load = load_torque(t_k, state[3], load)
-        limited = False
-        for j in range(sim.substeps):
-            if not limited and j == second_substep:  # (the later row where the edges meet)
-                legs = _take_later_legs(later_legs, 1, legs_command, legs_applied,
-                                        dead_time_left, plant.dead_time_steps, active)
-            elif not limited and j == first_substep:
-                legs = _take_later_legs(later_legs, 0, legs_command, legs_applied,
-                                        dead_time_left, plant.dead_time_steps, active)
-            if not limited and current_limit_reached(state, plant.current_limit):
-                limited = True  # the comparator opens every leg until the next period
-                open_all_legs(legs_applied)
-                open_all_legs(dead_time_left)
-                legs = (0, 0, 0)
-            if plant.dead_time_steps > 0 and not limited:
-                _release_dead_time(legs_command, legs_applied, dead_time_left)
-                legs = faulty_legs(legs_applied, active)
-            n = counters[SUBSTEP_COUNT]
-            t = n * h
-            step = plant_substep(state, legs, plant, torque_load, h, decay, v_dc,
-                                 active.phase_open)
-            if n % sim.log_every == 0 and counters[ROWS] < record.shape[1]:
-                _record_row(record, counters[ROWS], t, state, step, torque_load, plant,
-                            signals, v_dc, h)
-                counters[ROWS] += 1
+        limited = tripped = False
+        t = 0.0
+        while True:
+            if not limited:
+                while edges_taken < 2 and edges[edges_taken] <= t + tolerance:
+                    for x in range(3):
+                        legs_command[x] = later_legs[edges_taken, x]
+                    _apply_dead_time(legs_command, legs_applied, dead_time_end,
+                                     plant.dead_time, t_k + t)
+                    edges_taken += 1
+                _release_dead_time(legs_command, legs_applied, dead_time_end, t_k + t + tolerance)
+                if tripped or current_limit_reached(state, plant.current_limit):
+                    limited = True  # the comparator opens every leg until the next period
+                    open_all_legs(legs_applied)
+                    dead_time_end[:] = NO_DEAD_TIME
+            if t >= period - tolerance:
+                break  # (an instant at the period's end belongs to the next control instant)
+            legs = faulty_legs(legs_applied, active)
+            row = counters[ROWS]
+            if row < record.shape[1] and row * sim.log_period - t_k <= t + tolerance:
+                _record_row(record, row, t_k + t, state, legs, torque_load, plant, signals,
+                            v_dc, active.phase_open, since_log)
+                counters[ROWS] = row + 1
+            t_next = _next_instant(
+                t, period, longest, tolerance,
+                math.inf if limited or edges_taken == 2 else edges[edges_taken],
+                math.inf if limited else _earliest(dead_time_end) - t_k,
+                counters[ROWS] * sim.log_period - t_k if counters[ROWS] < record.shape[1]
+                else math.inf)
+            tau = t_next - t
+            step = plant_interval(state, legs, plant, torque_load, tau, v_dc, active.phase_open)
+            if not limited:
+                share = limit_crossing_share(state, step.state, plant.current_limit)
+                if share < 1.0:  # the comparator trips within the interval: stop there
+                    tau *= share
+                    t_next = t + tau
+                    tripped = True
+                    step = plant_interval(state, legs, plant, torque_load, tau, v_dc,
+                                          active.phase_open)
             state = step.state
-            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / h, supply, plant, h)
+            since_log[LOG_CHARGE] += step.dc_charge
+            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / tau, supply, plant,
+                                          tau)
             v_sum = (v_sum[0] + step.v_integral[0], v_sum[1] + step.v_integral[1],
                      v_sum[2] + step.v_integral[2])
-            counters[SUBSTEP_COUNT] = n + 1
+            t = t_next
         counters[NEXT_CONTROL_STEP] = k + 1
         # NaN is a legal speed estimate before the first one exists; a huge one is not.
         if not (math.isfinite(state[0]) and math.isfinite(state[1]) and math.isfinite(state[3])
@@ -159,6 +186,8 @@ def _run_chunk(
                 and not abs(signals[Signal.SPEED_EST_RPM]) > DIVERGED_SPEED):
             status = STATUS_DIVERGED
             break
+    _close_link_current(record, counters[ROWS], since_log,
+                        counters[NEXT_CONTROL_STEP] * period)
     for j in range(5):
         p[j] = state[j]
     for j in range(3):
@@ -192,63 +221,89 @@ def _builtin_parts(control: ControllerParams) -> bool:
 
 
 @njit(cache=True)
-def _take_later_legs(later_legs, segment: int, command, legs, dead_time_left,
-                     dead_time_steps: int, active):
-    """At an edge within the period: the commutation's legs of ``segment`` become the command
-    (a reversing leg is held off for the dead time); the legs the faulty inverter applies."""
-    for x in range(3):
-        command[x] = later_legs[segment, x]
-    _apply_dead_time(command, legs, dead_time_left, dead_time_steps)
-    return faulty_legs(legs, active)
+def _next_instant(t: float, period: float, longest: float, tolerance: float, edge: float,
+                  dead_time_end: float, log: float) -> float:
+    """The next instant (s from the period's start) at which the plant's interval ends: the
+    next multiple of the longest interval, or an earlier edge, dead-time end or logged instant.
+    """
+    grid = min(period, longest * (math.floor((t + tolerance) / longest) + 1.0))
+    for instant in (edge, dead_time_end, log):
+        if t + tolerance < instant < grid:
+            grid = instant
+    return grid
 
 
 @njit(cache=True)
-def _apply_dead_time(command, legs, dead_time_left, dead_time_steps: int) -> None:
-    """Take new leg commands; a leg that reverses is first held off for the dead time."""
+def _earliest(dead_time_end) -> float:
+    """The earliest pending dead-time end, s; inf if no leg is in one."""
+    earliest = math.inf
+    for x in range(3):
+        if dead_time_end[x] != NO_DEAD_TIME and dead_time_end[x] < earliest:
+            earliest = dead_time_end[x]
+    return earliest
+
+
+@njit(cache=True)
+def _apply_dead_time(command, legs, dead_time_end, dead_time: float, now: float) -> None:
+    """Take new leg commands at ``now`` (s); a leg that reverses is first held off for the
+    dead time."""
     for x in range(3):
         if command[x] == legs[x]:
             continue
-        if dead_time_steps > 0 and legs[x] != 0 and command[x] != 0:
+        if dead_time > 0.0 and legs[x] != 0 and command[x] != 0:
             legs[x] = 0
-            dead_time_left[x] = dead_time_steps
+            dead_time_end[x] = now + dead_time
         else:
             legs[x] = command[x]
-            dead_time_left[x] = 0
+            dead_time_end[x] = NO_DEAD_TIME
 
 
 @njit(cache=True)
-def _release_dead_time(command, legs, dead_time_left) -> None:
-    """Count down the dead time; a leg whose dead time is over takes its command."""
+def _release_dead_time(command, legs, dead_time_end, now: float) -> None:
+    """A leg whose dead time has ended by ``now`` (s) takes its command."""
     for x in range(3):
-        if dead_time_left[x] > 0:
-            dead_time_left[x] -= 1
-        elif legs[x] != command[x]:
+        if dead_time_end[x] != NO_DEAD_TIME and dead_time_end[x] <= now:
             legs[x] = command[x]
+            dead_time_end[x] = NO_DEAD_TIME
 
 
 @njit(cache=True)
-def _record_row(record, row, t, start, step, torque_load, plant, signals, v_dc, h) -> None:
-    """Write one logged sample: the plant's truth beside the drive's signals.
+def _close_link_current(record, rows: int, since_log, now: float) -> None:
+    """Write the last logged row's link current: the mean since that row, up to ``now`` (s)."""
+    elapsed = now - since_log[LOG_TIME]
+    if rows > 0 and elapsed > 0.0:
+        record[Signal.I_DC, rows - 1] = since_log[LOG_CHARGE] / elapsed
+
+
+@njit(cache=True)
+def _record_row(record, row, t, state, legs, torque_load, plant, signals, v_dc, open_phases,
+                since_log) -> None:
+    """Write one logged sample at ``t`` (s): the plant's truth beside the drive's signals.
 
     ``record`` holds one row per signal (so that each signal is contiguous) and one column per
-    sample; the drive's signals are copied in the unit of their column. ``i_dc`` is the mean
-    current drawn from the positive rail over the sub-step ``h`` that starts at the sample.
+    sample; the drive's signals are copied in the unit of their column. ``i_dc``, the mean
+    current drawn from the positive rail from one sample to the next, is written into the
+    previous sample when this one is taken.
     """
+    _close_link_current(record, row, since_log, t)
+    since_log[LOG_CHARGE] = 0.0
+    since_log[LOG_TIME] = t
+    torque, v_term, emf = plant_outputs(state, legs, plant, v_dc, open_phases)
     for j in DRIVE_SIGNALS:
         record[j, row] = signals[j] * RECORD_SCALE[j]
     record[Signal.T, row] = t
-    record[Signal.SPEED_RPM, row] = start[3] * RAD_S_TO_RPM
-    record[Signal.TORQUE, row] = step.torque
+    record[Signal.SPEED_RPM, row] = state[3] * RAD_S_TO_RPM
+    record[Signal.TORQUE, row] = torque
     record[Signal.LOAD_TORQUE, row] = torque_load
     for j in range(3):
-        record[Signal.I_A + j, row] = start[j]
-        record[Signal.V_A + j, row] = step.v_term[j]
-        record[Signal.E_A + j, row] = step.emf[j]
-    e_alpha, e_beta = clarke(step.emf[0], step.emf[1], step.emf[2])
+        record[Signal.I_A + j, row] = state[j]
+        record[Signal.V_A + j, row] = v_term[j]
+        record[Signal.E_A + j, row] = emf[j]
+    e_alpha, e_beta = clarke(emf[0], emf[1], emf[2])
     record[Signal.E_ALPHA, row] = e_alpha
     record[Signal.E_BETA, row] = e_beta
-    theta_e = plant.motor.pole_pairs * start[4]
+    theta_e = plant.motor.pole_pairs * state[4]
     record[Signal.THETA_E, row] = theta_e % (2.0 * math.pi)
     record[Signal.SECTOR, row] = sector_from_angle(theta_e)
     record[Signal.V_DC, row] = v_dc
-    record[Signal.I_DC, row] = step.dc_charge / h
+    record[Signal.I_DC, row] = 0.0

@@ -36,7 +36,7 @@ class PlantParams(NamedTuple):
     saturated_inductance: float  # H, L_s at and beyond twice the knee
     dc_voltage: float  # V, the supply's (and a stiff link's) voltage
     diode_drop: float  # V
-    dead_time_steps: int  # sub-steps with both switches of a reversing leg off
+    dead_time: float  # s, both switches of a reversing leg off
     current_limit: float  # A, cycle-by-cycle limit of the inverter (inf: none)
     shaft_locked: bool  # a brake holds the rotor at standstill
     dc_capacitance: float  # F, 0: a stiff link (see model.dc_link)
@@ -140,10 +140,11 @@ class ControllerTables(NamedTuple):
 class SimulationParams(NamedTuple):
     """The three rates of the loop and the initial state."""
 
-    step: float  # s, plant sub-step
-    substeps: int  # plant sub-steps per control period
+    period: float  # s, the control period
+    intervals: int  # equal plant intervals a control period is cut into (before its events)
     control_steps: int  # control periods in the run
-    log_every: int  # plant sub-steps between logged samples
+    log_period: float  # s, between logged samples
+    rows: int  # logged samples in the whole run
     initial_angle_m: float  # rad
     initial_speed_m: float  # rad/s
 

@@ -108,7 +108,7 @@ class Signal(IntEnum):
     MODE = 34  # drive: ALIGN_FIRST … COASTING
     PROTECTION = 35  # drive: the latched protection code (bldcsim.control.protection)
     V_DC = 36  # plant: V, the DC link
-    I_DC = 37  # plant: A, mean positive-rail current over the sub-step after the sample
+    I_DC = 37  # plant: A, mean positive-rail current from the sample to the next
     INDUCTANCE_EST = 38  # drive: H, the observer's L̂_s (NaN sensored)
 
 

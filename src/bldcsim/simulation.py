@@ -1,6 +1,5 @@
 """``simulate``: run one case of a scenario through the compiled loop."""
 
-import math
 import time
 from collections.abc import Callable
 
@@ -22,9 +21,9 @@ from bldcsim.build import (
 from bldcsim.config import Settings
 from bldcsim.control.drive import new_controller_state
 from bldcsim.engine import (
+    NEXT_CONTROL_STEP,
     ROWS,
     STATUS_OK,
-    SUBSTEP_COUNT,
     new_loop_state,
     run_chunk,
 )
@@ -79,8 +78,7 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     faults = fault_params(settings)
     load, sensors = load_params(settings), sensor_params(settings)
     loop = new_loop_state(sim, new_controller_state(control), plant.dc_voltage)
-    total_substeps = sim.control_steps * sim.substeps
-    record = np.zeros((len(COLUMNS), math.ceil(total_substeps / sim.log_every)))
+    record = np.zeros((len(COLUMNS), sim.rows))
     chunk = max(1, int(round(CHUNK_SECONDS / settings.control.control_period)))
     started = time.perf_counter()
     status = STATUS_OK
@@ -95,12 +93,12 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     wall = time.perf_counter() - started
     rows = int(loop.counters[ROWS])
     frame = _frame(record[:, :rows])
-    simulated = float(loop.counters[SUBSTEP_COUNT]) * sim.step
+    simulated = float(loop.counters[NEXT_CONTROL_STEP]) * sim.period
     timing = scenario_timing(settings)
     metrics = compute_metrics(frame, timing, simulated_time_s=simulated, wall_time_s=wall)
     metrics.update(observer_metrics(frame, timing, inertia=settings.motor.inertia,
                                     damping=settings.motor.damping))
-    metrics["log_period_s"] = sim.log_every * sim.step
+    metrics["log_period_s"] = sim.log_period
     verdict = judge(frame, settings, diverged=status != STATUS_OK)
     return Result(
         case=settings.control.speed_controller,

@@ -5,7 +5,8 @@ stay self-consistent enough to fool the guards of the speed observer: with the p
 inductance 20 % below the controller's model, the observer's EMF is dominated by the error
 ``ΔL·di/dt`` of the torque loop's current ripple, whose magnitude reads 650 rpm and whose angle
 turns with the applied vectors, while the rotor stands. Two inconsistencies, from measurements
-and estimates only, reveal it when they last for the detection time:
+and estimates only, reveal it when they prevail for the detection time (a counter rises while
+they are inconsistent and falls while they are not):
 
 - **torque shortfall**: the torque estimate does not follow the torque loop. The DTC holds
   ``T̂e`` within its hysteresis band of ``T*`` whatever the rotor speed, as long as the angle it
@@ -67,7 +68,8 @@ def restart_detection(state) -> None:
 def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
               emf_speed: float, torque_limit: float, handover_speed: float, weight: float,
               detection_steps: int) -> bool:
-    """True once the estimates have been inconsistent for ``detection_steps`` periods.
+    """True once the estimates have been inconsistent for ``detection_steps`` periods more
+    than consistent, counted from the last time they were consistent throughout.
 
     Parameters
     ----------
@@ -94,7 +96,10 @@ def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
     state[SHORTFALL] += weight * (shortfall - state[SHORTFALL])
     state[MISMATCH] += weight * (mismatch - state[MISMATCH])
     inconsistent = state[SHORTFALL] > SHORTFALL_SHARE or state[MISMATCH] > MISMATCH_SHARE
-    state[SUSPECT_STEPS] = state[SUSPECT_STEPS] + 1.0 if inconsistent else 0.0
+    # Up while inconsistent, down while consistent: an estimate that flips in and out of
+    # consistency (a drive limping on at an erratic estimate) still adds up.
+    state[SUSPECT_STEPS] = (state[SUSPECT_STEPS] + 1.0 if inconsistent
+                            else max(state[SUSPECT_STEPS] - 1.0, 0.0))
     return state[SUSPECT_STEPS] >= detection_steps
 
 

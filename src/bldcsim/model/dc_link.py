@@ -6,8 +6,9 @@ protection), ``i_dc`` the current the inverter draws from the positive rail and
 ``i_brake = v/R_brake`` while the chopper conducts: it switches on above ``brake_voltage`` and
 off again :data:`BRAKE_HYSTERESIS` below it. Without a capacitance the link is stiff: ``v = V_s``.
 
-Over one sub-step ``i_dc`` is held (its mean over the sub-step) and which of the supply and the
-chopper conduct is decided at its start; the remaining linear equation is integrated exactly.
+Over one plant interval ``i_dc`` is held (its mean over the interval) and which of the supply
+and the chopper conduct is decided at its start; the remaining linear equation is integrated
+exactly.
 """
 
 import math
@@ -23,16 +24,16 @@ BRAKE_HYSTERESIS = 0.02
 @njit(cache=True)
 def dc_link_step(v_dc: float, brake_on: bool, i_dc: float, supply_voltage: float,
                  plant: PlantParams, h: float) -> tuple[float, bool]:
-    """The link voltage after a sub-step ``h`` (s) and whether the chopper conducts.
+    """The link voltage after a plant interval ``h`` (s) and whether the chopper conducts.
 
     Parameters
     ----------
     v_dc : float
         Link voltage at the start, V.
     brake_on : bool
-        Whether the chopper conducted in the last sub-step.
+        Whether the chopper conducted in the last interval.
     i_dc : float
-        Mean current drawn by the inverter from the positive rail over the sub-step, A.
+        Mean current drawn by the inverter from the positive rail over the interval, A.
     supply_voltage : float
         The supply's voltage V_s, V.
     plant : PlantParams

@@ -169,3 +169,17 @@ def _pick(phase: int, high: int, low: int, upper: float, lower: float, v_mid: fl
     if phase == low:
         return lower
     return v_mid
+
+
+@njit(cache=True)
+def limit_crossing_share(start, end, current_limit: float) -> float:
+    """Share of an interval after which a phase current first reaches ``current_limit`` (A) in
+    magnitude, the currents taken as linear between the plant states ``start`` and ``end``; 1
+    if none reaches it. Over an interval far shorter than ``L_s/R`` the R–L current is linear
+    to first order."""
+    share = 1.0
+    for x in range(3):
+        low, high = abs(start[x]), abs(end[x])
+        if low < current_limit <= high:
+            share = min(share, (current_limit - low) / (high - low))
+    return share

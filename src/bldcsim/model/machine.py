@@ -1,22 +1,26 @@
-"""The BLDC machine in the phase domain and its exact-exponential sub-step (paper-notes §2).
+"""The BLDC machine in the phase domain, advanced exactly from event to event (paper-notes §2).
 
 Per phase ``L_s·di_x/dt = v_xN − v_nN − R·i_x − e_x`` (eq. 1 with ``L_s = L − M`` and the
 neutral voltage made explicit), torque ``Te = Ke·Σ f_x(θ_e)·i_x`` (eq. 2 in the shape-function
 form, regular at standstill) and the shaft of :mod:`bldcsim.model.mechanics`, or a shaft held at
 standstill by a brake (``load.kind = "locked"``).
 
-Between events the driving voltage of each branch is held, so the R–L current is integrated
-exactly: ``i(τ) = i·exp(−R·τ/L_s) + (u/R)·(1 − exp(−R·τ/L_s))``. A freewheeling current that
-reaches zero inside a sub-step is located exactly (the diode blocks there) and the rest of the
-sub-step is taken with that phase floating.
+The engine hands the plant intervals with the leg commands held (it cuts them at the control
+instants, the commutation stage's switching edges, the ends of dead times and the logged
+instants). Within an interval the plant cuts again where a freewheeling current reaches zero
+(located exactly: the diode blocks there and the phase floats after it) and at the corners of
+the EMF shapes. Over each piece the driving voltage of each branch is taken at the piece's
+middle angle, and the R–L current is integrated exactly for it:
+``i(τ) = i·exp(−R·τ/L_s) + (u/R)·(1 − exp(−R·τ/L_s))``.
 
 A saturating plant (:mod:`bldcsim.model.saturation`) gives each phase its own ``L_x``, taken at
-the current at the start of the sub-step (or of the interval after a diode blocks) and held
-over it; each branch is then integrated exactly with its own ``L_x``. The neutral voltage is
+the current at the start of the piece and held over it; each branch is then integrated exactly
+with its own ``L_x``. The neutral voltage is
 weighted by ``1/L_x`` (:func:`bldcsim.model.inverter.terminal_voltages`), which makes
-``Σ di_x/dt = 0`` at the interval's start; the voltage held over the interval is that value
+``Σ di_x/dt = 0`` at the piece's start; the voltage held over the piece is that value
 corrected by the ``O(τ)`` amount that makes the exact currents sum to zero at its end. With
-equal inductances the correction vanishes and is not computed.
+equal inductances the correction vanishes and is not computed. A saturating plant is therefore
+as exact as its ``simulation.step`` is short.
 
 The state travels as the tuple ``(i_a, i_b, i_c, ω_m, θ_m)`` and phase quantities as 3-tuples,
 so the compiled loop keeps them in registers.
@@ -27,23 +31,20 @@ from typing import NamedTuple
 
 from numba import njit
 
-from bldcsim.emf_shapes import phase_shapes
+from bldcsim.emf_shapes import angle_to_next_corner, phase_shapes
 from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, terminal_voltages
 from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.model.saturation import phase_inductances
 from bldcsim.params import PlantParams
 
-MAX_EVENTS_PER_STEP = 6
+MAX_EVENTS_PER_INTERVAL = 8
 
 
-class Substep(NamedTuple):
-    """Outcome of one plant sub-step."""
+class Interval(NamedTuple):
+    """Outcome of one plant interval."""
 
     state: tuple  # (i_a, i_b, i_c, ω_m, θ_m) at the end
-    torque: float  # N·m, at the start
-    v_term: tuple  # V, terminal voltages at the start
-    emf: tuple  # V, phase EMFs at the start
-    v_integral: tuple  # V·s, ∫ v_xN dt over the sub-step
+    v_integral: tuple  # V·s, ∫ v_xN dt over the interval
     dc_charge: float  # A·s, ∫ i_dc dt: the charge drawn from the positive rail
 
 
@@ -63,61 +64,92 @@ def phase_emf(plant: PlantParams, omega_m: float, theta_m: float):
 
 
 @njit(cache=True)
-def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
-                  decay: float, v_dc: float, open_phases) -> Substep:
-    """Advance the plant by one sub-step ``h`` under fixed leg commands.
+def plant_outputs(state, legs, plant: PlantParams, v_dc: float, open_phases):
+    """What the plant shows at an instant: torque (N·m), terminal voltages and EMFs (V)."""
+    shapes, emf = phase_emf(plant, state[3], state[4])
+    currents = (state[0], state[1], state[2])
+    v_term, _, _ = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop, open_phases,
+                                     phase_inductances(currents, plant),
+                                     plant.motor.resistance)
+    return electromagnetic_torque(plant.motor.ke, shapes, currents), v_term, emf
+
+
+@njit(cache=True)
+def time_to_next_corner(plant: PlantParams, omega_m: float, theta_m: float) -> float:
+    """Time (s) until the rotor reaches the next corner of the EMF shapes at speed ``omega_m``."""
+    speed_e = plant.motor.pole_pairs * abs(omega_m)
+    if speed_e == 0.0:
+        return math.inf
+    return angle_to_next_corner(plant.motor.pole_pairs * theta_m, omega_m >= 0.0,
+                                plant.motor.shape_kind, plant.motor.half_ramp_rad) / speed_e
+
+
+@njit(cache=True)
+def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration: float,
+                   v_dc: float, open_phases) -> Interval:
+    """Advance the plant over an interval under fixed leg commands.
+
+    The interval is cut at its events: a freewheeling (diode) current that reaches zero (the
+    diode blocks there, and the phase floats after it) and a corner of the EMF shapes. Over
+    each piece the EMFs are taken at the piece's middle angle: between corners they are linear
+    in time, so this is their exact mean, and the R–L response to it is exact to second
+    order in the piece (error ``≈ ė·R·τ³/(12·L_s²)``). The shaft takes the mean of the
+    torque at the middle angle over the piece's start and end currents. A diode's zero time
+    is found with the drives of the piece up to it, evaluated again at that shorter piece's
+    middle.
 
     Parameters
     ----------
     state : tuple
         ``(i_a, i_b, i_c, ω_m, θ_m)`` in A, rad/s, rad.
     legs : 3-tuple of int
-        Leg commands held over the sub-step.
+        Leg commands held over the interval.
     plant : PlantParams
     torque_load : float
-        Load torque over the sub-step, N·m.
-    h : float
-        Sub-step, s.
-    decay : float
-        ``exp(−R·h/L_s)`` with the unsaturated ``L_s``, precomputed for the regular sub-step.
+        Load torque over the interval, N·m.
+    duration : float
+        The interval, s.
     v_dc : float
-        DC-link voltage over the sub-step, V.
+        DC-link voltage over the interval, V.
     open_phases : 3-tuple of bool
         Broken phase leads (an injected fault), whose current is zero.
     """
     i_a, i_b, i_c, omega, theta = state
     r = plant.motor.resistance
     l_s = plant.motor.inductance_s
-    remaining = h
-    torque_start = 0.0
-    v_start = (0.0, 0.0, 0.0)
-    emf_start = (0.0, 0.0, 0.0)
+    remaining = duration
     s_a = s_b = s_c = 0.0
     charge = 0.0
-    for event in range(MAX_EVENTS_PER_STEP + 1):
-        shapes, emf = phase_emf(plant, omega, theta)
+    for _ in range(MAX_EVENTS_PER_INTERVAL + 1):
         currents = (i_a, i_b, i_c)
         inductances = phase_inductances(currents, plant)
-        v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop,
-                                                  open_phases, inductances, r)
-        torque = electromagnetic_torque(plant.motor.ke, shapes, currents)
-        if event == 0:
-            torque_start, v_start, emf_start = torque, v_term, emf
-        u_a = 0.0 if floating[0] else v_term[0] - v_n - emf[0]
-        u_b = 0.0 if floating[1] else v_term[1] - v_n - emf[1]
-        u_c = 0.0 if floating[2] else v_term[2] - v_n - emf[2]
-        # The earliest zero crossing of a freewheeling (diode) current ends this interval.
-        tau = remaining
+        tau = min(remaining, time_to_next_corner(plant, omega, theta))
         blocked = -1
-        for x in range(3):
-            t_zero = _diode_zero_time(legs[x], currents[x], (u_a, u_b, u_c)[x], r,
-                                      inductances[x])
-            if t_zero < tau:
-                tau = t_zero
-                blocked = x
+        for attempt in range(2):
+            shapes, emf = phase_emf(plant, omega, theta + 0.5 * tau * omega)
+            v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc,
+                                                      plant.diode_drop, open_phases,
+                                                      inductances, r)
+            u_a = 0.0 if floating[0] else v_term[0] - v_n - emf[0]
+            u_b = 0.0 if floating[1] else v_term[1] - v_n - emf[1]
+            u_c = 0.0 if floating[2] else v_term[2] - v_n - emf[2]
+            # The earliest zero crossing of a freewheeling (diode) current ends this piece.
+            earliest = math.inf
+            phase = -1
+            for x in range(3):
+                t_zero = _diode_zero_time(legs[x], currents[x], (u_a, u_b, u_c)[x], r,
+                                          inductances[x])
+                if t_zero < earliest:
+                    earliest = t_zero
+                    phase = x
+            if earliest < tau:
+                tau = earliest
+                blocked = phase
+            elif attempt == 0:
+                break  # no diode blocks within the piece: its drives stand
         l_a, l_b, l_c = inductances
         if l_a == l_s and l_b == l_s and l_c == l_s:
-            d_a = d_b = d_c = decay if tau == h else math.exp(-r * tau / l_s)
+            d_a = d_b = d_c = math.exp(-r * tau / l_s)
         else:
             d_a, d_b, d_c = (math.exp(-r * tau / l_a), math.exp(-r * tau / l_b),
                              math.exp(-r * tau / l_c))
@@ -126,11 +158,14 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         charge += tau * (_upper_rail_mean(legs[0], i_a, u_a, r, d_a, tau, l_a)
                          + _upper_rail_mean(legs[1], i_b, u_b, r, d_b, tau, l_b)
                          + _upper_rail_mean(legs[2], i_c, u_c, r, d_c, tau, l_c))
-        i_a = _exact_rl(i_a, u_a, r, d_a)
-        i_b = _exact_rl(i_b, u_b, r, d_b)
-        i_c = _exact_rl(i_c, u_c, r, d_c)
+        e_a, e_b, e_c = (_exact_rl(i_a, u_a, r, d_a), _exact_rl(i_b, u_b, r, d_b),
+                         _exact_rl(i_c, u_c, r, d_c))
         if blocked >= 0:
-            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, blocked)
+            e_a, e_b, e_c = _block_phase(e_a, e_b, e_c, blocked)
+        torque = electromagnetic_torque(plant.motor.ke, shapes, (0.5 * (i_a + e_a),
+                                                                 0.5 * (i_b + e_b),
+                                                                 0.5 * (i_c + e_c)))
+        i_a, i_b, i_c = e_a, e_b, e_c
         alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
             torque, torque_load, omega, plant.motor.inertia, plant.motor.damping)
         theta += tau * (omega + 0.5 * tau * alpha)
@@ -139,12 +174,12 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         s_b += v_term[1] * tau
         s_c += v_term[2] * tau
         remaining -= tau
-        if remaining <= 1e-12 * h:
+        if remaining <= 1e-12 * duration:
             break
-    if remaining > 1e-12 * h:
-        # More events than allowed (diode currents ending one after another at the sub-step's
-        # end): the rest of the sub-step passes with the currents held where the last event
-        # left them, so that the sub-step still covers its whole length.
+    if remaining > 1e-12 * duration:
+        # More events than allowed (diode currents ending one after another at the interval's
+        # end): the rest of it passes with the currents held where the last event left them,
+        # so that the interval still covers its whole length.
         alpha = 0.0 if plant.shaft_locked else shaft_acceleration(
             electromagnetic_torque(plant.motor.ke, shapes, (i_a, i_b, i_c)), torque_load, omega,
             plant.motor.inertia, plant.motor.damping)
@@ -155,8 +190,7 @@ def plant_substep(state, legs, plant: PlantParams, torque_load: float, h: float,
         s_a += v_term[0] * remaining
         s_b += v_term[1] * remaining
         s_c += v_term[2] * remaining
-    return Substep((i_a, i_b, i_c, omega, theta), torque_start, v_start, emf_start,
-                   (s_a, s_b, s_c), charge)
+    return Interval((i_a, i_b, i_c, omega, theta), (s_a, s_b, s_c), charge)
 
 
 @njit(cache=True)
