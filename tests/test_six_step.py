@@ -91,3 +91,39 @@ def test_only_complementary_pwm_returns_the_braking_current_to_the_link(mode):
     else:
         assert link_current > -1e-3
         assert slowing < 1_000.0  # friction alone: B·ω/J = 1 200 rpm/s at most
+
+
+def _steady_rms_current(overrides: dict) -> float:
+    """RMS phase current at 1500 rpm under the constant 3 N·m (from 0.15 s of 0.3 s)."""
+    result = bldcsim.simulate(bldcsim.load_config("paper", SIX_STEP | {
+        "simulation.initial_speed_rpm": 1500.0, "reference.initial_speed_rpm": 1500.0,
+        "load.kind": "constant", "simulation.duration": 0.3, **overrides}))
+    assert result.status == "ok", result.reason
+    steady = result.frame[result.frame.t > 0.15]
+    return float(np.sqrt((steady[["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean()))
+
+
+def test_misplaced_halls_cost_current_and_the_same_advance_gives_it_back():
+    # Sensors 20° late (or early) commutate 20° off the EMF's flat tops: the same torque needs
+    # more current (measured +10 % and +8 %). An advance of the same 20° puts the commutation
+    # back (measured within 0.7 %).
+    nominal = _steady_rms_current({})
+    for offset in (20.0, -20.0):
+        misplaced = _steady_rms_current({"sensors.hall_offset_deg": offset})
+        compensated = _steady_rms_current({"sensors.hall_offset_deg": offset,
+                                           "control.pwm.advance_deg": offset})
+        assert misplaced > 1.05 * nominal
+        assert compensated == pytest.approx(nominal, rel=0.01)
+
+
+def test_a_hall_offset_shifts_the_code_by_that_angle():
+    from bldcsim.model.faults import active_faults, no_faults
+    from bldcsim.model.sensors import HallSensors, hall_state, read_position
+
+    healthy = active_faults(0.0, no_faults())
+    offset = np.radians(25.0)
+    for theta_m in np.linspace(0.0, np.pi, 37):  # two pole pairs: θ_e = 2·θ_m
+        reading = read_position(HallSensors(offset), theta_m, 2.0, healthy)
+        assert reading.code == hall_state(2.0 * theta_m - offset)
+    assert {read_position(HallSensors(offset), t, 2.0, healthy).code
+            for t in np.linspace(0.0, np.pi, 37)} == {1, 2, 3, 4, 5, 6}

@@ -18,7 +18,7 @@ from bldcsim.control.motor_model import (
 )
 from bldcsim.control.parts import find, names
 from bldcsim.model.faults import FaultParams, no_faults
-from bldcsim.model.sensors import POSITION_SENSORS
+from bldcsim.model.sensors import POSITION_SENSORS, HallSensors
 from bldcsim.params import (
     LOAD_KINDS,
     REFERENCE_KINDS,
@@ -102,7 +102,9 @@ def sensor_params(settings: Settings) -> SensorParams:
         current_noise=s.current_noise,
         current_offset=s.current_offset,
         voltage_noise=s.voltage_noise,
-        position=POSITION_SENSORS["none" if source.sensorless else s.position],
+        position=(POSITION_SENSORS["none"] if source.sensorless
+                  else HallSensors(math.radians(s.hall_offset_deg)) if s.position == "hall"
+                  else POSITION_SENSORS[s.position]),
         seed=s.seed,
     )
 

@@ -143,6 +143,10 @@ class SensorSettings(_Section):
     position: Literal["encoder", "hall", "none"] = Field(
         "encoder", description="position sensor used in sensored mode"
     )
+    hall_offset_deg: float = Field(
+        0.0, gt=-60, lt=60, description="placement error of the Hall sensors [electrical "
+        "degrees]; positive: they switch that much late in forward rotation"
+    )
     seed: int = Field(0, ge=0, description="random seed of the sensor noise")
 
 

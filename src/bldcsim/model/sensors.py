@@ -2,8 +2,9 @@
 
 Phase currents are sampled at the control instant, terminal voltages are averaged over the
 control period that just ended (as a filtered voltage-sensing channel does), the DC link is
-measured, and the rotor position comes from an ideal encoder or from three Hall sensors (or
-from none: a sensorless drive is handed no position). Noise is Gaussian and seeded; the offset
+measured, and the rotor position comes from an ideal encoder or from three Hall sensors, which
+may be placed off their nominal angle (``sensors.hall_offset_deg``), or from none: a
+sensorless drive is handed no position. Noise is Gaussian and seeded; the offset
 is that of the phase-a sensor (an offset common to all three phases would cancel in the Clarke
 transform and show nothing). Which position sensor there is is the type of
 ``SensorParams.position``, so the measurement record's type says it too.
@@ -27,7 +28,10 @@ class EncoderSensor(NamedTuple):
 
 
 class HallSensors(NamedTuple):
-    """Three Hall sensors (:func:`hall_state`)."""
+    """Three Hall sensors (:func:`hall_state`), all placed ``offset_rad`` (electrical) late in
+    the forward sense: they read the state of ``θ_e − offset_rad``."""
+
+    offset_rad: float = 0.0
 
 
 class NoPositionSensor(NamedTuple):
@@ -92,7 +96,7 @@ def read_position(sensor, theta_m: float, pole_pairs: float, faults):
     if isinstance(sensor, EncoderSensor):
         return EncoderReading(wrap_angle(theta_m))
     if isinstance(sensor, HallSensors):
-        return HallReading(_hall_code(theta_m, pole_pairs, faults))
+        return HallReading(_hall_code(theta_m, pole_pairs, sensor.offset_rad, faults))
     return NoPositionReading()
 
 
@@ -103,16 +107,16 @@ def _read_position(sensor, theta_m, pole_pairs, faults):
         return lambda sensor, theta_m, pole_pairs, faults: EncoderReading(wrap_angle(theta_m))
     if kind is HallSensors:
         return lambda sensor, theta_m, pole_pairs, faults: HallReading(
-            _hall_code(theta_m, pole_pairs, faults))
+            _hall_code(theta_m, pole_pairs, sensor.offset_rad, faults))
     if kind is NoPositionSensor:
         return lambda sensor, theta_m, pole_pairs, faults: NoPositionReading()
     return None
 
 
 @njit(cache=True)
-def _hall_code(theta_m: float, pole_pairs: float, faults) -> int:
-    """The Hall code with the injected stuck bits."""
-    return (hall_state(pole_pairs * theta_m) & ~faults.hall_mask) | faults.hall_bits
+def _hall_code(theta_m: float, pole_pairs: float, offset_rad: float, faults) -> int:
+    """The Hall code of the sensors placed ``offset_rad`` late, with the injected stuck bits."""
+    return (hall_state(pole_pairs * theta_m - offset_rad) & ~faults.hall_mask) | faults.hall_bits
 
 
 @njit(cache=True)
