@@ -119,7 +119,8 @@ def _baseline_rhs(plant, legs, torque_l, blocked):
                     0.0 if blocked[2] else i_c)
         v, v_n, floating = terminal_voltages(legs, currents, emf, plant.dc_voltage,
                                              plant.diode_drop, NO_OPEN_PHASES,
-                                             (motor.inductance_s,) * 3, motor.resistance)
+                                             (motor.inductance_s,) * 3, motor.resistance,
+                                             plant.on_resistance)
         di = [0.0 if floating[x] else
               (v[x] - v_n - emf[x] - motor.resistance * currents[x]) / motor.inductance_s
               for x in range(3)]

@@ -53,7 +53,7 @@ def test_an_open_upper_switch_never_connects_its_phase_to_the_positive_rail():
     assert ((before.v_a == vdc) & (before.i_a > 3.0)).any()  # it drove current before
     # After it a positive current of phase a can only be the lower diode's (v_a at the lower
     # rail): the switch that would drive it from the positive rail is gone.
-    assert after.v_a[after.i_a > 1e-9].max() <= 0.0
+    assert (after.v_a[after.i_a > 1e-9] <= 0.0).all()
     assert not ((after.v_a >= vdc) & (after.i_a > 0.0)).any()
     assert after.i_a.min() < -3.0  # the lower switch still works
 

@@ -21,13 +21,18 @@ def test_each_mode_holds_1500_rpm_through_the_load_step(mode):
 
 
 @pytest.fixture(scope="module")
-def steady():
+def steady_run():
     """1500 rpm under the 3 N·m load, high-side PWM, logged every 1 µs."""
-    settings = bldcsim.load_config("paper", SIX_STEP | {
+    return bldcsim.simulate(bldcsim.load_config("paper", SIX_STEP | {
         "simulation.initial_speed_rpm": 1500.0, "reference.initial_speed_rpm": 1500.0,
-        "load.kind": "constant", "simulation.duration": 0.12, "simulation.log_period": 1e-6})
-    frame = bldcsim.simulate(settings).frame
-    return settings, frame[frame.t >= 0.08]
+        "load.kind": "constant", "simulation.duration": 0.12, "simulation.log_period": 1e-6}))
+
+
+@pytest.fixture(scope="module")
+def steady(steady_run):
+    """The steady run's settings and its frame from 0.08 s on."""
+    frame = steady_run.frame
+    return steady_run.settings, frame[frame.t >= 0.08]
 
 
 def _periods(settings, frame):
@@ -53,10 +58,9 @@ def test_the_chopped_switch_runs_at_the_pwm_frequency(steady):
     assert np.mean(intervals < 1.5 / PWM_HZ) > 0.9
 
 
-def test_the_current_ripple_is_the_pwm_ripple_of_the_pair(steady):
-    # Over a period inside a sector the pair current rises by (Vdc − u)·D·T/(2·L_s) in the
-    # on-time, u = D·Vdc the pair's mean voltage: p-p = Vdc·D·(1 − D)/(2·L_s·f).
-    settings, frame = steady
+def _pair_ripples(settings, frame):
+    """Per period inside a sector: the chopped pair's current ripple p-p, and the p-p
+    ``Vdc·D·(1 − D)/(2·L_s·f)`` of its duty D (from the upper switch's on-samples)."""
     substeps, periods = _periods(settings, frame)
     vdc, l_s = settings.inverter.dc_voltage, settings.motor.inductance
     inside = np.all(periods["sector"] == periods["sector"][:, :1], axis=1)
@@ -68,8 +72,22 @@ def test_the_current_ripple_is_the_pwm_ripple_of_the_pair(steady):
         current = periods[f"i_{'abc'[up]}"][row]
         ripples.append(current.max() - current.min())
         expected.append(vdc * duty * (1.0 - duty) / (2.0 * l_s * PWM_HZ))
+    return np.array(ripples), np.array(expected)
+
+
+def test_the_current_ripple_is_the_pwm_ripple_of_the_pair(steady):
+    # Over a period inside a sector the pair current rises by (Vdc − u)·D·T/(2·L_s) in the
+    # on-time, u = D·Vdc the pair's mean voltage: p-p = Vdc·D·(1 − D)/(2·L_s·f).
+    ripples, expected = _pair_ripples(*steady)
     assert len(ripples) > 500
     assert np.median(ripples) == pytest.approx(np.median(expected), rel=0.10)
+
+
+def test_the_metrics_give_the_pwm_frequency_and_the_ripple(steady_run, steady):
+    metrics = steady_run.metrics
+    assert metrics["pwm_frequency_hz"] == pytest.approx(PWM_HZ, rel=0.02)
+    _, expected = _pair_ripples(*steady)
+    assert metrics["current_ripple_pp_a"] == pytest.approx(np.median(expected), rel=0.10)
 
 
 @pytest.mark.parametrize("mode", ["complementary", "high_side"])
@@ -127,3 +145,23 @@ def test_a_hall_offset_shifts_the_code_by_that_angle():
         assert reading.code == hall_state(2.0 * theta_m - offset)
     assert {read_position(HallSensors(offset), t, 2.0, healthy).code
             for t in np.linspace(0.0, np.pi, 37)} == {1, 2, 3, 4, 5, 6}
+
+
+def test_once_the_pair_current_has_died_out_every_current_is_zero_and_the_phases_float():
+    # Overshooting from a start at speed, the PI asks for no torque: a short pulse per period,
+    # then the pair's current freewheels to zero and every phase but the lower switch's floats.
+    # A residue of round-off handed on at each diode's blocking once made the phases clamp
+    # and let go at every step, ±150 V on the floating terminal.
+    frame = bldcsim.simulate(bldcsim.load_config("paper", SIX_STEP | {
+        "simulation.initial_speed_rpm": 1500.0, "reference.initial_speed_rpm": 1500.0,
+        "load.kind": "constant", "simulation.duration": 0.03,
+        "simulation.log_period": 1e-6})).frame
+    late = frame[frame.t > 0.02]
+    currents = late[["i_a", "i_b", "i_c"]].abs().to_numpy()
+    assert not np.any((currents > 0.0) & (currents < 1e-9))
+    dead = late[(currents == 0.0).all(axis=1)]
+    assert len(dead) > 0.3 * len(late)
+    # With no current the terminals are the EMFs plus one common neutral voltage.
+    for x, y in (("a", "b"), ("b", "c")):
+        np.testing.assert_allclose(dead[f"v_{x}"] - dead[f"v_{y}"],
+                                   dead[f"e_{x}"] - dead[f"e_{y}"], atol=1e-6)

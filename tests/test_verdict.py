@@ -113,8 +113,9 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     assert sparse.status == full.status == "ok"
     close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.01,
              "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 20.0,
-             "emf_rms_error_pct": 0.005, "inertia_error_pct": 1e-9,
+             "emf_rms_error_pct": 0.05, "inertia_error_pct": 1e-9,
              "speed_est_peak_error_rpm": 0.1, "load_torque_settle_s": 1e-3}
+    # (The EMF error's RMS from 330 samples instead of 7500 differs by 0.5 % of it.)
     for name, tolerance in close.items():
         assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
     # A peak-to-peak of samples sees fewer extremes: 6 % less at 22–24 times fewer samples.

@@ -66,6 +66,9 @@ def plant_params(settings: Settings) -> PlantParams:
         saturated_inductance=m.saturated_inductance or inductance_s(m),
         dc_voltage=inv.dc_voltage,
         diode_drop=inv.diode_drop,
+        on_resistance=inv.on_resistance,
+        switch_energy_per_va=(inv.switch_energy / (inv.dc_voltage * inv.switch_energy_current)
+                              if inv.switch_energy > 0.0 else 0.0),
         dead_time=inv.dead_time,
         current_limit=inv.current_limit or math.inf,
         shaft_locked=settings.load.kind == "locked",

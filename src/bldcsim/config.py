@@ -107,7 +107,17 @@ class InverterSettings(_Section):
 
     dc_voltage: float = Field(300.0, gt=0, description="DC-link voltage Vdc [V]")
     dead_time: float = Field(0.0, ge=0, description="switch dead time [s], < control period")
-    diode_drop: float = Field(0.0, ge=0, description="switch and diode forward drop [V]")
+    diode_drop: float = Field(0.0, ge=0, description="freewheeling diode's forward drop [V]")
+    on_resistance: float = Field(0.0, ge=0, description="resistance of a conducting switch "
+                                 "[ohm]")
+    switch_energy: float = Field(
+        0.0, ge=0, description="energy one switch loses in one turn-on or turn-off [J] at "
+        "dc_voltage and switch_energy_current, in proportion to both otherwise"
+    )
+    switch_energy_current: float | None = Field(
+        None, gt=0, description="the current at which switch_energy is given [A]; needed with "
+        "a switch_energy"
+    )
     current_limit: float | None = Field(
         None, gt=0, description="cycle-by-cycle current limit [A]: once a phase current reaches "
         "it, every leg opens for the rest of the control period; None: no limit"
@@ -375,7 +385,8 @@ class PWMSettings(_Section):
         "inverter's dead time)"
     )
     advance_deg: float = Field(
-        0.0, ge=-30.0, le=30.0, description="commutation timing advance [electrical degrees]"
+        0.0, gt=-60.0, lt=60.0, description="commutation timing advance [electrical degrees], "
+        "within a sector's 60"
     )
 
 
@@ -584,6 +595,9 @@ class Settings(_Section):
             ctl.control_period,
         )
         self._check_dc_link()
+        if self.inverter.switch_energy > 0.0 and self.inverter.switch_energy_current is None:
+            raise ConfigError("inverter.switch_energy_current: needed with an "
+                              "inverter.switch_energy (the current the energy is given at)")
         motor = self.motor
         _require(
             motor.mutual_inductance < motor.inductance,

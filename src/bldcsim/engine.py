@@ -27,7 +27,7 @@ from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open
 from bldcsim.jit_cache import stop_disk_cache
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
-from bldcsim.model.inverter import current_limit_reached, limit_crossing_share
+from bldcsim.model.inverter import current_limit_reached, limit_crossing_share, switchings
 from bldcsim.model.machine import open_phase_currents, plant_interval, plant_outputs
 from bldcsim.model.mechanics import load_torque
 from bldcsim.model.sensors import measure
@@ -43,8 +43,9 @@ from bldcsim.signals import DRIVE_SIGNALS, RAD_S_TO_RPM, RECORD_SCALE, Signal, c
 
 # Layout of the loop's integer counters.
 NEXT_CONTROL_STEP, ROWS, SWITCH_EVENTS, LAST_VECTOR, PROTECTION = range(5)
-# Layout of the logging accumulator: the charge drawn since the last logged row, and its time.
-LOG_CHARGE, LOG_TIME = range(2)
+# Layout of the logging accumulator: the charge drawn and the energy the inverter lost since
+# the last logged row, and its time.
+LOG_CHARGE, LOG_LOSS, LOG_TIME = range(3)
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -63,7 +64,10 @@ class LoopState(NamedTuple):
     dead_time_end: np.ndarray  # (3,) s, when a leg held off for the dead time takes its command
     v_integral: np.ndarray  # (3,) ∫ v_xN dt over the running control period
     dc_link: np.ndarray  # (2,) link voltage (V), chopper conducting (1) or not (0)
-    since_log: np.ndarray  # (2,) see LOG_CHARGE, LOG_TIME
+    since_log: np.ndarray  # (3,) see LOG_CHARGE …
+    inverter_legs: np.ndarray  # (3,) the legs the inverter last applied (faults included)
+    turn_ons: np.ndarray  # (7,) s: each switch's last turn-on (upper a, b, c, lower a, b, c),
+    # then the interval between the last two turn-ons of the switch that turned on last
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
 
 
@@ -76,7 +80,8 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
     plant[4] = sim.initial_angle_m
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
-                     np.zeros(2), np.zeros(5, np.int64))
+                     np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),
+                     np.zeros(5, np.int64))
 
 
 def _run_chunk(
@@ -93,7 +98,8 @@ def _run_chunk(
     arrays are taken out of their record once, before the loop: every extraction inside it
     would be reference-counted.
     """
-    counters, since_log = loop.counters, loop.since_log
+    counters, since_log, inverter_legs = loop.counters, loop.since_log, loop.inverter_legs
+    turn_ons = loop.turn_ons
     controller = loop.controller
     signals, later_legs = controller.signals, controller.later_legs
     legs_command, legs_applied, dead_time_end = loop.legs_command, loop.legs, loop.dead_time_end
@@ -151,11 +157,14 @@ def _run_chunk(
             if t >= period - tolerance:
                 break  # (an instant at the period's end belongs to the next control instant)
             legs = faulty_legs(legs_applied, active)
+            switching_loss = _take_switchings(inverter_legs, legs, state, turn_ons, t_k + t,
+                                              plant.switch_energy_per_va * v_dc)
             row = counters[ROWS]
             if row < record.shape[1] and row * sim.log_period - t_k <= t + tolerance:
                 _record_row(record, row, t_k + t, state, legs, torque_load, plant, signals,
-                            v_dc, active.phase_open, since_log)
+                            v_dc, active.phase_open, since_log, turn_ons)
                 counters[ROWS] = row + 1
+            since_log[LOG_LOSS] += switching_loss
             t_next = _next_instant(
                 t, period, longest, tolerance,
                 math.inf if limited or edges_taken == 2 else edges[edges_taken],
@@ -173,9 +182,11 @@ def _run_chunk(
                     step = plant_interval(state, legs, plant, torque_load, tau, v_dc,
                                           active.phase_open)
             state = step.state
-            since_log[LOG_CHARGE] += step.dc_charge
-            v_dc, brake_on = dc_link_step(v_dc, brake_on, step.dc_charge / tau, supply, plant,
-                                          tau)
+            # The link also supplies the energy the switchings at the interval's start lost.
+            charge = step.dc_charge + (switching_loss / v_dc if v_dc > 0.0 else 0.0)
+            since_log[LOG_CHARGE] += charge
+            since_log[LOG_LOSS] += step.conduction_loss
+            v_dc, brake_on = dc_link_step(v_dc, brake_on, charge / tau, supply, plant, tau)
             v_sum = (v_sum[0] + step.v_integral[0], v_sum[1] + step.v_integral[1],
                      v_sum[2] + step.v_integral[2])
             t = t_next
@@ -186,8 +197,7 @@ def _run_chunk(
                 and not abs(signals[Signal.SPEED_EST_RPM]) > DIVERGED_SPEED):
             status = STATUS_DIVERGED
             break
-    _close_link_current(record, counters[ROWS], since_log,
-                        counters[NEXT_CONTROL_STEP] * period)
+    _close_means(record, counters[ROWS], since_log, counters[NEXT_CONTROL_STEP] * period)
     for j in range(5):
         p[j] = state[j]
     for j in range(3):
@@ -228,7 +238,7 @@ def _next_instant(t: float, period: float, longest: float, tolerance: float, edg
     """
     grid = min(period, longest * (math.floor((t + tolerance) / longest) + 1.0))
     for instant in (edge, dead_time_end, log):
-        if t + tolerance < instant < grid:
+        if t + tolerance < instant < grid - tolerance:  # (none a round-off's width away)
             grid = instant
     return grid
 
@@ -268,25 +278,48 @@ def _release_dead_time(command, legs, dead_time_end, now: float) -> None:
 
 
 @njit(cache=True)
-def _close_link_current(record, rows: int, since_log, now: float) -> None:
-    """Write the last logged row's link current: the mean since that row, up to ``now`` (s)."""
+def _close_means(record, rows: int, since_log, now: float) -> None:
+    """Write the last logged row's link current and inverter loss: their means since that row,
+    up to ``now`` (s)."""
     elapsed = now - since_log[LOG_TIME]
     if rows > 0 and elapsed > 0.0:
         record[Signal.I_DC, rows - 1] = since_log[LOG_CHARGE] / elapsed
+        record[Signal.INVERTER_LOSS, rows - 1] = since_log[LOG_LOSS] / elapsed
+
+
+@njit(cache=True)
+def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
+                     energy_per_ampere: float) -> float:
+    """The inverter goes from ``inverter_legs`` to ``legs`` at ``now`` (s; then taken as the
+    new ones): note each switch's turn-on in ``turn_ons``, and return the energy (J) all the
+    switchings lose, at ``energy_per_ampere`` (J/A) of each phase current."""
+    energy = 0.0
+    for x in range(3):
+        if legs[x] != inverter_legs[x]:
+            upper_on, lower_on, changed = switchings(inverter_legs[x], legs[x])
+            for switch, on in ((x, upper_on), (3 + x, lower_on)):
+                if on:
+                    turn_ons[6] = now - turn_ons[switch]
+                    turn_ons[switch] = now
+            energy += changed * energy_per_ampere * abs(state[x])
+            inverter_legs[x] = legs[x]
+    return energy
 
 
 @njit(cache=True)
 def _record_row(record, row, t, state, legs, torque_load, plant, signals, v_dc, open_phases,
-                since_log) -> None:
+                since_log, turn_ons) -> None:
     """Write one logged sample at ``t`` (s): the plant's truth beside the drive's signals.
 
     ``record`` holds one row per signal (so that each signal is contiguous) and one column per
-    sample; the drive's signals are copied in the unit of their column. ``i_dc``, the mean
-    current drawn from the positive rail from one sample to the next, is written into the
-    previous sample when this one is taken.
+    sample; the drive's signals are copied in the unit of their column. ``i_dc`` and
+    ``inverter_loss``, the mean current drawn from the positive rail and the mean power lost in
+    the inverter from one sample to the next, are written into the previous sample when this
+    one is taken.
     """
-    _close_link_current(record, row, since_log, t)
+    _close_means(record, row, since_log, t)
     since_log[LOG_CHARGE] = 0.0
+    since_log[LOG_LOSS] = 0.0
     since_log[LOG_TIME] = t
     torque, v_term, emf = plant_outputs(state, legs, plant, v_dc, open_phases)
     for j in DRIVE_SIGNALS:
@@ -307,3 +340,5 @@ def _record_row(record, row, t, state, legs, torque_load, plant, signals, v_dc, 
     record[Signal.SECTOR, row] = sector_from_angle(theta_e)
     record[Signal.V_DC, row] = v_dc
     record[Signal.I_DC, row] = 0.0
+    record[Signal.INVERTER_LOSS, row] = 0.0
+    record[Signal.TURN_ON_INTERVAL, row] = turn_ons[6]

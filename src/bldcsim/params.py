@@ -36,6 +36,8 @@ class PlantParams(NamedTuple):
     saturated_inductance: float  # H, L_s at and beyond twice the knee
     dc_voltage: float  # V, the supply's (and a stiff link's) voltage
     diode_drop: float  # V
+    on_resistance: float  # Ω, a conducting switch
+    switch_energy_per_va: float  # J/(V·A), lost per switch turn-on or turn-off
     dead_time: float  # s, both switches of a reversing leg off
     current_limit: float  # A, cycle-by-cycle limit of the inverter (inf: none)
     shaft_locked: bool  # a brake holds the rotor at standstill

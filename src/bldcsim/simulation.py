@@ -8,6 +8,7 @@ import pandas as pd
 
 from bldcsim.analysis.metrics import ScenarioTiming, compute_metrics
 from bldcsim.analysis.observer_metrics import observer_metrics
+from bldcsim.analysis.power_metrics import power_metrics
 from bldcsim.analysis.verdict import judge
 from bldcsim.build import (
     controller_params,
@@ -98,6 +99,8 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None) -> Re
     metrics = compute_metrics(frame, timing, simulated_time_s=simulated, wall_time_s=wall)
     metrics.update(observer_metrics(frame, timing, inertia=settings.motor.inertia,
                                     damping=settings.motor.damping))
+    metrics.update(power_metrics(frame, timing, resistance_ohm=settings.motor.resistance,
+                                 control_period_s=settings.control.control_period))
     metrics["log_period_s"] = sim.log_period
     verdict = judge(frame, settings, diverged=status != STATUS_OK)
     return Result(

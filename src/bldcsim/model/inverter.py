@@ -1,6 +1,7 @@
 """Six-switch inverter with freewheeling diodes and the floating phase (paper-notes §2).
 
 Each leg is commanded ``+1`` (upper switch on), ``-1`` (lower switch on) or ``0`` (both off).
+A conducting switch drops ``R_on·i``, a conducting diode its forward drop.
 With both off, a leg carrying current is clamped by a diode (lower diode for ``i > 0``, upper for
 ``i < 0``); a leg with both off and no current floats: its terminal voltage follows its own
 back-EMF, ``v_xN = e_x + v_nN``, until that would leave the rails, where a diode takes over.
@@ -17,7 +18,7 @@ LEG_OFF = 0
 
 @njit(cache=True)
 def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float, open_phases,
-                      inductances, resistance: float):
+                      inductances, resistance: float, on_resistance: float):
     """Terminal voltages ``v_xN``, the neutral voltage ``v_nN`` and which phases float.
 
     Parameters
@@ -37,6 +38,8 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float,
         Phase inductances ``L_x`` (H), unequal under saturation: they weigh the neutral.
     resistance : float
         Phase resistance R, Ω.
+    on_resistance : float
+        A conducting switch's resistance, Ω: its drop ``R_on·i`` is taken at ``currents``.
 
     Returns
     -------
@@ -47,9 +50,9 @@ def terminal_voltages(legs, currents, emf, dc_voltage: float, diode_drop: float,
     """
     upper = dc_voltage + diode_drop
     lower = -diode_drop
-    v_a, f_a = _leg_voltage(legs[0], currents[0], dc_voltage, upper, lower)
-    v_b, f_b = _leg_voltage(legs[1], currents[1], dc_voltage, upper, lower)
-    v_c, f_c = _leg_voltage(legs[2], currents[2], dc_voltage, upper, lower)
+    v_a, f_a = _leg_voltage(legs[0], currents[0], dc_voltage, upper, lower, on_resistance)
+    v_b, f_b = _leg_voltage(legs[1], currents[1], dc_voltage, upper, lower, on_resistance)
+    v_c, f_c = _leg_voltage(legs[2], currents[2], dc_voltage, upper, lower, on_resistance)
     e_a, e_b, e_c = emf
     if f_a and f_b and f_c:
         return _all_open(emf, dc_voltage, upper, lower, open_phases)
@@ -84,12 +87,13 @@ def current_limit_reached(state, current_limit: float) -> bool:
 
 
 @njit(cache=True)
-def _leg_voltage(leg: int, current: float, dc_voltage: float, upper: float, lower: float):
+def _leg_voltage(leg: int, current: float, dc_voltage: float, upper: float, lower: float,
+                 on_resistance: float):
     """Voltage a leg imposes, or ``(0, True)`` if it floats."""
     if leg == LEG_UPPER:
-        return dc_voltage, False
+        return dc_voltage - on_resistance * current, False
     if leg == LEG_LOWER:
-        return 0.0, False
+        return -on_resistance * current, False
     if current > 0.0:
         return lower, False
     if current < 0.0:
@@ -183,3 +187,25 @@ def limit_crossing_share(start, end, current_limit: float) -> float:
         if low < current_limit <= high:
             share = min(share, (current_limit - low) / (high - low))
     return share
+
+
+@njit(cache=True)
+def conduction_loss(leg: int, start: float, end: float, diode_drop: float,
+                    on_resistance: float) -> float:
+    """Mean power (W) a leg loses over an interval in which its phase current goes linearly
+    from ``start`` to ``end`` (A): ``R_on·i²`` in a conducting switch, ``V_d·|i|`` in a
+    diode (a leg that is off and carries current)."""
+    if leg != LEG_OFF:
+        return on_resistance * (start * start + start * end + end * end) / 3.0
+    return diode_drop * 0.5 * (abs(start) + abs(end))
+
+
+@njit(cache=True)
+def switchings(before: int, after: int) -> tuple[int, int, int]:
+    """A leg going from the state ``before`` to ``after``: (upper switch turned on, lower
+    switch turned on, switches that turned on or off)."""
+    upper_on = int(after == LEG_UPPER and before != LEG_UPPER)
+    lower_on = int(after == LEG_LOWER and before != LEG_LOWER)
+    changed = int((before == LEG_UPPER) != (after == LEG_UPPER)) + int(
+        (before == LEG_LOWER) != (after == LEG_LOWER))
+    return upper_on, lower_on, changed

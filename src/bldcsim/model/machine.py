@@ -32,7 +32,7 @@ from typing import NamedTuple
 from numba import njit
 
 from bldcsim.emf_shapes import angle_to_next_corner, phase_shapes
-from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, terminal_voltages
+from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, conduction_loss, terminal_voltages
 from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.model.saturation import phase_inductances
 from bldcsim.params import PlantParams
@@ -46,6 +46,7 @@ class Interval(NamedTuple):
     state: tuple  # (i_a, i_b, i_c, ω_m, θ_m) at the end
     v_integral: tuple  # V·s, ∫ v_xN dt over the interval
     dc_charge: float  # A·s, ∫ i_dc dt: the charge drawn from the positive rail
+    conduction_loss: float  # J, lost in the inverter's conducting switches and diodes
 
 
 @njit(cache=True)
@@ -70,7 +71,7 @@ def plant_outputs(state, legs, plant: PlantParams, v_dc: float, open_phases):
     currents = (state[0], state[1], state[2])
     v_term, _, _ = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop, open_phases,
                                      phase_inductances(currents, plant),
-                                     plant.motor.resistance)
+                                     plant.motor.resistance, plant.on_resistance)
     return electromagnetic_torque(plant.motor.ke, shapes, currents), v_term, emf
 
 
@@ -119,7 +120,7 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     l_s = plant.motor.inductance_s
     remaining = duration
     s_a = s_b = s_c = 0.0
-    charge = 0.0
+    charge = loss = 0.0
     for _ in range(MAX_EVENTS_PER_INTERVAL + 1):
         currents = (i_a, i_b, i_c)
         inductances = phase_inductances(currents, plant)
@@ -129,7 +130,7 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
             shapes, emf = phase_emf(plant, omega, theta + 0.5 * tau * omega)
             v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc,
                                                       plant.diode_drop, open_phases,
-                                                      inductances, r)
+                                                      inductances, r, plant.on_resistance)
             u_a = 0.0 if floating[0] else v_term[0] - v_n - emf[0]
             u_b = 0.0 if floating[1] else v_term[1] - v_n - emf[1]
             u_c = 0.0 if floating[2] else v_term[2] - v_n - emf[2]
@@ -161,7 +162,11 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         e_a, e_b, e_c = (_exact_rl(i_a, u_a, r, d_a), _exact_rl(i_b, u_b, r, d_b),
                          _exact_rl(i_c, u_c, r, d_c))
         if blocked >= 0:
-            e_a, e_b, e_c = _block_phase(e_a, e_b, e_c, blocked)
+            e_a, e_b, e_c = _block_phase(e_a, e_b, e_c, blocked, floating)
+        loss += tau * (
+            conduction_loss(legs[0], i_a, e_a, plant.diode_drop, plant.on_resistance)
+            + conduction_loss(legs[1], i_b, e_b, plant.diode_drop, plant.on_resistance)
+            + conduction_loss(legs[2], i_c, e_c, plant.diode_drop, plant.on_resistance))
         torque = electromagnetic_torque(plant.motor.ke, shapes, (0.5 * (i_a + e_a),
                                                                  0.5 * (i_b + e_b),
                                                                  0.5 * (i_c + e_c)))
@@ -187,10 +192,14 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         omega += remaining * alpha
         charge += remaining * (_upper_rail_current(legs[0], i_a) + _upper_rail_current(legs[1], i_b)
                                + _upper_rail_current(legs[2], i_c))
+        loss += remaining * (
+            conduction_loss(legs[0], i_a, i_a, plant.diode_drop, plant.on_resistance)
+            + conduction_loss(legs[1], i_b, i_b, plant.diode_drop, plant.on_resistance)
+            + conduction_loss(legs[2], i_c, i_c, plant.diode_drop, plant.on_resistance))
         s_a += v_term[0] * remaining
         s_b += v_term[1] * remaining
         s_c += v_term[2] * remaining
-    return Interval((i_a, i_b, i_c, omega, theta), (s_a, s_b, s_c), charge)
+    return Interval((i_a, i_b, i_c, omega, theta), (s_a, s_b, s_c), charge, loss)
 
 
 @njit(cache=True)
@@ -258,18 +267,25 @@ def open_phase_currents(state, open_phases):
     i_a, i_b, i_c, omega, theta = state
     for x in range(3):
         if open_phases[x]:
-            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, x)
+            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, x, (False, False, False))
     return (i_a, i_b, i_c, omega, theta)
 
 
 @njit(cache=True)
-def _block_phase(i_a: float, i_b: float, i_c: float, blocked: int):
-    """Zero the blocked phase's current and share the residue so that Σ i = 0."""
+def _block_phase(i_a: float, i_b: float, i_c: float, blocked: int, floating):
+    """Zero the blocked phase's current and share the residue between the other two so that
+    Σ i = 0; if one of them floats, the last one is alone and carries none either."""
     if blocked == 0:
+        if floating[1] or floating[2]:
+            return 0.0, 0.0, 0.0
         half = 0.5 * (i_b - i_c)
         return 0.0, half, -half
     if blocked == 1:
+        if floating[0] or floating[2]:
+            return 0.0, 0.0, 0.0
         half = 0.5 * (i_c - i_a)
         return -half, 0.0, half
+    if floating[0] or floating[1]:
+        return 0.0, 0.0, 0.0
     half = 0.5 * (i_a - i_b)
     return half, -half, 0.0

@@ -24,9 +24,10 @@ from bldcsim.analysis.criteria import DRIVE_LIMITS, ESTIMATION_LIMITS
 from bldcsim.analysis.figures import save_figures
 from bldcsim.analysis.metrics import METRIC_NAMES
 from bldcsim.analysis.observer_metrics import OBSERVER_METRIC_NAMES
+from bldcsim.analysis.power_metrics import POWER_METRIC_NAMES
 from bldcsim.files import atomic_path
 
-ALL_METRICS = METRIC_NAMES + OBSERVER_METRIC_NAMES
+ALL_METRICS = METRIC_NAMES + OBSERVER_METRIC_NAMES + POWER_METRIC_NAMES
 KEY_METRICS = ("final_speed_rpm", "overshoot_pct", "settling_time_s", "torque_ripple_pp_nm",
                "emf_rms_error_pct", "speed_est_rms_error_rpm")
 """Metrics drawn in the figures (those with at least one finite value)."""
