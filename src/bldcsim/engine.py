@@ -52,6 +52,7 @@ STATUS_DIVERGED = 1
 DIVERGED_SPEED = 1e5  # rad/s: a speed estimate beyond this means the estimation diverged
 NO_DEAD_TIME = -1.0  # a leg's dead-time end when it is not in one
 TIME_TOLERANCE = 1e-9  # share of a plant interval within which two instants are one
+ROW_BLOCK = 64  # logged samples gathered sample by sample before they go to the record
 
 
 class LoopState(NamedTuple):
@@ -68,6 +69,7 @@ class LoopState(NamedTuple):
     inverter_legs: np.ndarray  # (3,) the legs the inverter last applied (faults included)
     turn_ons: np.ndarray  # (7,) s: each switch's last turn-on (upper a, b, c, lower a, b, c),
     # then the interval between the last two turn-ons of the switch that turned on last
+    rows: np.ndarray  # (ROW_BLOCK, signals): the latest logged samples, one row each
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
 
 
@@ -81,7 +83,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
                      np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),
-                     np.zeros(5, np.int64))
+                     np.zeros((ROW_BLOCK, len(Signal))), np.zeros(5, np.int64))
 
 
 def _run_chunk(
@@ -99,7 +101,7 @@ def _run_chunk(
     would be reference-counted.
     """
     counters, since_log, inverter_legs = loop.counters, loop.since_log, loop.inverter_legs
-    turn_ons = loop.turn_ons
+    turn_ons, rows = loop.turn_ons, loop.rows
     controller = loop.controller
     signals, later_legs = controller.signals, controller.later_legs
     legs_command, legs_applied, dead_time_end = loop.legs_command, loop.legs, loop.dead_time_end
@@ -161,8 +163,8 @@ def _run_chunk(
                                               plant.switch_energy_per_va * v_dc)
             row = counters[ROWS]
             if row < record.shape[1] and row * sim.log_period - t_k <= t + tolerance:
-                _record_row(record, row, t_k + t, state, legs, torque_load, plant, signals,
-                            v_dc, active.phase_open, since_log, turn_ons)
+                _record_row(record, rows, row, t_k + t, state, legs, torque_load, plant,
+                            signals, v_dc, active.phase_open, since_log, turn_ons)
                 counters[ROWS] = row + 1
             since_log[LOG_LOSS] += switching_loss
             t_next = _next_instant(
@@ -197,7 +199,10 @@ def _run_chunk(
                 and not abs(signals[Signal.SPEED_EST_RPM]) > DIVERGED_SPEED):
             status = STATUS_DIVERGED
             break
-    _close_means(record, counters[ROWS], since_log, counters[NEXT_CONTROL_STEP] * period)
+    _close_means(rows, counters[ROWS], since_log, counters[NEXT_CONTROL_STEP] * period)
+    if counters[ROWS] > 0:  # the rows of the running block so far (again when it is full)
+        first = (counters[ROWS] - 1) // ROW_BLOCK * ROW_BLOCK
+        _flush_rows(record, rows, first, counters[ROWS] - first)
     for j in range(5):
         p[j] = state[j]
     for j in range(3):
@@ -278,13 +283,25 @@ def _release_dead_time(command, legs, dead_time_end, now: float) -> None:
 
 
 @njit(cache=True)
-def _close_means(record, rows: int, since_log, now: float) -> None:
-    """Write the last logged row's link current and inverter loss: their means since that row,
-    up to ``now`` (s)."""
+def _close_means(rows, count: int, since_log, now: float) -> None:
+    """Write the last logged sample's link current and inverter loss into its row of the
+    block ``rows``: their means since that sample, up to ``now`` (s). ``count``: samples
+    logged so far."""
     elapsed = now - since_log[LOG_TIME]
-    if rows > 0 and elapsed > 0.0:
-        record[Signal.I_DC, rows - 1] = since_log[LOG_CHARGE] / elapsed
-        record[Signal.INVERTER_LOSS, rows - 1] = since_log[LOG_LOSS] / elapsed
+    if count > 0 and elapsed > 0.0:
+        slot = (count - 1) % ROW_BLOCK
+        rows[slot, Signal.I_DC] = since_log[LOG_CHARGE] / elapsed
+        rows[slot, Signal.INVERTER_LOSS] = since_log[LOG_LOSS] / elapsed
+
+
+@njit(cache=True)
+def _flush_rows(record, rows, first: int, count: int) -> None:
+    """Copy ``count`` samples of the block, from sample ``first`` on, into the record (one row
+    per signal): a signal at a time, so that the writes run along the record's rows."""
+    start = first % ROW_BLOCK
+    for j in range(rows.shape[1]):
+        for r in range(count):
+            record[j, first + r] = rows[start + r, j]
 
 
 @njit(cache=True)
@@ -307,38 +324,42 @@ def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
 
 
 @njit(cache=True)
-def _record_row(record, row, t, state, legs, torque_load, plant, signals, v_dc, open_phases,
-                since_log, turn_ons) -> None:
-    """Write one logged sample at ``t`` (s): the plant's truth beside the drive's signals.
+def _record_row(record, rows, row, t, state, legs, torque_load, plant, signals, v_dc,
+                open_phases, since_log, turn_ons) -> None:
+    """Log sample ``row`` at ``t`` (s): the plant's truth beside the drive's signals.
 
-    ``record`` holds one row per signal (so that each signal is contiguous) and one column per
-    sample; the drive's signals are copied in the unit of their column. ``i_dc`` and
-    ``inverter_loss``, the mean current drawn from the positive rail and the mean power lost in
-    the inverter from one sample to the next, are written into the previous sample when this
-    one is taken.
+    The sample goes into its row of the block ``rows``; a full block goes to ``record``, which
+    holds one row per signal (so that each signal is contiguous) and one column per sample,
+    when the next block begins. The drive's signals are copied in the unit of their column.
+    ``i_dc`` and ``inverter_loss``, the mean current drawn from the positive rail and the mean
+    power lost in the inverter from one sample to the next, are written into the previous
+    sample when this one is taken.
     """
-    _close_means(record, row, since_log, t)
+    _close_means(rows, row, since_log, t)
+    if row > 0 and row % ROW_BLOCK == 0:
+        _flush_rows(record, rows, row - ROW_BLOCK, ROW_BLOCK)
     since_log[LOG_CHARGE] = 0.0
     since_log[LOG_LOSS] = 0.0
     since_log[LOG_TIME] = t
+    sample = rows[row % ROW_BLOCK]
     torque, v_term, emf = plant_outputs(state, legs, plant, v_dc, open_phases)
     for j in DRIVE_SIGNALS:
-        record[j, row] = signals[j] * RECORD_SCALE[j]
-    record[Signal.T, row] = t
-    record[Signal.SPEED_RPM, row] = state[3] * RAD_S_TO_RPM
-    record[Signal.TORQUE, row] = torque
-    record[Signal.LOAD_TORQUE, row] = torque_load
+        sample[j] = signals[j] * RECORD_SCALE[j]
+    sample[Signal.T] = t
+    sample[Signal.SPEED_RPM] = state[3] * RAD_S_TO_RPM
+    sample[Signal.TORQUE] = torque
+    sample[Signal.LOAD_TORQUE] = torque_load
     for j in range(3):
-        record[Signal.I_A + j, row] = state[j]
-        record[Signal.V_A + j, row] = v_term[j]
-        record[Signal.E_A + j, row] = emf[j]
+        sample[Signal.I_A + j] = state[j]
+        sample[Signal.V_A + j] = v_term[j]
+        sample[Signal.E_A + j] = emf[j]
     e_alpha, e_beta = clarke(emf[0], emf[1], emf[2])
-    record[Signal.E_ALPHA, row] = e_alpha
-    record[Signal.E_BETA, row] = e_beta
+    sample[Signal.E_ALPHA] = e_alpha
+    sample[Signal.E_BETA] = e_beta
     theta_e = plant.motor.pole_pairs * state[4]
-    record[Signal.THETA_E, row] = theta_e % (2.0 * math.pi)
-    record[Signal.SECTOR, row] = sector_from_angle(theta_e)
-    record[Signal.V_DC, row] = v_dc
-    record[Signal.I_DC, row] = 0.0
-    record[Signal.INVERTER_LOSS, row] = 0.0
-    record[Signal.TURN_ON_INTERVAL, row] = turn_ons[6]
+    sample[Signal.THETA_E] = theta_e % (2.0 * math.pi)
+    sample[Signal.SECTOR] = sector_from_angle(theta_e)
+    sample[Signal.V_DC] = v_dc
+    sample[Signal.I_DC] = 0.0
+    sample[Signal.INVERTER_LOSS] = 0.0
+    sample[Signal.TURN_ON_INTERVAL] = turn_ons[6]
