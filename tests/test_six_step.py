@@ -88,6 +88,15 @@ def test_the_metrics_give_the_pwm_frequency_and_the_ripple(steady_run, steady):
     assert metrics["pwm_frequency_hz"] == pytest.approx(PWM_HZ, rel=0.02)
     _, expected = _pair_ripples(*steady)
     assert metrics["current_ripple_pp_a"] == pytest.approx(np.median(expected), rel=0.10)
+    # On the flat tops the torque is 2·Ke·i of the pair: the PWM's torque ripple is the
+    # current's times 2·Ke (measured 0.111 against 0.107 N·m). The commutations' dips are
+    # most of the rest (measured 0.94 of 1.03 N·m p-p).
+    ke = steady_run.settings.motor.ke
+    assert metrics["pwm_torque_ripple_pp_nm"] == pytest.approx(
+        2.0 * ke * metrics["current_ripple_pp_a"], rel=0.10)
+    total = metrics["torque_ripple_pp_nm"]
+    assert 0.5 * total < metrics["commutation_ripple_pp_nm"] < total
+    assert metrics["commutation_ripple_pp_nm"] + metrics["pwm_torque_ripple_pp_nm"] > 0.95 * total
 
 
 @pytest.mark.parametrize("mode", ["complementary", "high_side"])

@@ -19,6 +19,8 @@ POWER_METRIC_NAMES: tuple[str, ...] = (
     "efficiency_pct",
     "pwm_frequency_hz",
     "current_ripple_pp_a",
+    "pwm_torque_ripple_pp_nm",
+    "commutation_ripple_pp_nm",
 )
 """Keys of the dictionary returned by :func:`power_metrics`."""
 
@@ -60,6 +62,13 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
             Median over the control periods of the peak-to-peak of the phase current largest in
             the period (the conducting pair's), A; NaN when a period holds fewer than
             :data:`RIPPLE_MIN_SAMPLES` samples (log more finely to measure it).
+        ``pwm_torque_ripple_pp_nm``
+            Median over the control periods of the torque's peak-to-peak within a period: the
+            ripple of the PWM (or of the hysteresis), N·m; NaN like ``current_ripple_pp_a``.
+        ``commutation_ripple_pp_nm``
+            Peak-to-peak of the torque's mean over each control period: the ripple left once
+            the PWM's is averaged out, the commutations' dips and the EMF's shape, N·m; NaN
+            like ``current_ripple_pp_a``.
     """
     start, _ = steady_window(frame, timing)
     steady = frame[frame["t"] >= start]
@@ -70,6 +79,8 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
     shaft_power = float(np.mean(steady["load_torque"].to_numpy()
                                 * steady["speed_rpm"].to_numpy() * math.pi / 30.0))
     t = steady["t"].to_numpy(dtype=float)
+    periods = _periods(t, control_period_s)
+    torque = steady["torque"].to_numpy(dtype=float)
     intervals = steady["turn_on_interval"].to_numpy(dtype=float)
     intervals = intervals[np.isfinite(intervals)]
     return {
@@ -77,23 +88,34 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
         "inverter_loss_w": float(steady["inverter_loss"].mean()),
         "efficiency_pct": 100.0 * shaft_power / link_power if link_power > 0.0 else math.nan,
         "pwm_frequency_hz": 1.0 / float(np.median(intervals)) if intervals.size else math.nan,
-        "current_ripple_pp_a": _pwm_ripple(t, currents, control_period_s),
+        "current_ripple_pp_a": _pair_current_ripple(periods, currents),
+        "pwm_torque_ripple_pp_nm": (math.nan if periods is None else float(np.median(
+            [np.ptp(torque[first:first + count]) for first, count in periods]))),
+        "commutation_ripple_pp_nm": (math.nan if periods is None else float(np.ptp(
+            [torque[first:first + count].mean() for first, count in periods]))),
     }
 
 
-def _pwm_ripple(t: np.ndarray, currents: np.ndarray, period: float) -> float:
-    """Median peak-to-peak, over whole control periods, of each period's largest phase current."""
+def _periods(t: np.ndarray, period: float) -> list[tuple[int, int]] | None:
+    """The whole control periods among the samples, as (first sample, count); None if there
+    are none or one holds fewer than :data:`RIPPLE_MIN_SAMPLES` samples."""
     index = np.floor(t / period + 1e-9).astype(np.int64)
-    whole = (index > index[0]) & (index < index[-1])  # the first and last may be cut
-    if not whole.any():
-        return math.nan
-    index, currents = index[whole], currents[whole]
-    starts = np.flatnonzero(np.r_[True, np.diff(index) > 0])
-    counts = np.diff(np.r_[starts, len(index)])
+    whole = np.flatnonzero((index > index[0]) & (index < index[-1]))  # first, last: cut
+    if whole.size == 0:
+        return None
+    starts = whole[np.flatnonzero(np.r_[True, np.diff(index[whole]) > 0])]
+    counts = np.diff(np.r_[starts, whole[-1] + 1])
     if counts.min() < RIPPLE_MIN_SAMPLES:
+        return None
+    return list(zip(starts.tolist(), counts.tolist(), strict=True))
+
+
+def _pair_current_ripple(periods: list[tuple[int, int]] | None, currents: np.ndarray) -> float:
+    """Median peak-to-peak, over the periods, of each period's largest phase current."""
+    if periods is None:
         return math.nan
     ripples = []
-    for first, count in zip(starts, counts, strict=True):
+    for first, count in periods:
         block = currents[first:first + count]
         phase = int(np.argmax(np.abs(block.mean(axis=0))))
         ripples.append(float(np.ptp(block[:, phase])))
