@@ -112,7 +112,8 @@ class InverterSettings(_Section):
                                  "[ohm]")
     switch_energy: float = Field(
         0.0, ge=0, description="energy one switch loses in one turn-on or turn-off [J] at "
-        "dc_voltage and switch_energy_current, in proportion to both otherwise"
+        "dc_voltage and switch_energy_current, in proportion to both otherwise; every "
+        "switching counts, a soft one (onto its own conducting diode) too"
     )
     switch_energy_current: float | None = Field(
         None, gt=0, description="the current at which switch_energy is given [A]; needed with "

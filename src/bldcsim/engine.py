@@ -261,10 +261,12 @@ def _earliest(dead_time_end) -> float:
 @njit(cache=True)
 def _apply_dead_time(command, legs, dead_time_end, dead_time: float, now: float) -> None:
     """Take new leg commands at ``now`` (s); a leg that reverses is first held off for the
-    dead time."""
+    dead time, and a leg in its dead time stays off until it ends."""
     for x in range(3):
         if command[x] == legs[x]:
             continue
+        if command[x] != 0 and dead_time_end[x] != NO_DEAD_TIME:
+            continue  # held off until its running dead time ends (_release_dead_time)
         if dead_time > 0.0 and legs[x] != 0 and command[x] != 0:
             legs[x] = 0
             dead_time_end[x] = now + dead_time

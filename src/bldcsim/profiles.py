@@ -38,8 +38,8 @@ def profile_value(
 def _interpolate(t: float, times: np.ndarray, values: np.ndarray) -> float:
     """Piecewise-linear lookup held constant outside the table.
 
-    Written out rather than ``np.interp``: merely having ``np.interp`` on a path of the
-    per-sub-step load evaluation made every call about 50 ns slower in numba.
+    Written out rather than ``np.interp``: merely having ``np.interp`` on the path of the
+    load evaluation made every call about 50 ns slower in numba.
     """
     if t <= times[0]:
         return values[0]

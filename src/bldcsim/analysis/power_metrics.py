@@ -68,7 +68,8 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
         ``commutation_ripple_pp_nm``
             Peak-to-peak of the torque's mean over each control period: the ripple left once
             the PWM's is averaged out, the commutations' dips and the EMF's shape, N·m; NaN
-            like ``current_ripple_pp_a``.
+            like ``current_ripple_pp_a``, and unless every period holds as many samples (a
+            log period that divides the control period).
     """
     start, _ = steady_window(frame, timing)
     steady = frame[frame["t"] >= start]
@@ -91,8 +92,9 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
         "current_ripple_pp_a": _pair_current_ripple(periods, currents),
         "pwm_torque_ripple_pp_nm": (math.nan if periods is None else float(np.median(
             [np.ptp(torque[first:first + count]) for first, count in periods]))),
-        "commutation_ripple_pp_nm": (math.nan if periods is None else float(np.ptp(
-            [torque[first:first + count].mean() for first, count in periods]))),
+        "commutation_ripple_pp_nm": (math.nan if periods is None or len(
+            {count for _, count in periods}) > 1 else float(np.ptp(
+                [torque[first:first + count].mean() for first, count in periods]))),
     }
 
 

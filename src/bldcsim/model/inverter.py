@@ -9,6 +9,8 @@ Voltages are measured from the DC negative rail N. Phase quantities travel as 3-
 ``(a, b, c)`` so the compiled loop keeps them in registers.
 """
 
+import math
+
 from numba import njit
 
 LEG_UPPER = 1
@@ -183,9 +185,9 @@ def limit_crossing_share(start, end, current_limit: float) -> float:
     to first order."""
     share = 1.0
     for x in range(3):
-        low, high = abs(start[x]), abs(end[x])
-        if low < current_limit <= high:
-            share = min(share, (current_limit - low) / (high - low))
+        if abs(start[x]) < current_limit <= abs(end[x]):
+            target = math.copysign(current_limit, end[x])
+            share = min(share, (target - start[x]) / (end[x] - start[x]))
     return share
 
 

@@ -37,7 +37,7 @@ from bldcsim.model.mechanics import shaft_acceleration
 from bldcsim.model.saturation import phase_inductances
 from bldcsim.params import PlantParams
 
-MAX_EVENTS_PER_INTERVAL = 8
+MAX_EVENTS_PER_INTERVAL = 24
 
 
 class Interval(NamedTuple):
@@ -94,7 +94,9 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     diode blocks there, and the phase floats after it) and a corner of the EMF shapes. Over
     each piece the EMFs are taken at the piece's middle angle: between corners they are linear
     in time, so this is their exact mean, and the R–L response to it is exact to second
-    order in the piece (error ``≈ ė·R·τ³/(12·L_s²)``). The shaft takes the mean of the
+    order in the piece (error ``≈ ė·R·τ³/(12·L_s²)``). A conducting switch's drop
+    ``R_on·i`` is held at the piece's start current: first order in the piece
+    (``≈ R_on·(di/dt)·τ²/(2·L_s)`` of current). The shaft takes the mean of the
     torque at the middle angle over the piece's start and end currents. A diode's zero time
     is found with the drives of the piece up to it, evaluated again at that shorter piece's
     middle.
@@ -124,7 +126,8 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     for _ in range(MAX_EVENTS_PER_INTERVAL + 1):
         currents = (i_a, i_b, i_c)
         inductances = phase_inductances(currents, plant)
-        tau = min(remaining, time_to_next_corner(plant, omega, theta))
+        bound = min(remaining, time_to_next_corner(plant, omega, theta))
+        tau = bound
         blocked = -1
         for attempt in range(2):
             shapes, emf = phase_emf(plant, omega, theta + 0.5 * tau * omega)
@@ -143,11 +146,14 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
                 if t_zero < earliest:
                     earliest = t_zero
                     phase = x
-            if earliest < tau:
-                tau = earliest
-                blocked = phase
-            elif attempt == 0:
-                break  # no diode blocks within the piece: its drives stand
+            if attempt == 0:
+                if earliest >= tau:
+                    break  # no diode blocks within the piece: its drives stand
+                tau, blocked = earliest, phase
+            elif earliest < bound:  # the zero again, with the drives of the shorter piece
+                tau, blocked = earliest, phase
+            else:  # (it moved past the piece's end: no diode blocks within it)
+                tau, blocked = bound, -1
         l_a, l_b, l_c = inductances
         if l_a == l_s and l_b == l_s and l_c == l_s:
             d_a = d_b = d_c = math.exp(-r * tau / l_s)
@@ -267,7 +273,7 @@ def open_phase_currents(state, open_phases):
     i_a, i_b, i_c, omega, theta = state
     for x in range(3):
         if open_phases[x]:
-            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, x, (False, False, False))
+            i_a, i_b, i_c = _block_phase(i_a, i_b, i_c, x, open_phases)
     return (i_a, i_b, i_c, omega, theta)
 
 
