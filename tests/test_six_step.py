@@ -174,3 +174,16 @@ def test_once_the_pair_current_has_died_out_every_current_is_zero_and_the_phases
     for x, y in (("a", "b"), ("b", "c")):
         np.testing.assert_allclose(dead[f"v_{x}"] - dead[f"v_{y}"],
                                    dead[f"e_{x}"] - dead[f"e_{y}"], atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["high_side", "complementary"])
+def test_the_papers_sensorless_drive_runs_on_the_six_step_stage(mode):
+    # The SMO's angle and speed instead of the Halls, from standstill through the start-up and
+    # the 3 N·m step at 1 s (the paper scenario with only the commutation stage changed).
+    result = bldcsim.simulate(bldcsim.load_config("paper", {
+        "control.commutation": "six_step", "control.control_period": 1.0 / PWM_HZ,
+        "control.pwm.mode": mode}))
+    assert result.status == "ok", result.reason
+    assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
+    assert result.metrics["pwm_frequency_hz"] == pytest.approx(PWM_HZ, rel=0.02)
+    assert result.metrics["emf_rms_error_pct"] < 10.0  # measured 7.3 %
