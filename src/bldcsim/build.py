@@ -38,6 +38,8 @@ from bldcsim.signals import COLUMNS
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
 STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
+STILL_SHARE = 0.05  # a rotor slower than this share of the hand-over speed is still
+START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start from rest's
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
@@ -144,8 +146,10 @@ def _angle_table(settings: Settings, nominal: MotorSettings) -> tuple[float, np.
         return identity_angle_table()  # never used by a sensored drive
 
 
-def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
-    """Alignment PWM and timing from the motor, hand-over level from its rated EMF.
+def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool = False
+                   ) -> StartupParams:
+    """Alignment PWM and timing from the motor, hand-over level from its rated EMF, and for a
+    crossing-based source (``from_rest``) the torque of its start.
 
     The alignment current defaults to 3/4 of the current of the torque limit; the duty that
     gives it is ``I·2R/Vdc``. About its parking angle the rotor sees the stiffness
@@ -155,14 +159,22 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     while the pair's EMFs differ, away from the parking angle; at the angle itself it vanishes,
     so this time is about right for an over-damped rotor and short for a swinging one.
 
+    A start from rest waits, after the second alignment step, until the rotor has been slower
+    than :data:`STILL_SHARE` of the hand-over speed for half a period of its swing about the
+    parking angle, ``π·√(J/K)``, and accelerates, unless told otherwise, at
+    :data:`START_TORQUE_SHARE` of what the go torque leaves over the load at t = 0 and the
+    friction at the hand-over speed, on the nominal J (:func:`start_acceleration`).
+
     An attempt times out, unless told otherwise, after ``STARTUP_TIMEOUT_FACTOR`` times the
     alignment time plus the time to the hand-over speed at the go torque (no load) and the
-    hand-over hold: 1.08 s for Table 2.
+    hand-over hold (from rest: the hand-over crossings at the start's acceleration): 1.08 s
+    for Table 2.
 
     Raises
     ------
     ConfigError
-        If the timeout does not exceed the alignment time, so that no attempt could hand over.
+        If the timeout does not exceed the alignment time, so that no attempt could hand over,
+        or the go torque cannot start the load.
     """
     st, c = settings.startup, settings.control
     tc = c.control_period
@@ -182,7 +194,16 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
     align_steps = max(2, int(round(align_time / tc)))
     handover_speed = st.handover_emf_fraction * nominal.rated_speed_rpm * RPM_TO_RAD_S
     go_torque = st.go_torque_fraction * c.torque_limit
-    go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
+    pole_pairs = nominal.poles / 2.0
+    start_torque = 0.0
+    if from_rest:
+        acceleration, start_torque = start_acceleration(settings, nominal, handover_speed,
+                                                        go_torque)
+        # From rest at the start of Θ1 to the last of the hand-over crossings.
+        angle = (st.handover_crossings - 0.5) * math.pi / 3.0 / pole_pairs
+        go_time = math.sqrt(2.0 * angle / acceleration)
+    else:
+        go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
     timeout = st.timeout or STARTUP_TIMEOUT_FACTOR * (align_steps * tc + go_time)
     if timeout <= align_steps * tc:
         raise ConfigError(
@@ -199,9 +220,58 @@ def startup_params(settings: Settings, nominal: MotorSettings) -> StartupParams:
         handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
         go_torque=go_torque,
+        from_rest=from_rest,
+        start_torque=start_torque,
+        still_speed=STILL_SHARE * handover_speed,
+        still_hold_steps=max(1, int(round(math.pi * math.sqrt(nominal.inertia / stiffness)
+                                          / tc))),
         timeout_steps=max(1, int(round(timeout / tc))),
         retries=st.retries,
     )
+
+
+def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: float,
+                       go_torque: float) -> tuple[float, float]:
+    """``(α [mechanical rad/s²], T [N·m])``: a start from rest's acceleration and the torque
+    it needs.
+
+    Unless ``startup.acceleration_rpm_per_s`` gives α, it is :data:`START_TORQUE_SHARE`
+    of ``(T_go − T_L − B·ω_h)/J``, with the load at t = 0 (a fan's at the hand-over speed
+    ``ω_h``); the torque is ``J·α + T_L + B·ω_h``.
+
+    Raises
+    ------
+    ConfigError
+        If the go torque does not exceed what the load and the friction take.
+    """
+    st = settings.startup
+    load = _starting_load(settings, end_speed)
+    spare = go_torque - load - nominal.damping * end_speed
+    if st.acceleration_rpm_per_s is not None:
+        acceleration = st.acceleration_rpm_per_s * RPM_TO_RAD_S
+    elif spare > 0.0:
+        acceleration = START_TORQUE_SHARE * spare / nominal.inertia
+    else:
+        raise ConfigError(
+            f"startup.go_torque_fraction: the go torque {go_torque:.4g} N·m does not exceed the "
+            f"load at the start and the friction ({go_torque - spare:.4g} N·m), so the motor "
+            "cannot be started")
+    return acceleration, nominal.inertia * acceleration + go_torque - spare
+
+
+def _starting_load(settings: Settings, speed: float) -> float:
+    """The load torque at t = 0 (a fan's at ``speed``, mechanical rad/s), N·m."""
+    ld = settings.load
+    if ld.kind == "constant":
+        return ld.torque
+    if ld.kind == "fan":
+        fan = (ld.fan_speed_rpm or settings.motor.rated_speed_rpm) * RPM_TO_RAD_S
+        return ld.torque * (speed / fan) ** 2
+    if ld.kind in ("step", "ramp"):
+        return ld.torque if ld.kind == "step" and ld.time <= 0.0 else ld.initial_torque
+    if ld.kind == "table":
+        return float(np.interp(0.0, ld.table_time, ld.table_torque))
+    return 0.0
 
 
 def ripple_steps(settings: Settings, nominal: MotorSettings, align_current: float) -> int:
@@ -309,7 +379,7 @@ def controller_params(settings: Settings) -> ControllerParams:
         position=chosen["position"].build(settings, m),
         speed_law=chosen["speed_law"].build(settings, m),
         shaft=chosen["shaft"].build(settings, m),
-        startup=startup_params(settings, m),
+        startup=startup_params(settings, m, chosen["position"].startup == "from_rest"),
         loss_of_sync=loss_of_sync_params(settings, m),
     )
 

@@ -303,6 +303,33 @@ class RLSSettings(_Section):
     )
 
 
+class ZeroCrossingSettings(_Section):
+    """Back-EMF zero-crossing detection (control.position = "zero_crossing")."""
+
+    reference: Literal["virtual_neutral"] = Field(
+        "virtual_neutral", description="what the floating terminal is compared with: the "
+        "virtual neutral, the mean of the three terminal voltages (a resistor star)"
+    )
+    filter_time_constant: float = Field(
+        0.0, ge=0, description="RC low-pass on each terminal voltage [s]; its lag is taken off "
+        "the crossing's time; 0: none"
+    )
+    blanking_deg: float = Field(
+        15.0, ge=0, lt=30, description="after each commutation the comparator is not read for "
+        "this electrical angle, while the outgoing phase's diode clamps its terminal "
+        "(demagnetisation) [deg]"
+    )
+    confirm_samples: int = Field(
+        2, ge=1, description="consecutive samples past zero that confirm a crossing (a digital "
+        "filter) [-]"
+    )
+    desync_crossings: int = Field(
+        6, ge=1, description="this many crossings in a row that were missed, or already past "
+        "zero when the blanking ended (a diode clamp read as the crossing), are a loss of "
+        "synchronism [-]"
+    )
+
+
 class ObserverSettings(_Section):
     """Sliding-mode back-EMF observer (eq. 18, sign corrected), position, speed, load observer.
 
@@ -341,6 +368,9 @@ class ObserverSettings(_Section):
         "L - M"
     )
     rls: RLSSettings = Field(RLSSettings(), description="inertia and damping estimation")
+    zero_crossing: ZeroCrossingSettings = Field(
+        ZeroCrossingSettings(), description="the zero_crossing position source"
+    )
 
 
 class StartupSettings(_Section):
@@ -361,10 +391,21 @@ class StartupSettings(_Section):
     go_torque_fraction: float = Field(
         1.0, gt=0, le=1, description="torque reference while going, share of torque_limit [-]"
     )
+    acceleration_rpm_per_s: float | None = Field(
+        None, gt=0, description="a crossing-based source (zero_crossing) commutates the parked "
+        "rotor from rest on, at the torque of this acceleration, until it hands over [rpm/s]; "
+        "None: half of what the go torque leaves over the load at t = 0 and the friction at "
+        "the hand-over speed, on the controller's J"
+    )
+    handover_crossings: int = Field(
+        6, ge=1, description="a crossing-based source is handed over to once it has seen this "
+        "many crossings in a row where it expected them [-]"
+    )
     timeout: float | None = Field(
         None, gt=0, description="an attempt that has not handed over after this long is begun "
         "again from the alignment [s]; None: 3 times the alignment time plus the time to the "
-        "hand-over speed at the go torque"
+        "hand-over speed at the go torque (from rest: the hand-over crossings at the start's "
+        "acceleration)"
     )
     retries: int = Field(
         2, ge=0, description="attempts begun again after a timeout; then the drive trips "
@@ -412,7 +453,8 @@ class ControlSettings(_Section):
     )
     position: str | None = Field(
         None, description="position source: 'sensor' (sensors.position), 'smo' (the sliding-mode "
-        "EMF observer) or a registered one; None: 'smo' if sensorless, else 'sensor'"
+        "EMF observer), 'zero_crossing' (back-EMF zero crossings, six-step only) or a "
+        "registered one; None: 'smo' if sensorless, else 'sensor'"
     )
     commutation: str = Field(
         "dtc", description="commutation stage: 'dtc' (torque hysteresis and Table I) or a "

@@ -82,7 +82,7 @@ class ReferenceParams(NamedTuple):
 
 
 class StartupParams(NamedTuple):
-    """Two-step alignment, go, hand-over (paper-notes §4), and its supervision."""
+    """Two-step alignment, go or a start from rest, hand-over (paper-notes §4), supervision."""
 
     first_steps: int  # control periods of the first alignment step
     second_steps: int  # control periods of the second alignment step
@@ -93,6 +93,10 @@ class StartupParams(NamedTuple):
     handover_speed: float  # mechanical rad/s at which the EMF reaches handover_emf
     handover_hold_steps: int  # control periods the EMF must stay above the hand-over level
     go_torque: float  # N·m
+    from_rest: bool  # the source commutates from the parked rotor on (a crossing detector)
+    start_torque: float  # N·m, the torque reference of such a start
+    still_speed: float  # mechanical rad/s below which such a start takes the rotor as still
+    still_hold_steps: int  # control periods it must stay so before the start
     timeout_steps: int  # control periods an attempt may take to hand over
     retries: int  # attempts begun again after a timeout before the drive trips
 

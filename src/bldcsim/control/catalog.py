@@ -9,4 +9,5 @@ from bldcsim.control import (  # noqa: F401
     six_step,
     smo_source,
     speed_pi,
+    zero_crossing,
 )

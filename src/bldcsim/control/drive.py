@@ -31,6 +31,7 @@ from bldcsim.control.parts import (
     position_correct,
     position_estimate,
     position_locked,
+    position_lost,
     position_start,
     position_stop,
     shaft_estimates,
@@ -202,28 +203,29 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
         if (su.demanded_direction(loop[SPEED_REF], startup.handover_speed) != direction
                 and abs(speed) < startup.handover_speed):
             _hand_back(params, state)
-        elif params.loss_of_sync.enabled and ls.sync_lost(
-                sync, loop[TORQUE_REF], torque_est, speed, emf_speed, params.torque_limit,
-                startup.handover_speed, params.loss_of_sync.filter_weight,
-                params.loss_of_sync.detection_steps):
+        elif params.loss_of_sync.enabled and (
+                ls.sync_lost(sync, loop[TORQUE_REF], torque_est, speed, emf_speed,
+                             params.torque_limit, startup.handover_speed,
+                             params.loss_of_sync.filter_weight,
+                             params.loss_of_sync.detection_steps)
+                or position_lost(params.position, state.position)):
             _lose_sync(params, state, legs_out)
             vector, first, second = 0, 1.0, 1.0
     elif mode == GO:
-        loop[TORQUE_REF] = direction * startup.go_torque
+        if startup.from_rest:
+            vector, sector, torque_est, first, second, handover = _from_rest(
+                meas, params, state, estimate, direction, legs_out)
+        else:
+            vector, sector, torque_est, first, second, handover = _go(
+                meas, params, state, estimate, direction, legs_out)
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
                         signals)
-        sector = su.GO_SECTOR
-        # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
-        vector, _, torque_est, first, second = commutation_step(
-            params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
-            loop[TORQUE_REF], legs_out, state.later_legs)
-        handover = su.ready_to_hand_over(startup_state, estimate.emf, estimate.sense,
-                                         direction, startup.handover_emf,
-                                         startup.handover_hold_steps, tc)
         if handover:
-            position_start(params.position, state.position, theta_e, estimate.speed_emf)
-            speed_law_reset(params.speed_law, state.speed_law, estimate.speed_emf, signals)
+            speed = estimate.speed if startup.from_rest else estimate.speed_emf
+            if not startup.from_rest:
+                position_start(params.position, state.position, theta_e, speed)
+            speed_law_reset(params.speed_law, state.speed_law, speed, signals)
             ls.restart_detection(sync)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
         su.supervise(startup_state, startup.timeout_steps, startup.retries)
@@ -238,7 +240,11 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             vector = su.alignment_legs(
                 startup_state, direction, startup.pwm_steps, startup.pwm_on_steps,
                 startup.ripple_steps, legs_out)
-            su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False)
+            still = mode != ALIGN_SECOND or not startup.from_rest or su.rotor_still(
+                startup_state, estimate.speed_emf_magnitude, startup.still_speed,
+                startup.still_hold_steps, tc)
+            su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False,
+                            still)
             su.supervise(startup_state, startup.timeout_steps, startup.retries)
         sector = 0
         # Off the running modes the torque is estimated on the source's angle (the smo's EMF
@@ -263,6 +269,54 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     signals[Signal.DAMPING_EST] = damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
     return first, second
+
+
+@njit(cache=True, inline="always")
+def _go(meas, params, state, estimate, direction, legs_out):
+    """The paper's go: Θ1's torque vector at the go torque until the source sees the EMF.
+
+    Returns
+    -------
+    (vector, sector, torque_est, first_edge, second_edge, handover)
+    """
+    startup = params.startup
+    state.speed_loop[TORQUE_REF] = direction * startup.go_torque
+    # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
+    vector, _, torque_est, first, second = commutation_step(
+        params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
+        state.speed_loop[TORQUE_REF], legs_out, state.later_legs)
+    handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
+                                     startup.handover_emf, startup.handover_hold_steps,
+                                     params.control_period)
+    return vector, su.GO_SECTOR, torque_est, first, second, handover
+
+
+@njit(cache=True, inline="always")
+def _from_rest(meas, params, state, estimate, direction, legs_out):
+    """The source started on the parked rotor commutates it at the start's torque until it is
+    locked (:mod:`bldcsim.control.startup`); an attempt whose source sees the synchronism lost
+    first has failed, and the start-up begins again (a retry, as after its timeout).
+
+    Returns
+    -------
+    (vector, sector, torque_est, first_edge, second_edge, handover)
+    """
+    startup, startup_state, loop = params.startup, state.startup, state.speed_loop
+    theta_e, speed = estimate.theta_e, estimate.speed
+    if startup_state[su.SOURCE_STARTED] == 0.0:
+        startup_state[su.SOURCE_STARTED] = 1.0
+        position_start(params.position, state.position,
+                       su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD, 0.0)
+        theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
+    loop[TORQUE_REF] = direction * startup.start_torque
+    vector, sector, torque_est, first, second = commutation_step(
+        params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],
+        legs_out, state.later_legs)
+    handover = position_locked(params.position, state.position, direction)
+    if position_lost(params.position, state.position):
+        position_stop(params.position, state.position)
+        su.retry(startup_state, startup.retries)
+    return vector, sector, torque_est, first, second, handover
 
 
 @njit(cache=True, inline="always")

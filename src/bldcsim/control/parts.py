@@ -42,7 +42,10 @@ part may write its own signals into; speeds are mechanical rad/s, angles electri
   ``start(params, state, theta_e, speed)`` at a hand-over, ``stop(params, state)`` at a
   hand-back, ``catch(params, tables, state, sense, speed) -> theta_e`` for a coasting rotor and
   ``locked(params, state, direction) -> bool``, whether its speed can be trusted for the
-  identification of the shaft.
+  identification of the shaft (and, for a source started from rest, whether the start-up may
+  hand over); it may give ``lost(params, state) -> bool``, that it has seen the synchronism
+  lost itself (missed zero crossings), which the drive then treats as the loss-of-sync
+  detection's finding.
 - speed law: ``step(params, state, speed_ref, speed_est, load_est, inertia, damping,
   torque_min, torque_max, period, signals) -> torque_ref`` at each speed-loop instant, within
   the range the commutation stage can produce (``±`` the torque limit, or, for a stage that
@@ -108,6 +111,11 @@ class Part:
         The compiled functions of the kind's signature, by name (``step``, ``reset`` …).
     sensorless : bool
         For a position source: it needs the start-up (no position at standstill).
+    startup : str
+        For a sensorless source, how the start-up runs it up to speed: ``"go"`` holds the
+        first sector's torque vector until the source sees enough EMF to take over in mid-flight
+        (the paper's), ``"from_rest"`` starts the source on the parked rotor, which it commutates
+        from then on, and hands over once it is ``locked`` (crossing detectors).
     brakes : callable, optional
         For a commutation stage: ``brakes(params) -> bool``, whether it can produce a torque
         against the rotation (without it: it can).
@@ -124,6 +132,7 @@ class Part:
     new_state: Callable[..., Any]
     functions: dict
     sensorless: bool = False
+    startup: str = "go"
     brakes: Callable[..., bool] | None = None
     settling_time: Callable[..., float] | None = None
 
@@ -140,6 +149,7 @@ REQUIRED = {
     "shaft": ("update", "estimates", "restart"),
 }
 SENSORLESS_REQUIRED = ("correct", "start", "stop", "catch", "locked")
+STARTUPS = ("go", "from_rest")
 
 _BY_NAME: dict[tuple[str, str], Part] = {}
 _BY_TYPE: dict[type, Part] = {}
@@ -155,6 +165,9 @@ def register(part: Part) -> Part:
         parameter record is already taken by another part (a part defined again, by the
         same name with a record of the same name and module, replaces its first definition).
     """
+    if part.startup not in STARTUPS:
+        raise ValueError(f"{part.kind} {part.name!r}: startup {part.startup!r} is not one of "
+                         f"{', '.join(STARTUPS)}")
     if part.kind not in KINDS:
         raise ValueError(f"unknown kind of part {part.kind!r} (one of {', '.join(KINDS)})")
     needed = REQUIRED[part.kind] + (SENSORLESS_REQUIRED if part.sensorless else ())
@@ -362,6 +375,24 @@ def _position_locked(params, state, direction):
 
     def impl(params, state, direction):
         return locked(params, state, direction)
+    return impl
+
+
+def position_lost(params, state):
+    lost = part_of(params).functions.get("lost")
+    return False if lost is None else lost(params, state)
+
+
+@overload(position_lost, inline="always")
+def _position_lost(params, state):
+    lost = _compiled(params, "lost")
+    if lost is None:
+        if part_of_record_type(params) is None:
+            return None
+        return lambda params, state: False
+
+    def impl(params, state):
+        return lost(params, state)
     return impl
 
 

@@ -12,6 +12,15 @@ start of Θ1; the first step moves a rotor away from V6's unstable point (330°)
 ``|ê|`` has stayed above the hand-over level for a while, and the observer takes over.
 Reverse mirrors this: park at 210°, go with V5 (Θ1's torque-decreasing vector).
 
+A source that detects crossings (``Part.startup = "from_rest"``) cannot take over in
+mid-flight: it needs the phases commutated. It is started at "go" instead, on the parked rotor
+at rest at the start of Θ1 (in the sense of rotation), and commutates from its first crossing on
+at the torque of the start's acceleration (``startup.acceleration_rpm_per_s``); the drive hands
+over once the source is locked on its crossings, and begins again if it sees the synchronism
+lost first. Such a start needs the rotor at rest: the second alignment step lasts until the
+source, from the floating phase's EMF, has seen the rotor still (:func:`rotor_still`) for half
+a period of its swing about the parking angle.
+
 The direction is the sign of the speed reference when the start-up begins. While the reference
 is below the hand-over speed (zero, in particular) the start-up waits with the legs off: the
 sensorless drive cannot run that slowly. It follows the reference: a start-up whose reference
@@ -42,12 +51,14 @@ from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING 
 )
 
 # Layout of the start-up state array.
-MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED = range(7)
-STARTUP_STATE_SIZE = 7
+(MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED,
+ SOURCE_STARTED, STILL_FILTERED, STILL_HOLD) = range(10)
+STARTUP_STATE_SIZE = 10
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_SECTOR = 1
 GO_ANGLE_RAD = math.pi  # the middle of Θ1, used for the torque estimate while going
+PARK_OFFSET_RAD = math.pi / 6.0  # the parked rotor lies this far before Θ1's middle
 FORWARD_VECTORS = (1, 6)  # V1 parks at 210°, V6 at 150°
 REVERSE_VECTORS = (6, 1)
 
@@ -126,8 +137,14 @@ def supervise(state, timeout_steps: int, retries: int) -> None:
     if state[MODE] == RUNNING:
         return
     state[ATTEMPT_STEPS] += 1.0
-    if state[ATTEMPT_STEPS] < timeout_steps:
-        return
+    if state[ATTEMPT_STEPS] >= timeout_steps:
+        retry(state, retries)
+
+
+@njit(cache=True)
+def retry(state, retries: int) -> None:
+    """This attempt has failed: begin the alignment again, or trip once ``retries`` attempts
+    have been repeated."""
     if state[RETRIES_USED] < retries:
         state[RETRIES_USED] += 1.0
         _begin_alignment(state)
@@ -149,6 +166,9 @@ def _begin_alignment(state) -> None:
     state[EMF_FILTERED] = 0.0
     state[HANDOVER_HOLD] = 0.0
     state[ATTEMPT_STEPS] = 0.0
+    state[SOURCE_STARTED] = 0.0
+    state[STILL_FILTERED] = math.inf
+    state[STILL_HOLD] = 0.0
 
 
 @njit(cache=True)
@@ -197,12 +217,30 @@ def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
 
 
 @njit(cache=True)
-def advance_mode(state, first_steps: int, second_steps: int, handover: bool) -> None:
-    """Count control periods in the present mode and move on when it is over."""
+def rotor_still(state, speed_magnitude: float, threshold: float, hold_steps: int,
+                period: float) -> bool:
+    """True once the low-passed speed the source sees (mechanical rad/s) has stayed below
+    ``threshold`` for ``hold_steps`` periods: a parked rotor that no longer swings."""
+    weight = min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0)
+    if math.isinf(state[STILL_FILTERED]):
+        state[STILL_FILTERED] = speed_magnitude
+    state[STILL_FILTERED] += weight * (speed_magnitude - state[STILL_FILTERED])
+    if state[STILL_FILTERED] < threshold:
+        state[STILL_HOLD] += 1.0
+    else:
+        state[STILL_HOLD] = 0.0
+    return state[STILL_HOLD] >= hold_steps
+
+
+@njit(cache=True)
+def advance_mode(state, first_steps: int, second_steps: int, handover: bool,
+                 still: bool = True) -> None:
+    """Count control periods in the present mode and move on when it is over (the second
+    alignment step also waits for ``still``)."""
     state[MODE_STEPS] += 1.0
     mode = int(state[MODE])
     if (mode == ALIGN_FIRST and state[MODE_STEPS] >= first_steps) or (
-        mode == ALIGN_SECOND and state[MODE_STEPS] >= second_steps
+        mode == ALIGN_SECOND and state[MODE_STEPS] >= second_steps and still
     ) or (mode == GO and handover):
         state[MODE] = mode + 1
         state[MODE_STEPS] = 0.0

@@ -1,0 +1,470 @@
+"""Position source ``"zero_crossing"``: back-EMF zero-crossing detection (methods.md §2).
+
+The industry's sensorless method for six-step drives. In each sector one phase floats; its
+back-EMF crosses zero at the sector's middle, 30° electrical before the next commutation. The
+source reads the floating terminal against the virtual neutral, the mean of the three terminal
+voltages (:mod:`bldcsim.control.floating_phase`), each averaged over the last control period as
+the measurements are (a sample stands for the middle of its period):
+
+- an optional RC low-pass on each terminal (``observer.zero_crossing.filter_time_constant``),
+  whose lag behind a ramp, ``Tc/(e^{Tc/τ} − 1)``, is taken off the crossing's time;
+- **blanking**: for ``blanking_deg`` after each commutation the comparator is not read, and
+  after that until the floating terminal has left the rails: the outgoing phase's current
+  still flows through a freewheeling diode and clamps its terminal to a rail
+  (demagnetisation) until it has died out;
+- then the crossing is looked for in the expected direction only, ``confirm_samples``
+  consecutive samples past zero confirming it (a digital filter). Its time is interpolated
+  between the last sample before zero and the first one past it. A sector whose first sample
+  after the blanking is already past zero shows no crossing, only a clamp or a rotor ahead of
+  the drive: the crossing is taken at that sample and counted as *unconfirmed*; one that has
+  not come two 60° intervals after the previous crossing (at the speed then, or half the
+  hand-over speed if slower) is *missed* and taken at once;
+- the angle runs on from the crossing (the sector's middle) at the speed and acceleration of
+  the last two crossing intervals whose ends were both confirmed (an interval with an
+  unconfirmed or missed end only bounds the speed), so that the drive commutates 30° after it
+  also while the rotor accelerates; before the crossing it runs on from the commutation but
+  waits just short of the middle. The sector is the one whose pair the commutation stage
+  drives (read from the commanded legs, so a timing advance of the stage shifts the floating
+  phase with it).
+
+``desync_crossings`` unconfirmed or missed crossings in a row are a loss of synchronism
+(``lost``); ``handover_crossings`` (``[startup]``) confirmed ones in a row in the commanded sense
+are the lock the start-up hands over on. The speed from the EMF (for the loss-of-sync
+detection's mismatch test) is the floating phase's apparent EMF over the shape the angle
+estimate expects there. With every leg off (coasting) the three terminals show the EMF vector,
+from which :func:`catch` takes the angle.
+
+The start-up parks the rotor and starts this source on it at rest (``Part.startup =
+"from_rest"``, :mod:`bldcsim.control.startup`): the first crossing, 30° from the parked angle,
+gives the uniform acceleration from rest, and the source commutates from then on. It needs the
+six-step stage, whose floating phase it reads.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.control import emf_position as ep
+from bldcsim.control import floating_phase as fp
+from bldcsim.control.dtc import sector_from_angle
+from bldcsim.control.motor_model import half_ramp_rad, shape_kind, unit_emf_peak
+from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.signals import Signal, clarke
+
+WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
+CLAMP_SHARE = 0.02  # a floating terminal within this share of Vdc of a rail is clamped
+TIMEOUT_INTERVALS = 2.0  # a crossing later than this many 60° intervals is missed
+EMF_SHAPE_FLOOR = 0.5  # the EMF speed is read where the expected shape is at least this
+ACCELERATION_LIMIT = 0.5  # |α|·interval at most this share of the interval's speed
+SLOWEST_HANDOVER_SHARE = 0.5  # the timeout's slowest speed, share of the hand-over speed
+
+# Layout of the crossing state array.
+(TRACKING, SENSE, SECTOR, OFFSET, COMMUTATION_TIME, CROSSED, CROSSING_TIME, INTERVAL,
+ INTERVAL_SPEED, GENUINE, SPEED_AT_CROSSING, ACCELERATION, SEEN_BEFORE, BEFORE_TIME,
+ BEFORE_VALUE, AFTER_COUNT, AFTER_TIME, AFTER_VALUE, GOOD_STREAK, BAD_STREAK, SPEED_EMF,
+ LAST_TIME, FILTER_STARTED, FILTER_A, FILTER_B, FILTER_C, COAST_ALPHA, COAST_BETA,
+ CROSSINGS, DIRECTION, REST_DISTANCE, START_TIME, CLAMP_OVER, ONE_LEG_OFF, ALIGN_EMF,
+ INTERVAL_CLEAN) = range(36)
+CROSSING_STATE_SIZE = 36
+
+
+class ZeroCrossingParams(NamedTuple):
+    """The comparator, its filters, and the motor model of the EMF speed."""
+
+    filter_weight: float  # 1 − e^{−Tc/τ} of the RC low-pass (1: none)
+    filter_lag: float  # s, its lag behind a ramp
+    blanking_rad: float  # electrical rad after each commutation
+    confirm_samples: int
+    desync_crossings: int
+    lock_crossings: int  # confirmed crossings in a row the start-up hands over on
+    slowest_speed_e: float  # electrical rad/s below which a crossing is missed at once
+    pole_pairs: float
+    ke: float  # nominal V·s/rad
+    shape_kind: int
+    half_ramp_rad: float
+    unit_emf_peak: float  # max |f_αβ|: the scale of the reported |ê|
+    control_period: float  # s, Tc
+
+
+class ZeroCrossingState(NamedTuple):
+    """The detector's state and, for the coasting rotor, the EMF vector's turning sense."""
+
+    crossing: np.ndarray  # TRACKING … CROSSINGS
+    emf_position: np.ndarray  # bldcsim.control.emf_position
+
+
+def build_zero_crossing(settings: Settings, nominal: MotorSettings) -> ZeroCrossingParams:
+    """The comparator's settings, checked against the commutation stage.
+
+    Raises
+    ------
+    ConfigError
+        If the commutation stage is not ``six_step`` (only it leaves a phase floating for a
+        whole sector), or its timing advance would move the crossing out of the sector's
+        floating time after the blanking.
+    """
+    c, zc = settings.control, settings.observer.zero_crossing
+    if c.commutation != "six_step":
+        raise ConfigError(
+            f"control.commutation: the zero_crossing source reads the phase that six-step "
+            f"commutation leaves floating; set it to 'six_step' (got {c.commutation!r})")
+    if not zc.blanking_deg - 30.0 < c.pwm.advance_deg < 30.0:
+        raise ConfigError(
+            f"control.pwm.advance_deg: with zero-crossing detection it must lie within "
+            f"({zc.blanking_deg - 30.0:g}, 30) degrees, so that each crossing falls after the "
+            f"blanking and before the commutation (got {c.pwm.advance_deg:g})")
+    tc = c.control_period
+    tau = zc.filter_time_constant
+    weight = 1.0 if tau == 0.0 else -math.expm1(-tc / tau)
+    return ZeroCrossingParams(
+        filter_weight=weight,
+        filter_lag=0.0 if tau == 0.0 else tc / math.expm1(tc / tau),
+        blanking_rad=math.radians(zc.blanking_deg),
+        confirm_samples=zc.confirm_samples,
+        desync_crossings=zc.desync_crossings,
+        lock_crossings=settings.startup.handover_crossings,
+        slowest_speed_e=(SLOWEST_HANDOVER_SHARE * settings.startup.handover_emf_fraction
+                         * nominal.rated_speed_rpm * math.pi / 30.0 * nominal.poles / 2.0),
+        pole_pairs=nominal.poles / 2.0,
+        ke=nominal.ke,
+        shape_kind=shape_kind(nominal),
+        half_ramp_rad=half_ramp_rad(nominal.flat_top_deg),
+        unit_emf_peak=unit_emf_peak(nominal),
+        control_period=tc,
+    )
+
+
+def new_zero_crossing_state(params: ZeroCrossingParams, signals: np.ndarray
+                            ) -> ZeroCrossingState:
+    """Not tracking: the start-up drives the motor until :func:`start`."""
+    state = np.zeros(CROSSING_STATE_SIZE)
+    state[SENSE] = 1.0
+    state[SECTOR] = 1.0
+    return ZeroCrossingState(state, ep.new_emf_position_state())
+
+
+@njit(cache=True, inline="always")
+def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals):
+    """The crossing detector over the last period, then the angle and speed (module
+    docstring)."""
+    s = state.crossing
+    tc = params.control_period
+    t = k * tc
+    s[LAST_TIME] = t
+    s[DIRECTION] = direction
+    v_a, v_b, v_c = _filtered(s, meas.terminal_voltages, params.filter_weight)
+    all_off = last_legs[0] == 0 and last_legs[1] == 0 and last_legs[2] == 0
+    if all_off:
+        raw_a, raw_b, raw_c = meas.terminal_voltages
+        s[COAST_ALPHA], s[COAST_BETA] = clarke(raw_a, raw_b, raw_c)
+    else:
+        s[COAST_ALPHA], s[COAST_BETA] = 0.0, 0.0
+    turn = ep.turn_sense(state.emf_position, s[COAST_ALPHA], s[COAST_BETA], tc)
+    s[ONE_LEG_OFF] = _only_leg_off(last_legs)
+    if s[ONE_LEG_OFF] >= 0.0:
+        x = int(s[ONE_LEG_OFF])
+        s[ALIGN_EMF] = 1.5 * ((v_a, v_b, v_c)[x] - (v_a + v_b + v_c) / 3.0)
+    if s[TRACKING] == 0.0:
+        return _idle_estimate(params, tables, s, turn, direction, signals)
+    sense = s[SENSE]
+    _follow_commanded_sector(s, last_legs, sense, t - tc)
+    sector = int(s[SECTOR])
+    floating = fp.FLOATING_PHASE[sector]
+    seen = 1.5 * ((v_a, v_b, v_c)[floating] - (v_a + v_b + v_c) / 3.0)
+    oriented = seen * fp.CROSSING_SLOPE[sector] * sense
+    sample_time = t - 0.5 * tc - params.filter_lag
+    speed_e = _speed_now(s, t)
+    if s[CROSSED] == 0.0:
+        blanking = params.blanking_rad / speed_e if speed_e > 0.0 else 0.0
+        if t - tc >= s[COMMUTATION_TIME] + blanking and _clamp_over(
+                s, (v_a, v_b, v_c)[floating], meas.dc_voltage):
+            _compare(params, s, oriented, sample_time)
+        timeout = TIMEOUT_INTERVALS * fp.SECTOR_WIDTH / max(speed_e, params.slowest_speed_e)
+        if s[CROSSED] == 0.0 and t - s[CROSSING_TIME] > timeout:
+            _record_crossing(params, s, t, False, True)
+        speed_e = _speed_now(s, t)
+    _read_emf_speed(params, s, seen, floating, speed_e, t - sample_time)
+    if s[CROSSED] > 0.0 and s[REST_DISTANCE] > 0.0:
+        pass  # commutate now (a start from rest whose rotor was already past zero)
+    elif s[CROSSED] > 0.0:
+        tau = t - s[CROSSING_TIME]
+        s[OFFSET] = s[SPEED_AT_CROSSING] * tau + 0.5 * s[ACCELERATION] * tau * tau
+    else:
+        s[OFFSET] = min(s[OFFSET] + speed_e * tc, -WAIT_MARGIN)
+    if s[OFFSET] >= 0.5 * fp.SECTOR_WIDTH:  # 30° after the crossing: the next sector
+        _enter_sector(s, fp.next_sector(sector, sense), s[OFFSET] - fp.SECTOR_WIDTH, t)
+    theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
+    speed = sense * speed_e / params.pole_pairs
+    speed_emf = sense * s[SPEED_EMF]
+    signals[Signal.SPEED_EMF_RPM] = speed_emf
+    return PositionEstimate(theta_e, speed, sense, True,
+                            params.ke * s[SPEED_EMF] * params.unit_emf_peak, speed_emf,
+                            s[SPEED_EMF], math.nan)
+
+
+@njit(cache=True, inline="always")
+def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstimate:
+    """Not tracking: the EMF vector of the terminals, where every leg is off (coasting); where
+    one leg is off (the alignment), the speed magnitude is an upper bound from that phase's
+    apparent EMF (its shape is at most 2 there), to tell a still rotor."""
+    e_alpha, e_beta = s[COAST_ALPHA], s[COAST_BETA]
+    emf = math.hypot(e_alpha, e_beta)
+    sense = turn if turn != 0.0 else float(direction)
+    theta_e = ep.emf_angle(sense * e_alpha, sense * e_beta, tables.psi_start,
+                           tables.theta_of_psi)
+    unit = ep.unit_emf_magnitude(theta_e, params.shape_kind, params.half_ramp_rad)
+    magnitude = emf / (params.ke * unit)
+    if s[ONE_LEG_OFF] >= 0.0:
+        magnitude = abs(s[ALIGN_EMF]) / params.ke
+    signals[Signal.SPEED_EMF_RPM] = turn * magnitude
+    return PositionEstimate(theta_e, 0.0, turn, False, emf, turn * magnitude, magnitude,
+                            math.nan)
+
+
+@njit(cache=True, inline="always")
+def _only_leg_off(legs) -> float:
+    """The index of the one leg that is off, or −1 (none, or more than one)."""
+    off = -1.0
+    for x in range(3):
+        if legs[x] == 0:
+            if off >= 0.0:
+                return -1.0
+            off = float(x)
+    return off
+
+
+@njit(cache=True, inline="always")
+def _filtered(s, voltages, weight: float) -> tuple[float, float, float]:
+    """The terminal voltages through the RC low-pass (started at the first sample)."""
+    v_a, v_b, v_c = voltages
+    if s[FILTER_STARTED] == 0.0:
+        s[FILTER_STARTED] = 1.0
+        s[FILTER_A], s[FILTER_B], s[FILTER_C] = v_a, v_b, v_c
+    else:
+        s[FILTER_A] += weight * (v_a - s[FILTER_A])
+        s[FILTER_B] += weight * (v_b - s[FILTER_B])
+        s[FILTER_C] += weight * (v_c - s[FILTER_C])
+    return s[FILTER_A], s[FILTER_B], s[FILTER_C]
+
+
+@njit(cache=True, inline="always")
+def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> None:
+    """Take the sector of the pair the stage drove over the last period, where that differs
+    from the source's own (a timing advance, or the stage's first period on the source)."""
+    commanded = fp.commanded_sector(last_legs, sense)
+    if commanded == 0 or commanded == int(s[SECTOR]):
+        return
+    theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
+    _enter_sector(s, commanded, fp.offset_from_middle(theta_e, commanded, sense), applied_at)
+
+
+@njit(cache=True, inline="always")
+def _enter_sector(s, sector: int, offset: float, t: float) -> None:
+    """Commutated into ``sector`` at ``t``: blank, then look for its crossing afresh."""
+    s[SECTOR] = sector
+    s[OFFSET] = min(max(offset, WAIT_MARGIN - 0.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
+    s[COMMUTATION_TIME] = t
+    s[CROSSED] = 0.0
+    s[CLAMP_OVER] = 0.0
+    s[SEEN_BEFORE] = 0.0
+    s[AFTER_COUNT] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _clamp_over(s, v_floating: float, v_dc: float) -> bool:
+    """Whether the outgoing phase's diode no longer clamps the floating terminal to a rail:
+    from the first sample after the commutation that lies off both rails."""
+    if s[CLAMP_OVER] == 0.0 and CLAMP_SHARE * v_dc < v_floating < (1.0 - CLAMP_SHARE) * v_dc:
+        s[CLAMP_OVER] = 1.0
+    return s[CLAMP_OVER] > 0.0
+
+
+@njit(cache=True, inline="always")
+def _compare(params, s, oriented: float, sample_time: float) -> None:
+    """One comparator sample past the blanking: before zero, or one more past it."""
+    if oriented < 0.0:
+        s[SEEN_BEFORE] = 1.0
+        s[BEFORE_TIME] = sample_time
+        s[BEFORE_VALUE] = oriented
+        s[AFTER_COUNT] = 0.0
+        return
+    if s[AFTER_COUNT] == 0.0:
+        s[AFTER_TIME] = sample_time
+        s[AFTER_VALUE] = oriented
+    s[AFTER_COUNT] += 1.0
+    if s[AFTER_COUNT] < params.confirm_samples:
+        return
+    if s[SEEN_BEFORE] > 0.0:
+        share = -s[BEFORE_VALUE] / (s[AFTER_VALUE] - s[BEFORE_VALUE])
+        _record_crossing(params, s, s[BEFORE_TIME] + share * (s[AFTER_TIME] - s[BEFORE_TIME]),
+                         True, False)
+    else:
+        _record_crossing(params, s, s[AFTER_TIME], False, False)  # past zero at once
+
+
+@njit(cache=True, inline="always")
+def _record_crossing(params, s, t_crossing: float, genuine: bool, missed: bool) -> None:
+    """A crossing at ``t_crossing``: the interval's speed, the acceleration of the last two
+    confirmed intervals, the streaks."""
+    if s[REST_DISTANCE] > 0.0 and not genuine:
+        # Started at rest, but past zero at once: the rotor was not where it was parked (a
+        # swing the alignment left). It is at least this far on: commutate now and take it at
+        # rest at the next sector's start.
+        _count_crossing(s, t_crossing, genuine)
+        s[OFFSET] = 0.5 * fp.SECTOR_WIDTH
+        s[REST_DISTANCE] = 0.5 * fp.SECTOR_WIDTH
+        s[START_TIME] = t_crossing
+        return
+    if s[REST_DISTANCE] > 0.0:  # the first crossing of a rotor started at rest
+        rise = max(t_crossing - s[START_TIME], 1e-9)
+        acceleration = 2.0 * s[REST_DISTANCE] / (rise * rise)  # uniform, from rest
+        s[REST_DISTANCE] = 0.0
+        s[INTERVAL] = 0.0  # the next interval's mean speed is then compared with this speed
+        s[INTERVAL_SPEED] = acceleration * rise
+        s[INTERVAL_CLEAN] = 1.0
+        s[ACCELERATION] = acceleration
+        s[SPEED_AT_CROSSING] = acceleration * rise
+        _count_crossing(s, t_crossing, genuine)
+        return
+    interval = t_crossing - s[CROSSING_TIME]
+    clean = genuine and s[GENUINE] > 0.0  # both ends seen: the rotor's own 60°
+    if clean and interval > 0.0:
+        speed = fp.SECTOR_WIDTH / interval  # the interval's mean: the speed at its middle
+        acceleration = 0.0
+        if s[INTERVAL_CLEAN] > 0.0:
+            acceleration = (speed - s[INTERVAL_SPEED]) / (0.5 * (interval + s[INTERVAL]))
+            limit = ACCELERATION_LIMIT * speed / interval
+            acceleration = min(max(acceleration, -limit), limit)
+        s[INTERVAL] = interval
+        s[INTERVAL_SPEED] = speed
+        s[ACCELERATION] = acceleration
+        s[SPEED_AT_CROSSING] = speed + 0.5 * acceleration * interval
+    elif not clean:
+        # An end taken where the rotor was not seen crossing. Past zero at once, it crossed
+        # earlier (the speed is at least this interval's); missed, it crosses later (at most).
+        speed = _speed_now(s, t_crossing)
+        if interval > 0.0 and not genuine:
+            bound = fp.SECTOR_WIDTH / interval
+            speed = min(speed, bound) if missed else max(speed, bound)
+        s[SPEED_AT_CROSSING] = speed
+        s[ACCELERATION] = 0.0
+    s[INTERVAL_CLEAN] = 1.0 if clean else 0.0
+    _count_crossing(s, t_crossing, genuine)
+
+
+@njit(cache=True, inline="always")
+def _count_crossing(s, t_crossing: float, genuine: bool) -> None:
+    """The crossing's time and kind, and the streaks."""
+    s[CROSSING_TIME] = t_crossing
+    s[CROSSED] = 1.0
+    s[GENUINE] = 1.0 if genuine else 0.0
+    s[CROSSINGS] += 1.0
+    if genuine:
+        s[GOOD_STREAK] += 1.0
+        s[BAD_STREAK] = 0.0
+    else:
+        s[GOOD_STREAK] = 0.0
+        s[BAD_STREAK] += 1.0
+
+
+@njit(cache=True, inline="always")
+def _speed_now(s, t: float) -> float:
+    """Electrical speed magnitude now, rad/s, from the last crossing on."""
+    return max(s[SPEED_AT_CROSSING] + s[ACCELERATION] * (t - s[CROSSING_TIME]), 0.0)
+
+
+@njit(cache=True, inline="always")
+def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: float
+                    ) -> None:
+    """The EMF speed from a sample past the blanking where the expected shape is large."""
+    if s[CROSSED] == 0.0 and s[SEEN_BEFORE] == 0.0:
+        return  # blanked, or no sample since the commutation shows the EMF yet
+    theta_sample = (fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH
+                    + s[SENSE] * (s[OFFSET] - speed_e * age))
+    unit = fp.apparent_emf_shape(theta_sample, floating, params.shape_kind,
+                                 params.half_ramp_rad)
+    if abs(unit) >= EMF_SHAPE_FLOOR:
+        s[SPEED_EMF] = abs(seen) / (params.ke * abs(unit))
+
+
+@njit(cache=True, inline="always")
+def correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
+    """Nothing to correct after the commutation: ``(speed, EMF speed)``."""
+    return estimate.speed, estimate.speed_emf_magnitude
+
+
+@njit(cache=True, inline="always")
+def start(params, state, theta_e, speed) -> None:
+    """Take over at ``theta_e`` turning at ``speed`` (mechanical rad/s, signed; at rest, 0, in
+    the commanded direction): wait for the present sector's crossing. A turning rotor's previous
+    crossing is taken half an interval ago; a rotor at rest accelerates uniformly, which its
+    first crossing measures."""
+    s = state.crossing
+    sense = s[DIRECTION] if speed == 0.0 else math.copysign(1.0, speed)
+    speed_e = abs(speed) * params.pole_pairs
+    s[TRACKING] = 1.0
+    s[SENSE] = sense
+    s[ACCELERATION] = 0.0
+    s[GENUINE] = 0.0
+    s[INTERVAL_CLEAN] = 0.0
+    s[GOOD_STREAK] = 0.0
+    s[BAD_STREAK] = 0.0
+    s[SPEED_EMF] = abs(speed)
+    s[SPEED_AT_CROSSING] = speed_e
+    s[INTERVAL_SPEED] = speed_e
+    sector = sector_from_angle(theta_e + sense * WAIT_MARGIN)
+    offset = fp.offset_from_middle(theta_e, sector, sense)
+    if speed_e > 0.0:
+        s[INTERVAL] = fp.SECTOR_WIDTH / speed_e
+        s[CROSSING_TIME] = s[LAST_TIME] - 0.5 * s[INTERVAL]
+        s[REST_DISTANCE] = 0.0
+    else:
+        s[INTERVAL] = 0.0
+        s[CROSSING_TIME] = s[LAST_TIME]
+        s[REST_DISTANCE] = -offset
+        s[START_TIME] = s[LAST_TIME]
+    _enter_sector(s, sector, offset, s[LAST_TIME])
+
+
+@njit(cache=True, inline="always")
+def stop(params, state) -> None:
+    """Stop tracking: the start-up drives the motor again."""
+    state.crossing[TRACKING] = 0.0
+    ep.restart_rotation_sense(state.emf_position)
+
+
+@njit(cache=True, inline="always")
+def catch(params, tables, state, sense, speed) -> float:
+    """Catch a coasting rotor from the EMF vector of its floating terminals; the angle."""
+    s = state.crossing
+    theta_e = ep.emf_angle(sense * s[COAST_ALPHA], sense * s[COAST_BETA], tables.psi_start,
+                           tables.theta_of_psi)
+    start(params, state, theta_e, speed)
+    return theta_e
+
+
+@njit(cache=True, inline="always")
+def locked(params, state, direction) -> bool:
+    """``lock_crossings`` confirmed crossings in a row, turning in ``direction``."""
+    s = state.crossing
+    return (s[TRACKING] > 0.0 and s[SENSE] == direction
+            and s[GOOD_STREAK] >= params.lock_crossings)
+
+
+@njit(cache=True, inline="always")
+def lost(params, state) -> bool:
+    """``desync_crossings`` unconfirmed or missed crossings in a row."""
+    s = state.crossing
+    return s[TRACKING] > 0.0 and s[BAD_STREAK] >= params.desync_crossings
+
+
+ZERO_CROSSING = register(Part(
+    kind="position", name="zero_crossing", params_type=ZeroCrossingParams,
+    build=build_zero_crossing, new_state=new_zero_crossing_state, sensorless=True,
+    startup="from_rest",
+    functions={"estimate": estimate, "correct": correct, "start": start, "stop": stop,
+               "catch": catch, "locked": locked, "lost": lost},
+))
