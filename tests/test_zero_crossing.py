@@ -59,11 +59,14 @@ def _terminals(theta_start, omega_e, tc, legs, floating, clamp, settings):
 
 def _run(settings, omega_e, periods, clamp_time=0.0, start_error=0.0, speed_error=0.0,
          params_change=None):
-    """Turn the rotor at ``omega_e`` (electrical rad/s) under the source's own commutation.
+    """Turn the rotor at ``omega_e`` (electrical rad/s, signed) under the source's own
+    commutation.
 
     Returns the commutation errors (degrees: the rotor's angle at each sector change of the
-    source's angle, less that sector's start) and whether the source saw the sync lost.
+    source's angle, less that sector's start in the sense of rotation, positive late) and
+    whether the source saw the sync lost.
     """
+    sense = 1 if omega_e > 0.0 else -1
     params, state, tables = _source(settings)
     if params_change:
         params = params._replace(**params_change)
@@ -73,15 +76,15 @@ def _run(settings, omega_e, periods, clamp_time=0.0, start_error=0.0, speed_erro
     theta0 = 1.2  # rad, the rotor's angle at t = 0
     legs = np.zeros(3, np.int64)
     estimate = zc.estimate(params, tables, state, 0, Measurements(
-        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), vdc, NoPositionReading()), legs, False, RUNNING, 1,
-        signals)
-    zc.start(params, state, theta0 + start_error, (1.0 + speed_error) * omega_e
+        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), vdc, NoPositionReading()), legs, False, RUNNING,
+        sense, signals)
+    zc.start(params, state, theta0 + sense * start_error, (1.0 + speed_error) * omega_e
              / params.pole_pairs)
-    sector = sector_from_angle(theta0 + start_error)
+    sector = sector_from_angle(theta0 + sense * start_error)
     commutated_at, previous_role = -1.0, 0
     errors, lost = [], False
     for k in range(1, periods):
-        legs[:] = VECTOR_LEGS[switching_vector(sector, True) - 1]
+        legs[:] = VECTOR_LEGS[switching_vector(sector, sense > 0) - 1]
         floating = int(np.flatnonzero(legs == 0)[0])
         t_start = (k - 1) * tc
         clamp = None
@@ -90,15 +93,17 @@ def _run(settings, omega_e, periods, clamp_time=0.0, start_error=0.0, speed_erro
         voltages = _terminals(theta0 + omega_e * t_start, omega_e, tc, legs, floating, clamp,
                               settings)
         estimate = zc.estimate(params, tables, state, k, Measurements(
-            (0.0, 0.0, 0.0), voltages, vdc, NoPositionReading()), legs, False, RUNNING, 1,
-            signals)
+            (0.0, 0.0, 0.0), voltages, vdc, NoPositionReading()), legs, False, RUNNING,
+            sense, signals)
         lost = lost or zc.lost(params, state)
         new_sector = sector_from_angle(estimate.theta_e)
         if new_sector != sector:
             rotor = theta0 + omega_e * k * tc
-            boundary = math.radians(150.0 + 60.0 * (new_sector - 1))
-            errors.append(math.degrees((rotor - boundary + math.pi) % (2 * math.pi) - math.pi))
-            new_legs = VECTOR_LEGS[switching_vector(new_sector, True) - 1]
+            # Entering Θk forward is crossing its start; backward, its end.
+            boundary = math.radians(150.0 + 60.0 * (new_sector - 1) + (60.0 if sense < 0 else 0))
+            late = sense * (rotor - boundary)
+            errors.append(math.degrees((late + math.pi) % (2 * math.pi) - math.pi))
+            new_legs = VECTOR_LEGS[switching_vector(new_sector, sense > 0) - 1]
             previous_role = int(legs[int(np.flatnonzero(new_legs == 0)[0])])
             sector, commutated_at = new_sector, k * tc
     return np.array(errors), lost
@@ -120,8 +125,9 @@ def test_the_tables_follow_the_emf_shapes():
             assert fp.commanded_sector(legs, sense) == sector
 
 
-def test_commutates_30_degrees_after_each_crossing_at_rated_speed():
-    errors, lost = _run(_settings(), RATED_E, 6000)
+@pytest.mark.parametrize("sense", [1, -1])
+def test_commutates_30_degrees_after_each_crossing_at_rated_speed(sense):
+    errors, lost = _run(_settings(), sense * RATED_E, 6000)
     steady = errors[3:]
     assert len(steady) > 15
     assert not lost

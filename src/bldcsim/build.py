@@ -38,7 +38,8 @@ from bldcsim.signals import COLUMNS
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
 STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
-STILL_SHARE = 0.05  # a rotor slower than this share of the hand-over speed is still
+STILL_SWING_RAD = math.radians(5.0)  # a rotor swinging less than this (electrical) is still
+STILL_WAIT_SWINGS = 20.0  # periods of the swing a start from rest's timeout allows it to settle
 START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start from rest's
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
@@ -159,16 +160,18 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     while the pair's EMFs differ, away from the parking angle; at the angle itself it vanishes,
     so this time is about right for an over-damped rotor and short for a swinging one.
 
-    A start from rest waits, after the second alignment step, until the rotor has been slower
-    than :data:`STILL_SHARE` of the hand-over speed for half a period of its swing about the
-    parking angle, ``π·√(J/K)``, and accelerates, unless told otherwise, at
+    A start from rest parks the rotor without the identification ripple (it identifies
+    nothing) and waits, after the second alignment step, until the rotor's swing about the
+    parking angle is below :data:`STILL_SWING_RAD`: its speed below ``Ω·STILL_SWING_RAD/p``,
+    ``Ω = √(K/J)``, for half a period of the swing, ``π/Ω``; the load at t = 0 holds the rotor
+    ``−T_L/(Ke·I·f′)`` (electrical) off the parking angle. It accelerates, unless told otherwise, at
     :data:`START_TORQUE_SHARE` of what the go torque leaves over the load at t = 0 and the
     friction at the hand-over speed, on the nominal J (:func:`start_acceleration`).
 
     An attempt times out, unless told otherwise, after ``STARTUP_TIMEOUT_FACTOR`` times the
     alignment time plus the time to the hand-over speed at the go torque (no load) and the
-    hand-over hold (from rest: the hand-over crossings at the start's acceleration): 1.08 s
-    for Table 2.
+    hand-over hold (from rest: the hand-over crossings at the start's acceleration and
+    :data:`STILL_WAIT_SWINGS` periods of the swing): 1.08 s for Table 2.
 
     Raises
     ------
@@ -195,13 +198,19 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     handover_speed = st.handover_emf_fraction * nominal.rated_speed_rpm * RPM_TO_RAD_S
     go_torque = st.go_torque_fraction * c.torque_limit
     pole_pairs = nominal.poles / 2.0
-    start_torque = 0.0
+    swing_frequency = math.sqrt(stiffness / nominal.inertia)  # rad/s, about the parking angle
+    start_torque, park_shift = 0.0, 0.0
     if from_rest:
+        # The load at the start holds the parked rotor off the parking angle, within its ramp.
+        park_shift = -_starting_load(settings, 0.0) / (nominal.ke * current * slope)
+        park_shift = min(max(park_shift, -math.pi / 6.0), math.pi / 6.0)
         acceleration, start_torque = start_acceleration(settings, nominal, handover_speed,
                                                         go_torque)
         # From rest at the start of Θ1 to the last of the hand-over crossings.
         angle = (st.handover_crossings - 0.5) * math.pi / 3.0 / pole_pairs
-        go_time = math.sqrt(2.0 * angle / acceleration)
+        # and the wait for the swing about the parking angle to die out
+        go_time = (math.sqrt(2.0 * angle / acceleration)
+                   + STILL_WAIT_SWINGS * 2.0 * math.pi / swing_frequency)
     else:
         go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
     timeout = st.timeout or STARTUP_TIMEOUT_FACTOR * (align_steps * tc + go_time)
@@ -215,16 +224,16 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         pwm_steps=pwm_steps,
         pwm_on_steps=max(1, int(round(duty * pwm_steps))),
         ripple_steps=(ripple_steps(settings, nominal, current)
-                      if settings.observer.identify_inductance else 0),
+                      if settings.observer.identify_inductance and not from_rest else 0),
         handover_emf=st.handover_emf_fraction * rated_emf(nominal),
         handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
         go_torque=go_torque,
         from_rest=from_rest,
         start_torque=start_torque,
-        still_speed=STILL_SHARE * handover_speed,
-        still_hold_steps=max(1, int(round(math.pi * math.sqrt(nominal.inertia / stiffness)
-                                          / tc))),
+        park_shift=park_shift,
+        still_speed=swing_frequency * STILL_SWING_RAD / pole_pairs,
+        still_hold_steps=max(1, int(round(math.pi / swing_frequency / tc))),
         timeout_steps=max(1, int(round(timeout / tc))),
         retries=st.retries,
     )

@@ -95,6 +95,7 @@ class StartupParams(NamedTuple):
     go_torque: float  # N·m
     from_rest: bool  # the source commutates from the parked rotor on (a crossing detector)
     start_torque: float  # N·m, the torque reference of such a start
+    park_shift: float  # electrical rad the load at t = 0 holds the parked rotor off (forward +)
     still_speed: float  # mechanical rad/s below which such a start takes the rotor as still
     still_hold_steps: int  # control periods it must stay so before the start
     timeout_steps: int  # control periods an attempt may take to hand over

@@ -306,7 +306,8 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     if startup_state[su.SOURCE_STARTED] == 0.0:
         startup_state[su.SOURCE_STARTED] = 1.0
         position_start(params.position, state.position,
-                       su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD, 0.0)
+                       su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD + startup.park_shift,
+                       0.0)
         theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
     loop[TORQUE_REF] = direction * startup.start_torque
     vector, sector, torque_est, first, second = commutation_step(

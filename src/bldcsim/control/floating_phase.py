@@ -39,7 +39,7 @@ def _floating_phase(sector: int) -> int:
 
 
 def _crossing_slope(sector: int) -> float:
-    """+1 if the floating phase's EMF rises through the sector's middle turning forward."""
+    """+1 if the floating phase's EMF rises through the sector's middle (in either sense)."""
     x = _floating_phase(sector)
     step = math.radians(1.0)
     before = phase_shapes(sector_middle(sector) - step, 0, math.pi / 6.0)[x]
@@ -63,8 +63,8 @@ def _sector_of_legs(forward: bool) -> np.ndarray:
 FLOATING_PHASE = np.array([-1] + [_floating_phase(k) for k in range(1, 7)], dtype=np.int64)
 """Sector 1…6 → the index (0 a, 1 b, 2 c) of its floating phase."""
 CROSSING_SLOPE = np.array([0.0] + [_crossing_slope(k) for k in range(1, 7)])
-"""Sector 1…6 → +1 where the floating phase's EMF rises through zero turning forward, −1 where it
-falls (backward, the opposite)."""
+"""Sector 1…6 → +1 where the floating phase's EMF rises through zero, −1 where it falls. The same
+in either sense: ``e_x = Ke·ω·f(θ)`` changes at ``Ke·ω²·f′(θ)``, the sense of ω cancels."""
 FORWARD_SECTOR_OF_LEGS = _sector_of_legs(True)
 BACKWARD_SECTOR_OF_LEGS = _sector_of_legs(False)
 

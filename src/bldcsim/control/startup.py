@@ -167,7 +167,7 @@ def _begin_alignment(state) -> None:
     state[HANDOVER_HOLD] = 0.0
     state[ATTEMPT_STEPS] = 0.0
     state[SOURCE_STARTED] = 0.0
-    state[STILL_FILTERED] = math.inf
+    state[STILL_FILTERED] = 0.0
     state[STILL_HOLD] = 0.0
 
 
@@ -176,13 +176,9 @@ def ready_to_hand_over(state, emf: float, sense: float, direction: int, threshol
                        hold_steps: int, period: float) -> bool:
     """True once the low-passed ``|ê|`` has exceeded ``threshold`` for ``hold_steps`` periods
     while ê turns in ``direction``: a noise burst of the observer does not end the start-up."""
-    weight = min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0)
-    state[EMF_FILTERED] += weight * (emf - state[EMF_FILTERED])
-    if state[EMF_FILTERED] > threshold and sense == direction:
-        state[HANDOVER_HOLD] += 1.0
-    else:
-        state[HANDOVER_HOLD] = 0.0
-    return state[HANDOVER_HOLD] >= hold_steps
+    filtered = _low_pass(state, EMF_FILTERED, emf, period)
+    return _held(state, HANDOVER_HOLD, filtered > threshold and sense == direction,
+                 hold_steps)
 
 
 @njit(cache=True)
@@ -221,15 +217,23 @@ def rotor_still(state, speed_magnitude: float, threshold: float, hold_steps: int
                 period: float) -> bool:
     """True once the low-passed speed the source sees (mechanical rad/s) has stayed below
     ``threshold`` for ``hold_steps`` periods: a parked rotor that no longer swings."""
-    weight = min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0)
-    if math.isinf(state[STILL_FILTERED]):
-        state[STILL_FILTERED] = speed_magnitude
-    state[STILL_FILTERED] += weight * (speed_magnitude - state[STILL_FILTERED])
-    if state[STILL_FILTERED] < threshold:
-        state[STILL_HOLD] += 1.0
-    else:
-        state[STILL_HOLD] = 0.0
-    return state[STILL_HOLD] >= hold_steps
+    filtered = _low_pass(state, STILL_FILTERED, speed_magnitude, period)
+    return _held(state, STILL_HOLD, filtered < threshold, hold_steps)
+
+
+@njit(cache=True)
+def _low_pass(state, slot: int, value: float, period: float) -> float:
+    """``state[slot]`` low-passed towards ``value`` over :data:`EMF_FILTER_TIME_CONSTANT_S`."""
+    state[slot] += min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0) * (value - state[slot])
+    return state[slot]
+
+
+@njit(cache=True)
+def _held(state, slot: int, condition: bool, hold_steps: int) -> bool:
+    """Count the periods ``condition`` has held in a row in ``state[slot]``; True from
+    ``hold_steps`` on."""
+    state[slot] = state[slot] + 1.0 if condition else 0.0
+    return state[slot] >= hold_steps
 
 
 @njit(cache=True)

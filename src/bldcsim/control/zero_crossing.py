@@ -55,6 +55,7 @@ from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.signals import Signal, clarke
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
+PARKED_SHAPE = 2.0  # |f_x − (f_y + f_z)/2| of the floating phase at a parking angle
 CLAMP_SHARE = 0.02  # a floating terminal within this share of Vdc of a rail is clamped
 TIMEOUT_INTERVALS = 2.0  # a crossing later than this many 60° intervals is missed
 EMF_SHAPE_FLOOR = 0.5  # the EMF speed is read where the expected shape is at least this
@@ -66,9 +67,9 @@ SLOWEST_HANDOVER_SHARE = 0.5  # the timeout's slowest speed, share of the hand-o
  INTERVAL_SPEED, GENUINE, SPEED_AT_CROSSING, ACCELERATION, SEEN_BEFORE, BEFORE_TIME,
  BEFORE_VALUE, AFTER_COUNT, AFTER_TIME, AFTER_VALUE, GOOD_STREAK, BAD_STREAK, SPEED_EMF,
  LAST_TIME, FILTER_STARTED, FILTER_A, FILTER_B, FILTER_C, COAST_ALPHA, COAST_BETA,
- CROSSINGS, DIRECTION, REST_DISTANCE, START_TIME, CLAMP_OVER, ONE_LEG_OFF, ALIGN_EMF,
- INTERVAL_CLEAN) = range(36)
-CROSSING_STATE_SIZE = 36
+ DIRECTION, REST_DISTANCE, START_TIME, CLAMP_OVER, ONE_LEG_OFF, ALIGN_EMF,
+ INTERVAL_CLEAN) = range(35)
+CROSSING_STATE_SIZE = 35
 
 
 class ZeroCrossingParams(NamedTuple):
@@ -92,7 +93,7 @@ class ZeroCrossingParams(NamedTuple):
 class ZeroCrossingState(NamedTuple):
     """The detector's state and, for the coasting rotor, the EMF vector's turning sense."""
 
-    crossing: np.ndarray  # TRACKING … CROSSINGS
+    crossing: np.ndarray  # TRACKING … INTERVAL_CLEAN
     emf_position: np.ndarray  # bldcsim.control.emf_position
 
 
@@ -174,7 +175,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     sector = int(s[SECTOR])
     floating = fp.FLOATING_PHASE[sector]
     seen = 1.5 * ((v_a, v_b, v_c)[floating] - (v_a + v_b + v_c) / 3.0)
-    oriented = seen * fp.CROSSING_SLOPE[sector] * sense
+    oriented = seen * fp.CROSSING_SLOPE[sector]  # past zero: > 0, in either sense
     sample_time = t - 0.5 * tc - params.filter_lag
     speed_e = _speed_now(s, t)
     if s[CROSSED] == 0.0:
@@ -208,8 +209,9 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
 @njit(cache=True, inline="always")
 def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstimate:
     """Not tracking: the EMF vector of the terminals, where every leg is off (coasting); where
-    one leg is off (the alignment), the speed magnitude is an upper bound from that phase's
-    apparent EMF (its shape is at most 2 there), to tell a still rotor."""
+    one leg is off (the alignment), the speed magnitude from that phase's apparent EMF, whose
+    shape is ±2 at the parking angles of the 120° trapezoid (:data:`PARKED_SHAPE`), to tell a
+    still rotor."""
     e_alpha, e_beta = s[COAST_ALPHA], s[COAST_BETA]
     emf = math.hypot(e_alpha, e_beta)
     sense = turn if turn != 0.0 else float(direction)
@@ -218,7 +220,7 @@ def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstim
     unit = ep.unit_emf_magnitude(theta_e, params.shape_kind, params.half_ramp_rad)
     magnitude = emf / (params.ke * unit)
     if s[ONE_LEG_OFF] >= 0.0:
-        magnitude = abs(s[ALIGN_EMF]) / params.ke
+        magnitude = abs(s[ALIGN_EMF]) / (PARKED_SHAPE * params.ke)
     signals[Signal.SPEED_EMF_RPM] = turn * magnitude
     return PositionEstimate(theta_e, 0.0, turn, False, emf, turn * magnitude, magnitude,
                             math.nan)
@@ -361,7 +363,6 @@ def _count_crossing(s, t_crossing: float, genuine: bool) -> None:
     s[CROSSING_TIME] = t_crossing
     s[CROSSED] = 1.0
     s[GENUINE] = 1.0 if genuine else 0.0
-    s[CROSSINGS] += 1.0
     if genuine:
         s[GOOD_STREAK] += 1.0
         s[BAD_STREAK] = 0.0
@@ -415,7 +416,10 @@ def start(params, state, theta_e, speed) -> None:
     s[SPEED_EMF] = abs(speed)
     s[SPEED_AT_CROSSING] = speed_e
     s[INTERVAL_SPEED] = speed_e
-    sector = sector_from_angle(theta_e + sense * WAIT_MARGIN)
+    if speed_e > 0.0:
+        sector = sector_from_angle(theta_e + sense * WAIT_MARGIN)
+    else:  # at rest: the sector whose crossing lies ahead, within 60°
+        sector = sector_from_angle(theta_e + sense * 0.5 * fp.SECTOR_WIDTH)
     offset = fp.offset_from_middle(theta_e, sector, sense)
     if speed_e > 0.0:
         s[INTERVAL] = fp.SECTOR_WIDTH / speed_e
@@ -424,7 +428,7 @@ def start(params, state, theta_e, speed) -> None:
     else:
         s[INTERVAL] = 0.0
         s[CROSSING_TIME] = s[LAST_TIME]
-        s[REST_DISTANCE] = -offset
+        s[REST_DISTANCE] = max(-offset, WAIT_MARGIN)
         s[START_TIME] = s[LAST_TIME]
     _enter_sector(s, sector, offset, s[LAST_TIME])
 

@@ -1,0 +1,84 @@
+"""The six-step drive on zero-crossing detection, from standstill, on the three shipped motors."""
+
+import math
+
+import numpy as np
+import pytest
+
+import bldcsim
+
+ZERO_CROSSING = {"control.sensorless": True, "control.position": "zero_crossing",
+                 "control.commutation": "six_step"}
+
+
+def _pwm(frequency_hz):
+    return {"control.pwm.frequency": frequency_hz, "control.control_period": 1.0 / frequency_hz}
+
+
+# The EC 45 flat has 8 pole pairs: at its rated 5170 rpm a 20 kHz period is 12° electrical of
+# a 30° window, too coarse to commutate on; 50 kHz is 5°. The EC-4pole's high-side PWM cannot
+# brake, so its speed overshoots the verdict's band by a hair at no load: complementary brakes.
+MOTORS = {
+    "paper": ({} | _pwm(20e3), 1500.0, 3.0),
+    "maxon_ec45_flat_24v": (_pwm(50e3) | {"load.time": 1.0, "simulation.duration": 1.5},
+                            5170.0, 0.0455),
+    "maxon_ec4pole32_48v": (_pwm(20e3) | {"control.pwm.mode": "complementary"}, 5710.0, 0.167),
+}
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+@pytest.mark.parametrize("preset", list(MOTORS))
+def test_starts_and_holds_rated_speed_through_the_load_step(preset, sense):
+    overrides, rated_rpm, load_nm = MOTORS[preset]
+    result = bldcsim.simulate(bldcsim.load_config(preset, ZERO_CROSSING | overrides | {
+        "reference.speed_rpm": sense * rated_rpm, "load.torque": sense * load_nm,
+        "simulation.log_period": 1e-4}))
+    assert result.status == "ok", result.reason
+    assert result.metrics["final_speed_rpm"] == pytest.approx(sense * rated_rpm, rel=1e-3)
+
+
+def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive():
+    """Paper motor at 1500 rpm under the 3 N·m load: the true rotor angle at each commutation
+    (a change of the drive's sector, logged at every control instant) against the sector's
+    start."""
+    result = bldcsim.simulate(bldcsim.load_config("paper", ZERO_CROSSING | _pwm(20e3) | {
+        "simulation.log_period": 1.0 / 20e3}))
+    frame = result.frame
+    sector = frame["sector_est"].to_numpy()
+    changed = np.flatnonzero((np.diff(sector) != 0) & (sector[1:] > 0) & (sector[:-1] > 0)) + 1
+    changed = changed[frame.t.to_numpy()[changed] > 1.2]  # settled after the load step
+    boundary = np.radians(150.0 + 60.0 * (sector[changed] - 1))
+    error = np.degrees((frame.theta_e.to_numpy()[changed] - boundary + math.pi) % (2 * math.pi)
+                       - math.pi)
+    assert len(error) > 30
+    assert math.sqrt(np.mean(error**2)) <= 3.0
+    assert np.abs(error).max() < 1.0  # 0.45° is one control period at 1500 rpm
+
+
+def test_starts_from_every_angle_in_both_senses_under_half_load():
+    for angle_deg in range(0, 360, 30):
+        for sense in (1.0, -1.0):
+            result = bldcsim.simulate(bldcsim.load_config("paper", ZERO_CROSSING | _pwm(20e3) | {
+                "simulation.initial_angle_deg": float(angle_deg),
+                "reference.speed_rpm": sense * 1500.0, "load.kind": "constant",
+                "load.torque": sense * 1.5, "simulation.duration": 1.2,
+                "simulation.log_period": 1e-4}))
+            assert result.status == "ok", (angle_deg, sense, result.reason)
+
+
+def test_a_demagnetisation_outlasting_the_window_is_a_loss_of_sync():
+    """The EC 45 flat with twice its inductance, accelerating at the full 7.5 A: the outgoing
+    phase's diode clamps its terminal past the crossing, every sector's crossing is read only
+    after it, and the drive trips on the loss of synchronism instead of running on a wrong
+    angle. At 3.3 A the same drive holds."""
+    def run(torque_limit, duration):
+        return bldcsim.simulate(bldcsim.load_config(
+            "maxon_ec45_flat_24v", ZERO_CROSSING | _pwm(50e3) | {
+                "motor.inductance": 2 * 1.815e-4, "control.torque_limit": torque_limit,
+                "protection.sync_retries": 0, "load.time": 2.0,
+                "simulation.duration": duration, "simulation.log_period": 1e-4}))
+    full = run(0.27, 1.4)
+    assert full.status == "tripped"
+    assert full.reason.startswith("loss of synchronism")
+    gentle = run(0.12, 2.4)
+    assert gentle.status == "ok", gentle.reason
