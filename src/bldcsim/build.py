@@ -39,6 +39,7 @@ ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's cur
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode
 STARTUP_TIMEOUT_FACTOR = 3.0  # default start-up timeout / expected alignment and go time
 STILL_SWING_RAD = math.radians(5.0)  # a rotor swinging less than this (electrical) is still
+STILL_CURRENT_SHARE = 0.5  # of the parking pair's steady current: no longer creeping
 STILL_WAIT_SWINGS = 20.0  # periods of the swing a start from rest's timeout allows it to settle
 START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start from rest's
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
@@ -163,7 +164,9 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     A start from rest parks the rotor without the identification ripple (it identifies
     nothing) and waits, after the second alignment step, until the rotor's swing about the
     parking angle is below :data:`STILL_SWING_RAD`: its speed below ``Ω·STILL_SWING_RAD/p``,
-    ``Ω = √(K/J)``, for half a period of the swing, ``π/Ω``; the load at t = 0 holds the rotor
+    ``Ω = √(K/J)``, and the pair's current above :data:`STILL_CURRENT_SHARE` of the alignment
+    duty's ``D·Vdc/(2R)`` (a creeping rotor's EMF holds it off), for half a period of the
+    swing, ``π/Ω``; the load at t = 0 holds the rotor
     ``−T_L/(Ke·I·f′)`` (electrical) off the parking angle. It accelerates, unless told otherwise, at
     :data:`START_TORQUE_SHARE` of what the go torque leaves over the load at t = 0 and the
     friction at the hand-over speed, on the nominal J (:func:`start_acceleration`).
@@ -195,6 +198,7 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     roots = np.roots([nominal.inertia, damping, stiffness])
     align_time = st.align_time or ALIGN_SETTLING / float(np.min(np.abs(roots.real)))
     align_steps = max(2, int(round(align_time / tc)))
+    pwm_on_steps = max(1, int(round(duty * pwm_steps)))
     handover_speed = st.handover_emf_fraction * nominal.rated_speed_rpm * RPM_TO_RAD_S
     go_torque = st.go_torque_fraction * c.torque_limit
     pole_pairs = nominal.poles / 2.0
@@ -222,7 +226,7 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         first_steps=max(1, align_steps // 3),
         second_steps=max(1, align_steps - align_steps // 3),
         pwm_steps=pwm_steps,
-        pwm_on_steps=max(1, int(round(duty * pwm_steps))),
+        pwm_on_steps=pwm_on_steps,
         ripple_steps=(ripple_steps(settings, nominal, current)
                       if settings.observer.identify_inductance and not from_rest else 0),
         handover_emf=st.handover_emf_fraction * rated_emf(nominal),
@@ -233,6 +237,8 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         start_torque=start_torque,
         park_shift=park_shift,
         still_speed=swing_frequency * STILL_SWING_RAD / pole_pairs,
+        still_current=STILL_CURRENT_SHARE * pwm_on_steps / pwm_steps
+        * settings.inverter.dc_voltage / (2.0 * nominal.resistance),
         still_hold_steps=max(1, int(round(math.pi / swing_frequency / tc))),
         timeout_steps=max(1, int(round(timeout / tc))),
         retries=st.retries,

@@ -97,6 +97,7 @@ class StartupParams(NamedTuple):
     start_torque: float  # N·m, the torque reference of such a start
     park_shift: float  # electrical rad the load at t = 0 holds the parked rotor off (forward +)
     still_speed: float  # mechanical rad/s below which such a start takes the rotor as still
+    still_current: float  # A the parking pair carries once the rotor no longer creeps
     still_hold_steps: int  # control periods it must stay so before the start
     timeout_steps: int  # control periods an attempt may take to hand over
     retries: int  # attempts begun again after a timeout before the drive trips

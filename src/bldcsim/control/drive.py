@@ -240,9 +240,10 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             vector = su.alignment_legs(
                 startup_state, direction, startup.pwm_steps, startup.pwm_on_steps,
                 startup.ripple_steps, legs_out)
+            i_a, i_b, i_c = meas.currents
             still = mode != ALIGN_SECOND or not startup.from_rest or su.rotor_still(
-                startup_state, estimate.speed_emf_magnitude, startup.still_speed,
-                startup.still_hold_steps, tc)
+                startup_state, estimate.speed_emf_magnitude, max(abs(i_a), abs(i_b), abs(i_c)),
+                startup.still_speed, startup.still_current, startup.still_hold_steps, tc)
             su.advance_mode(startup_state, startup.first_steps, startup.second_steps, False,
                             still)
             su.supervise(startup_state, startup.timeout_steps, startup.retries)

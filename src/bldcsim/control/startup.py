@@ -18,8 +18,8 @@ at rest at the start of Θ1 (in the sense of rotation), and commutates from its 
 at the torque of the start's acceleration (``startup.acceleration_rpm_per_s``); the drive hands
 over once the source is locked on its crossings, and begins again if it sees the synchronism
 lost first. Such a start needs the rotor at rest: the second alignment step lasts until the
-source, from the floating phase's EMF, has seen the rotor still (:func:`rotor_still`) for half
-a period of its swing about the parking angle.
+source, from the floating phase's EMF, has seen the rotor still and the parking pair carry its
+current (:func:`rotor_still`) for half a period of its swing about the parking angle.
 
 The direction is the sign of the speed reference when the start-up begins. While the reference
 is below the hand-over speed (zero, in particular) the start-up waits with the legs off: the
@@ -52,8 +52,8 @@ from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING 
 
 # Layout of the start-up state array.
 (MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED,
- SOURCE_STARTED, STILL_FILTERED, STILL_HOLD) = range(10)
-STARTUP_STATE_SIZE = 10
+ SOURCE_STARTED, STILL_FILTERED, STILL_CURRENT, STILL_HOLD) = range(11)
+STARTUP_STATE_SIZE = 11
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_SECTOR = 1
@@ -168,6 +168,7 @@ def _begin_alignment(state) -> None:
     state[ATTEMPT_STEPS] = 0.0
     state[SOURCE_STARTED] = 0.0
     state[STILL_FILTERED] = 0.0
+    state[STILL_CURRENT] = 0.0
     state[STILL_HOLD] = 0.0
 
 
@@ -213,12 +214,20 @@ def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
 
 
 @njit(cache=True)
-def rotor_still(state, speed_magnitude: float, threshold: float, hold_steps: int,
-                period: float) -> bool:
-    """True once the low-passed speed the source sees (mechanical rad/s) has stayed below
-    ``threshold`` for ``hold_steps`` periods: a parked rotor that no longer swings."""
-    filtered = _low_pass(state, STILL_FILTERED, speed_magnitude, period)
-    return _held(state, STILL_HOLD, filtered < threshold, hold_steps)
+def rotor_still(state, speed_magnitude: float, current: float, speed_threshold: float,
+                current_threshold: float, hold_steps: int, period: float) -> bool:
+    """True once, for ``hold_steps`` periods in a row, the low-passed speed the source sees
+    (mechanical rad/s) has stayed below ``speed_threshold`` and the low-passed current of the
+    parking pair (A) above ``current_threshold``: a parked rotor that no longer swings.
+
+    The current tells a parked rotor from one still creeping towards the parking angle, whose
+    EMF holds off the alignment's voltage, and whose floating phase's EMF may read nothing
+    where that phase's shape crosses zero.
+    """
+    speed = _low_pass(state, STILL_FILTERED, speed_magnitude, period)
+    pair = _low_pass(state, STILL_CURRENT, current, period)
+    return _held(state, STILL_HOLD, speed < speed_threshold and pair > current_threshold,
+                 hold_steps)
 
 
 @njit(cache=True)
