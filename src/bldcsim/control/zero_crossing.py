@@ -188,13 +188,13 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
             _record_crossing(params, s, t, False, True)
         speed_e = _speed_now(s, t)
     _read_emf_speed(params, s, seen, floating, speed_e, t - sample_time)
-    if s[CROSSED] > 0.0 and s[REST_DISTANCE] > 0.0:
-        pass  # commutate now (a start from rest whose rotor was already past zero)
-    elif s[CROSSED] > 0.0:
+    if s[CROSSED] == 0.0:
+        s[OFFSET] = min(s[OFFSET] + speed_e * tc, -WAIT_MARGIN)
+    elif s[REST_DISTANCE] == 0.0:
         tau = t - s[CROSSING_TIME]
         s[OFFSET] = s[SPEED_AT_CROSSING] * tau + 0.5 * s[ACCELERATION] * tau * tau
-    else:
-        s[OFFSET] = min(s[OFFSET] + speed_e * tc, -WAIT_MARGIN)
+    # (else a start from rest whose rotor was already past zero: the offset is at the sector's
+    # end, and the drive commutates now)
     if s[OFFSET] >= 0.5 * fp.SECTOR_WIDTH:  # 30° after the crossing: the next sector
         _enter_sector(s, fp.next_sector(sector, sense), s[OFFSET] - fp.SECTOR_WIDTH, t)
     theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
