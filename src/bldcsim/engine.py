@@ -17,6 +17,7 @@ them for the rest of a period from the instant a phase current reaches it. Injec
 """
 
 import math
+import types
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -27,6 +28,7 @@ from bldcsim.control.drive import ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
+from bldcsim.emf_shapes import wrap_angle
 from bldcsim.fast_call import bound
 from bldcsim.jit_cache import stop_disk_cache
 from bldcsim.model.dc_link import dc_link_step
@@ -73,7 +75,7 @@ class LoopState(NamedTuple):
     inverter_legs: np.ndarray  # (3,) the legs the inverter last applied (faults included)
     turn_ons: np.ndarray  # (7,) s: each switch's last turn-on (upper a, b, c, lower a, b, c),
     # then the interval between the last two turn-ons of the switch that turned on last
-    rows: np.ndarray  # (ROW_BLOCK, signals): the latest logged samples, one row each
+    rows: np.ndarray  # (signals, ROW_BLOCK): the latest logged samples, one column each
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
     sampled: np.ndarray  # (10,) the analogue samples (currents, A; terminal voltages, their
     # period means and at the instant, V) of the next control instant, taken at the end of the
@@ -92,7 +94,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
                      np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),
-                     np.zeros((ROW_BLOCK, len(Signal))), np.zeros(5, np.int64), np.zeros(10))
+                     np.zeros((len(Signal), ROW_BLOCK)), np.zeros(5, np.int64), np.zeros(10))
 
 
 def _run_chunk(
@@ -241,8 +243,22 @@ def _run_chunk(
     return status
 
 
-_run_chunk_compiled = njit(cache=True, nogil=True)(_run_chunk)  # nogil: a dask worker's
-# event loop runs alongside
+def _compiled(name: str, reference_counting: bool):
+    """:func:`_run_chunk` compiled as ``name`` (each variant keeps its own entry in the disk
+    cache), with or without numba's reference counting of arrays.
+
+    Without it the loop runs about half again as fast: every array taken from a record, and
+    every one handed to a function, would otherwise cost two atomic operations per control
+    period. It needs a loop in which no array is created; nogil: a dask worker's event loop
+    runs alongside.
+    """
+    loop = types.FunctionType(_run_chunk.__code__, _run_chunk.__globals__, name)
+    loop.__qualname__ = name
+    return njit(cache=True, nogil=True, _nrt=reference_counting)(loop)
+
+
+_LEAN_LOOP = _compiled("_run_chunk_lean", reference_counting=False)
+_COUNTING_LOOP = _compiled("_run_chunk_counting", reference_counting=True)
 
 
 def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, faults
@@ -250,26 +266,24 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
     """``run(stop_step) -> status``: :func:`_run_chunk` on these records, compiled for the
     controller's combination of parts (:func:`bldcsim.fast_call.bound`).
 
-    A combination with a part from outside bldcsim compiles without the disk cache
-    (:func:`bldcsim.jit_cache.stop_disk_cache`).
+    The loop counts references only for a combination with a part that may create arrays
+    (:attr:`bldcsim.control.parts.Part.counts_references`). A combination with a part from
+    outside bldcsim compiles without the disk cache (:func:`bldcsim.jit_cache.stop_disk_cache`).
     """
-    if not _builtin_parts(control):
+    parts = [part_of(record) for record in (control.commutation, control.position,
+                                             control.speed_law, control.shaft)]
+    if not all(part.builtin for part in parts):
         stop_disk_cache()
+    counting = any(part.counts_references for part in parts)
     args = (plant, load, sensors, control, tables, sim, loop, record, faults)
-    run = bound(_run_chunk_compiled, 0, *args)
+    run = bound(_COUNTING_LOOP if counting else _LEAN_LOOP, 0, *args)
 
     def run_to(stop_step: int) -> int:
         return run(stop_step, *args)
     return run_to
 
 
-def _builtin_parts(control: ControllerParams) -> bool:
-    """Every part of the controller is bldcsim's own."""
-    return all(part_of(record).builtin for record in (control.commutation, control.position,
-                                                      control.speed_law, control.shaft))
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sample(state, legs, v_sum, period: float, v_dc: float, plant: PlantParams, sensors,
             active) -> tuple[tuple, tuple, tuple]:
     """The analogue channels at the end of a period (:func:`sample_analog`), the terminals
@@ -339,21 +353,21 @@ def _close_means(rows, count: int, since_log, now: float) -> None:
     elapsed = now - since_log[LOG_TIME]
     if count > 0 and elapsed > 0.0:
         slot = (count - 1) % ROW_BLOCK
-        rows[slot, Signal.I_DC] = since_log[LOG_CHARGE] / elapsed
-        rows[slot, Signal.INVERTER_LOSS] = since_log[LOG_LOSS] / elapsed
+        rows[Signal.I_DC, slot] = since_log[LOG_CHARGE] / elapsed
+        rows[Signal.INVERTER_LOSS, slot] = since_log[LOG_LOSS] / elapsed
 
 
 @njit(cache=True)
 def _flush_rows(record, rows, first: int, count: int) -> None:
-    """Copy ``count`` samples of the block, from sample ``first`` on, into the record (one row
-    per signal): a signal at a time, so that the writes run along the record's rows."""
+    """Copy ``count`` samples of the block, from sample ``first`` on, into the record (both
+    hold one row per signal)."""
     start = first % ROW_BLOCK
-    for j in range(rows.shape[1]):
+    for j in range(rows.shape[0]):
         for r in range(count):
-            record[j, first + r] = rows[start + r, j]
+            record[j, first + r] = rows[j, start + r]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
                      energy_per_ampere: float) -> float:
     """The inverter goes from ``inverter_legs`` to ``legs`` at ``now`` (s; then taken as the
@@ -372,12 +386,12 @@ def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
     return energy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record_row(record, rows, row, t, state, legs, torque_load, plant, signals, v_dc,
                 open_phases, since_log, turn_ons) -> None:
     """Log sample ``row`` at ``t`` (s): the plant's truth beside the drive's signals.
 
-    The sample goes into its row of the block ``rows``; a full block goes to ``record``, which
+    The sample goes into its column of the block ``rows``; a full block goes to ``record``, which
     holds one row per signal (so that each signal is contiguous) and one column per sample,
     when the next block begins. The drive's signals are copied in the unit of their column.
     ``i_dc`` and ``inverter_loss``, the mean current drawn from the positive rail and the mean
@@ -390,26 +404,26 @@ def _record_row(record, rows, row, t, state, legs, torque_load, plant, signals, 
     since_log[LOG_CHARGE] = 0.0
     since_log[LOG_LOSS] = 0.0
     since_log[LOG_TIME] = t
-    sample = rows[row % ROW_BLOCK]
+    slot = row % ROW_BLOCK
     torque, v_term, emf = plant_outputs(state, legs, plant, v_dc, open_phases)
     for j in DRIVE_SIGNALS:
-        sample[j] = signals[j] * RECORD_SCALE[j]
-    sample[Signal.T] = t
-    sample[Signal.SPEED_RPM] = state[3] * RAD_S_TO_RPM
-    sample[Signal.TORQUE] = torque
-    sample[Signal.LOAD_TORQUE] = torque_load
+        rows[j, slot] = signals[j] * RECORD_SCALE[j]
+    rows[Signal.T, slot] = t
+    rows[Signal.SPEED_RPM, slot] = state[3] * RAD_S_TO_RPM
+    rows[Signal.TORQUE, slot] = torque
+    rows[Signal.LOAD_TORQUE, slot] = torque_load
     for j in range(3):
-        sample[Signal.I_A + j] = state[j]
-        sample[Signal.V_A + j] = v_term[j]
-        sample[Signal.E_A + j] = emf[j]
-    sample[Signal.I_CIRCULATING] = state[5]
+        rows[Signal.I_A + j, slot] = state[j]
+        rows[Signal.V_A + j, slot] = v_term[j]
+        rows[Signal.E_A + j, slot] = emf[j]
+    rows[Signal.I_CIRCULATING, slot] = state[5]
     e_alpha, e_beta = clarke(emf[0], emf[1], emf[2])
-    sample[Signal.E_ALPHA] = e_alpha
-    sample[Signal.E_BETA] = e_beta
+    rows[Signal.E_ALPHA, slot] = e_alpha
+    rows[Signal.E_BETA, slot] = e_beta
     theta_e = plant.motor.pole_pairs * state[4]
-    sample[Signal.THETA_E] = theta_e % (2.0 * math.pi)
-    sample[Signal.SECTOR] = sector_from_angle(theta_e)
-    sample[Signal.V_DC] = v_dc
-    sample[Signal.I_DC] = 0.0
-    sample[Signal.INVERTER_LOSS] = 0.0
-    sample[Signal.TURN_ON_INTERVAL] = turn_ons[6]
+    rows[Signal.THETA_E, slot] = wrap_angle(theta_e)
+    rows[Signal.SECTOR, slot] = sector_from_angle(theta_e)
+    rows[Signal.V_DC, slot] = v_dc
+    rows[Signal.I_DC, slot] = 0.0
+    rows[Signal.INVERTER_LOSS, slot] = 0.0
+    rows[Signal.TURN_ON_INTERVAL, slot] = turn_ons[6]

@@ -70,41 +70,41 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
     """
     t = frame["t"].to_numpy(dtype=float)
     steady = (t >= steady_window(frame, timing)[0]) & (frame["mode"].to_numpy() == RUNNING)
-    window = frame[list(WINDOW_COLUMNS)][steady]  # (masking every column would cost more)
-    e_true = window["e_alpha"].to_numpy() + 1j * window["e_beta"].to_numpy()
-    e_est = window["e_alpha_est"].to_numpy() + 1j * window["e_beta_est"].to_numpy()
-    speed_error = (frame["speed_est_rpm"] - frame["speed_rpm"]).to_numpy()
-    final = frame.iloc[-1]
-    inertia_after = frame["inertia_est"].to_numpy()[
+    # The columns as arrays: a frame's own indexing and arithmetic cost more than the metrics.
+    window = {name: frame[name].to_numpy()[steady] for name in WINDOW_COLUMNS}
+    e_true = window["e_alpha"] + 1j * window["e_beta"]
+    e_est = window["e_alpha_est"] + 1j * window["e_beta_est"]
+    speed_error = frame["speed_est_rpm"].to_numpy() - frame["speed_rpm"].to_numpy()
+    inertia_est = frame["inertia_est"].to_numpy()
+    inertia_after = inertia_est[
         t >= (timing.load_step_time_s if timing.load_step_time_s is not None else math.inf)]
     metrics = {
-        "emf_q_peak_v": _max(np.abs(window["e_alpha"].to_numpy())),
+        "emf_q_peak_v": _max(np.abs(window["e_alpha"])),
         "emf_rms_error_pct": 100.0 * _ratio(_rms(np.abs(e_est - e_true)), _max(np.abs(e_true))),
         "emf_lag_deg": math.degrees(_mean(np.angle(e_true * np.conj(e_est))))
-        * _direction(window),
+        * _direction(window["speed_rpm"]),
         "sector_mismatch_pct": 100.0 * _mean(
-            (window["sector_est"] != window["sector"]).to_numpy(dtype=float)),
+            (window["sector_est"] != window["sector"]).astype(float)),
         "speed_est_rms_error_rpm": _rms(speed_error[steady]),
         "speed_est_peak_error_rpm": _load_step_peak(t, speed_error, timing),
-        "inertia_error_pct": 100.0 * (final["inertia_est"] / inertia - 1.0),
-        "damping_error_pct": 100.0 * (final["damping_est"] / damping - 1.0)
+        "inertia_error_pct": 100.0 * (inertia_est[-1] / inertia - 1.0),
+        "damping_error_pct": 100.0 * (frame["damping_est"].to_numpy()[-1] / damping - 1.0)
         if damping > 0.0 else math.nan,
         "inertia_drift_pct": 100.0 * (np.ptp(inertia_after) / inertia
                                       if inertia_after.size else math.nan),
-        "torque_est_ripple_pp_nm": float(np.ptp(window["torque_est"].to_numpy()))
-        if len(window) else math.nan,
-        "torque_est_mean_error_nm": _mean((window["torque_est"] - window["torque"]).to_numpy()),
-        "load_torque_error_nm": _mean((window["load_torque_est"]
-                                       - window["load_torque"]).to_numpy()),
+        "torque_est_ripple_pp_nm": float(np.ptp(window["torque_est"]))
+        if window["torque_est"].size else math.nan,
+        "torque_est_mean_error_nm": _mean(window["torque_est"] - window["torque"]),
+        "load_torque_error_nm": _mean(window["load_torque_est"] - window["load_torque"]),
         "load_torque_settle_s": _load_settle(t, frame, timing),
         "startup_time_s": _startup_time(t, frame["mode"].to_numpy()),
     }
     return {name: float(metrics[name]) for name in OBSERVER_METRIC_NAMES}
 
 
-def _direction(window: pd.DataFrame) -> float:
+def _direction(speed_rpm: np.ndarray) -> float:
     """+1 turning forward, −1 backward: a lag is counted against the rotation."""
-    return 1.0 if window["speed_rpm"].mean() >= 0.0 else -1.0
+    return 1.0 if speed_rpm.size and speed_rpm.mean() >= 0.0 else -1.0
 
 
 def _ratio(numerator: float, denominator: float) -> float:
@@ -136,7 +136,7 @@ def _load_settle(t: np.ndarray, frame: pd.DataFrame, timing: ScenarioTiming) -> 
     if timing.load_step_time_s is None:
         return math.nan
     after = t >= timing.load_step_time_s
-    error = (frame["load_torque_est"] - frame["load_torque"]).to_numpy()[after]
+    error = (frame["load_torque_est"].to_numpy() - frame["load_torque"].to_numpy())[after]
     if np.all(np.isnan(error)):
         return math.nan
     return time_to_stay_within(t[after], error, LOAD_TORQUE_BAND_NM) - timing.load_step_time_s

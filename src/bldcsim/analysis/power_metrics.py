@@ -74,22 +74,26 @@ def power_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, resistance_ohm
             log period that divides the control period).
     """
     start, _ = steady_window(frame, timing)
-    steady = frame.iloc[int(np.searchsorted(frame["t"].to_numpy(), start)):]  # t rises
-    if len(steady) < 2:
+    first = int(np.searchsorted(frame["t"].to_numpy(), start))  # t rises
+
+    def steady(name: str) -> np.ndarray:
+        """A column over the steady window (the frame's own slicing costs more)."""
+        return frame[name].to_numpy(dtype=float)[first:]
+
+    t = steady("t")
+    if t.size < 2:
         return {name: math.nan for name in POWER_METRIC_NAMES}
-    currents = steady[["i_a", "i_b", "i_c"]].to_numpy(dtype=float)
-    link_power = float(np.mean(steady["v_dc"].to_numpy() * steady["i_dc"].to_numpy()))
-    shaft_power = float(np.mean(steady["load_torque"].to_numpy()
-                                * steady["speed_rpm"].to_numpy() * math.pi / 30.0))
-    t = steady["t"].to_numpy(dtype=float)
+    currents = np.column_stack([steady("i_a"), steady("i_b"), steady("i_c")])
+    link_power = float(np.mean(steady("v_dc") * steady("i_dc")))
+    shaft_power = float(np.mean(steady("load_torque") * steady("speed_rpm") * math.pi / 30.0))
     periods = _periods(t, control_period_s)
-    torque = steady["torque"].to_numpy(dtype=float)
-    intervals = steady["turn_on_interval"].to_numpy(dtype=float)
+    torque = steady("torque")
+    intervals = steady("turn_on_interval")
     intervals = intervals[np.isfinite(intervals)]
     return {
         "copper_loss_w": float(resistance_ohm * np.mean(
-            np.sum(currents**2, axis=1) + 9.0 * steady["i_circulating"].to_numpy()**2)),
-        "inverter_loss_w": float(steady["inverter_loss"].mean()),
+            np.sum(currents**2, axis=1) + 9.0 * steady("i_circulating")**2)),
+        "inverter_loss_w": float(np.mean(steady("inverter_loss"))),
         "efficiency_pct": 100.0 * shaft_power / link_power if link_power > 0.0 else math.nan,
         "pwm_frequency_hz": 1.0 / float(np.median(intervals)) if intervals.size else math.nan,
         "current_ripple_pp_a": _pair_current_ripple(periods, currents),

@@ -61,7 +61,6 @@ from bldcsim.signals import (
 # Layout of the speed-loop state array.
 (TORQUE_REF, SPEED_REF, SPEED_EST, TORQUE_SUM, SPEED_SUM, SAMPLES, SPEED_VALID, ANGLE_PREV,
  ANGLE_PROGRESS) = range(9)
-TWO_PI = 2.0 * math.pi
 
 
 class ControllerState(NamedTuple):
@@ -120,7 +119,7 @@ def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
     return _sensored_step(k, meas, params, tables, state, legs_out)
 
 
-@overload(_period)
+@overload(_period, inline="always")
 def _period_compiled(k, meas, params, tables, state, legs_out):
     """Compiled, the choice is made once, from the position source's record type."""
     part = part_of_record_type(params.types[params.fields.index("position")])
@@ -328,7 +327,7 @@ def _report(signals, vector, sector, theta_e, torque_est, loop, mode, protection
     """The signals every period writes."""
     signals[Signal.VECTOR] = vector
     signals[Signal.SECTOR_EST] = sector
-    signals[Signal.THETA_E_EST] = theta_e % TWO_PI
+    signals[Signal.THETA_E_EST] = wrap_angle(theta_e)
     signals[Signal.TORQUE_EST] = torque_est
     signals[Signal.TORQUE_REF] = loop[TORQUE_REF]
     signals[Signal.SPEED_REF_RPM] = loop[SPEED_REF]

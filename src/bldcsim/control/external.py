@@ -217,7 +217,7 @@ EXTERNAL_LAW = register(Part(
     kind="speed_law", name="external", params_type=ExternalLawParams,
     build=build_external_law, new_state=new_external_law_state,
     functions={"step": external_law_step, "reset": external_law_reset},
-    settling_time=external_settling_time,
+    settling_time=external_settling_time, allocates=True,
 ))
 
 
@@ -294,7 +294,7 @@ def external_stage_step(params, state, theta_e, speed, meas, torque_ref, legs_ou
 EXTERNAL_STAGE = register(Part(
     kind="commutation", name="external", params_type=ExternalStageParams,
     build=build_external_stage, new_state=new_external_stage_state,
-    functions={"step": external_stage_step},
+    functions={"step": external_stage_step}, allocates=True,
 ))
 
 
@@ -352,5 +352,5 @@ def duty_brakes(params: ExternalDutyParams) -> bool:
 EXTERNAL_DUTY = register(Part(
     kind="commutation", name="external_duty", params_type=ExternalDutyParams,
     build=build_external_duty, new_state=new_external_stage_state,
-    functions={"step": external_duty_step}, brakes=duty_brakes,
+    functions={"step": external_duty_step}, brakes=duty_brakes, allocates=True,
 ))

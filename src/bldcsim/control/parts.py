@@ -126,6 +126,9 @@ class Part:
         For a speed law: ``settling_time(params, inertia, damping, tolerance_pct) -> s``, how
         long its closed loop takes to settle into the tolerance on that shaft; the verdict
         allows that time after each change. Without it ``verdict.settling_time`` must be set.
+    allocates : bool
+        Its compiled functions create arrays, so the loop must keep numba's reference counting
+        (slower); bldcsim's own parts create none. A part from outside bldcsim is taken to.
     """
 
     kind: str
@@ -138,11 +141,17 @@ class Part:
     startup: str = "go"
     brakes: Callable[..., bool] | None = None
     settling_time: Callable[..., float] | None = None
+    allocates: bool = False
 
     @property
     def builtin(self) -> bool:
         """Part of bldcsim itself (its compiled combinations may be cached on disk)."""
         return self.params_type.__module__.startswith("bldcsim.")
+
+    @property
+    def counts_references(self) -> bool:
+        """The loop that runs it needs numba's reference counting: it may create arrays."""
+        return self.allocates or not self.builtin
 
 
 REQUIRED = {

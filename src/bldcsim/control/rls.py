@@ -109,7 +109,8 @@ RESTARTING = LOCKED_STEPS + 1  # 1 from a hand-back to the start-up until the ob
 EMF_SPEED_SUM = RESTARTING + 1  # Σ|EMF speed| over the settled periods of the scale's window
 ANGLE_SPEED_SUM = EMF_SPEED_SUM + 1  # Σ|the angle's speed| over the same periods
 SCALE_SAMPLES = ANGLE_SPEED_SUM + 1  # settled speed periods in the window so far
-RLS_STATE_SIZE = SCALE_SAMPLES + 1
+P_PHI = SCALE_SAMPLES + 1  # N values: P·φ of the latest full update
+RLS_STATE_SIZE = P_PHI + N
 EMF_SCALE_RANGE = (0.5, 2.0)  # the EMF's scale against the nominal Ke is taken within this
 EMF_SCALE_WINDOW_S = 0.09  # settled time after the freeze the scale is the mean over
 
@@ -252,17 +253,26 @@ def _track_settling(state, speed_ref: float, rls: RLSParams) -> None:
 
 @njit(cache=True)
 def _full_update(state, forgetting: float) -> None:
-    """Eqs. (23)–(25) on all the parameters."""
-    phi = state[PHI_FILTERED:PHI_FILTERED + N]
-    p = state[COVARIANCE:COVARIANCE + N * N].reshape(N, N)
-    p_phi = p @ phi
-    gain = p_phi / (forgetting + phi @ p_phi)
-    error = state[Y_FILTERED] - phi @ state[THETA:THETA + N]
+    """Eqs. (23)–(25) on all the parameters, element by element in the state array (the
+    compiled loop allocates no array)."""
+    phi, p_phi = PHI_FILTERED, P_PHI
     for j in range(N):
-        state[THETA + j] += gain[j] * error
-    p_new = (p - np.outer(gain, p_phi)) / forgetting
-    for j in range(N * N):
-        state[COVARIANCE + j] = p_new.ravel()[j]
+        total = 0.0
+        for m in range(N):
+            total += state[COVARIANCE + N * j + m] * state[phi + m]
+        state[p_phi + j] = total
+    denominator = forgetting
+    error = state[Y_FILTERED]
+    for j in range(N):
+        denominator += state[phi + j] * state[p_phi + j]
+        error -= state[phi + j] * state[THETA + j]
+    for j in range(N):
+        state[THETA + j] += state[p_phi + j] / denominator * error
+    for j in range(N):
+        gain = state[p_phi + j] / denominator
+        for m in range(N):
+            slot = COVARIANCE + N * j + m
+            state[slot] = (state[slot] - gain * state[p_phi + m]) / forgetting
 
 
 @njit(cache=True)

@@ -96,11 +96,14 @@ def supply_voltage(t: float, nominal: float, faults: FaultParams) -> float:
 def faulty_legs(legs, active: ActiveFaults):
     """The leg states the inverter can apply: an open switch, or a broken phase, turns its
     leg's command off (the diodes still conduct; a broken phase's do not: see the plant)."""
-    out = [0, 0, 0]
-    for x in range(3):
-        leg = legs[x]
-        if active.phase_open[x] or (leg > 0 and active.upper_open[x]) or (
-                leg < 0 and active.lower_open[x]):
-            leg = 0
-        out[x] = leg
-    return (out[0], out[1], out[2])
+    return (_applied(legs[0], active, 0), _applied(legs[1], active, 1),
+            _applied(legs[2], active, 2))
+
+
+@njit(cache=True, inline="always")
+def _applied(leg, active: ActiveFaults, x: int):
+    """Leg ``x``'s command, or off if a fault keeps it from being applied."""
+    if active.phase_open[x] or (leg > 0 and active.upper_open[x]) or (
+            leg < 0 and active.lower_open[x]):
+        return 0
+    return leg
