@@ -20,6 +20,7 @@ import math
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
+TURNS_PER_RAD = 1.0 / TWO_PI  # (a product is several times faster than a division)
 THIRD_TURN = 2.0 * math.pi / 3.0
 
 SHAPE_TRAPEZOIDAL = 0
@@ -65,7 +66,7 @@ def pair_constant(shape_kind: int, half_ramp_rad: float) -> float:
 @njit(cache=True)
 def wrap_angle(theta: float) -> float:
     """Wrap an angle to [0, 2π)."""
-    wrapped = theta - TWO_PI * math.floor(theta / TWO_PI)  # much faster than % in numba
+    wrapped = theta - TWO_PI * math.floor(theta * TURNS_PER_RAD)  # much faster than % in numba
     if wrapped >= TWO_PI or wrapped < 0.0:  # rounding at the edges
         wrapped = 0.0
     return wrapped
@@ -102,7 +103,7 @@ def shape(theta: float, shape_kind: int, half_ramp_rad: float) -> float:
     return trapezoid(theta, half_ramp_rad)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _star_shapes(theta_e: float, shape_kind: int, half_ramp_rad: float):
     """``(f_a, f_b, f_c)`` of a star winding of the shape ``shape_kind`` (not a delta's)."""
     theta_a = wrap_angle(theta_e)
@@ -130,7 +131,7 @@ def delta_peak(shape_kind: int, half_ramp_rad: float) -> float:
     return 2.0 / 3.0 * min(1.0, math.pi / 3.0 / half_ramp_rad)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def phase_shapes(theta_e: float, shape_kind: int, half_ramp_rad: float):
     """``(f_a, f_b, f_c)`` at electrical angle ``theta_e`` (any value); of a delta
     (``SHAPE_DELTA_*``), its equivalent star's."""

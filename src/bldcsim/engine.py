@@ -247,10 +247,10 @@ def _compiled(name: str, reference_counting: bool):
     """:func:`_run_chunk` compiled as ``name`` (each variant keeps its own entry in the disk
     cache), with or without numba's reference counting of arrays.
 
-    Without it the loop runs about half again as fast: every array taken from a record, and
-    every one handed to a function, would otherwise cost two atomic operations per control
-    period. It needs a loop in which no array is created; nogil: a dask worker's event loop
-    runs alongside.
+    With it, every array taken from a record or handed to a function costs two atomic
+    operations per control period: 17 % of the sensored paper loop's time in a profile. Without
+    it no array may be created in the loop (bldcsim's own parts create none). nogil: a dask
+    worker's event loop runs alongside.
     """
     loop = types.FunctionType(_run_chunk.__code__, _run_chunk.__globals__, name)
     loop.__qualname__ = name

@@ -14,6 +14,7 @@
   (10 ms) and the drive no longer turns round a start-up that left the rotor going backwards.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -40,7 +41,7 @@ def unit_emf_magnitude(theta_e: float, shape_kind: int, half_ramp_rad: float) ->
     """``|f_αβ(θ_e)|`` of the unit phase shapes: 1 for a sine, 1.15…1.33 for the trapezoid."""
     f_a, f_b, f_c = phase_shapes(theta_e, shape_kind, half_ramp_rad)
     f_alpha, f_beta = clarke(f_a, f_b, f_c)
-    return math.hypot(f_alpha, f_beta)
+    return math.sqrt(f_alpha * f_alpha + f_beta * f_beta)  # (faster than hypot)
 
 
 def angle_table(shape_kind: int, half_ramp_rad: float) -> tuple[float, np.ndarray]:
@@ -49,13 +50,21 @@ def angle_table(shape_kind: int, half_ramp_rad: float) -> tuple[float, np.ndarra
     Returns
     -------
     (psi_start, theta_of_psi) : (float, array)
-        ``theta_of_psi[j]`` is θ_e at ``ψ = psi_start + j·2π/N``, unwrapped (may exceed 2π).
+        ``theta_of_psi[j]`` is θ_e at ``ψ = psi_start + j·2π/N``, unwrapped (may exceed 2π);
+        a copy of the shape's table, which is computed once.
 
     Raises
     ------
     ValueError
         If ``ψ(θ_e)`` is not strictly increasing, so that the angle cannot be recovered.
     """
+    psi_start, theta_of_psi = _shape_table(shape_kind, half_ramp_rad)
+    return psi_start, theta_of_psi.copy()
+
+
+@functools.cache
+def _shape_table(shape_kind: int, half_ramp_rad: float) -> tuple[float, np.ndarray]:
+    """:func:`angle_table` of one shape (kept: every run of a sensorless drive reads it)."""
     theta = np.linspace(0.0, TWO_PI, 4 * ANGLE_TABLE_SIZE + 1)
     psi = np.unwrap(_shape_angles(theta, shape_kind, half_ramp_rad))
     if np.any(np.diff(psi) <= 0.0):

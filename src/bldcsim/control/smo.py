@@ -153,4 +153,4 @@ def identified_inductance(state) -> float:
 @njit(cache=True)
 def emf_magnitude(state) -> float:
     """``|ê_αβ|``, V."""
-    return math.hypot(state[E_ALPHA], state[E_BETA])
+    return math.sqrt(state[E_ALPHA] ** 2 + state[E_BETA] ** 2)  # (faster than hypot)

@@ -318,7 +318,7 @@ def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstim
     shape is ±2 at the parking angles of the 120° trapezoid (:data:`PARKED_SHAPE`), to tell a
     still rotor."""
     e_alpha, e_beta = s[COAST_ALPHA], s[COAST_BETA]
-    emf = math.hypot(e_alpha, e_beta)
+    emf = math.sqrt(e_alpha * e_alpha + e_beta * e_beta)  # (faster than hypot)
     sense = turn if turn != 0.0 else float(direction)
     theta_e = ep.emf_angle(sense * e_alpha, sense * e_beta, tables.psi_start,
                            tables.theta_of_psi)
