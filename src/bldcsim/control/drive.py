@@ -9,8 +9,9 @@ synchronism (:mod:`bldcsim.control.loss_of_sync`), and its shaft estimator ident
 for the speed law and the source's speed observer.
 
 The helpers take the state arrays and the parameters they use rather than the whole records:
-compiled code reference-counts every array of a record handed on, and at every control period
-that cost more than the arithmetic.
+where the loop counts references (a part that may create arrays, :mod:`bldcsim.engine`), every
+array of a record handed on is counted, and at every control period that cost more than the
+arithmetic.
 """
 
 import math
