@@ -86,11 +86,11 @@ class LoopState(NamedTuple):
 
 def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltage: float
                    ) -> LoopState:
-    """Initial loop state: rotor at the initial angle and speed, no current, all legs off, the
-    DC link charged to ``dc_voltage``."""
+    """Initial loop state: rotor at the initial angle (wrapped to a turn) and speed, no current,
+    all legs off, the DC link charged to ``dc_voltage``."""
     plant = np.zeros(6)
     plant[3] = sim.initial_speed_m
-    plant[4] = sim.initial_angle_m
+    plant[4] = wrap_angle(sim.initial_angle_m)  # the plant's angle is kept in [0, 2π)
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
                      np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 from numba import njit
 
-from bldcsim.emf_shapes import angle_to_next_corner, phase_shapes
+from bldcsim.emf_shapes import angle_to_next_corner, phase_shapes, wrap_angle
 from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, conduction_loss, terminal_voltages
 from bldcsim.model.mechanics import shaft_motion
 from bldcsim.model.saturation import phase_inductances
@@ -216,13 +216,20 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
 @njit(cache=True)
 def _turn(plant: PlantParams, theta: float, omega: float, drive: float, tau: float
           ) -> tuple[float, float]:
-    """The rotor's angle and speed after ``tau`` (s) under ``drive = Te − T_L`` (N·m); a locked
-    shaft keeps its speed (zero)."""
+    """The rotor's angle (wrapped to [0, 2π)) and speed after ``tau`` (s) under
+    ``drive = Te − T_L`` (N·m); a locked shaft keeps its speed (zero).
+
+    The angle is wrapped at every step, so its precision does not fall as the rotor turns: the
+    electrical angle ``p·θ_m`` of an unwrapped angle past 2^14 rad carries rounding errors
+    larger than the tolerance of :func:`bldcsim.emf_shapes.angle_to_next_corner`, whose
+    corners then came one after another a rounding error apart until an interval ran out of
+    events. ``p`` is whole, so a mechanical turn is a whole number of electrical turns.
+    """
     if plant.shaft_locked:
-        return theta + tau * omega, omega
+        return wrap_angle(theta + tau * omega), omega
     m = plant.motor
     angle, omega = shaft_motion(omega, drive, tau, m.inertia, m.damping, m.friction_torque)
-    return theta + angle, omega
+    return wrap_angle(theta + angle), omega
 
 
 @njit(cache=True)
