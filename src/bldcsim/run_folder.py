@@ -16,6 +16,7 @@ from pathlib import Path
 from bldcsim.analysis.criteria import paper_criteria
 from bldcsim.analysis.departures import DEPARTURES
 from bldcsim.analysis.figures import (
+    FigureBuilders,
     backemf_figure,
     commutation_figure,
     currents_figure,
@@ -110,24 +111,23 @@ def write_run(settings: Settings, results: dict[str, Result], folder: Path) -> R
     return RunFolder(folder, report, results)
 
 
-def _figures(settings: Settings, results: dict[str, Result]) -> dict:
-    """The drive's figures; sensorless with a PI or MMRAS case, the paper's Figs 8–12 first."""
+def _figures(settings: Settings, results: dict[str, Result]) -> FigureBuilders:
+    """The drive's figures, each built when saved; sensorless with a PI or MMRAS case, the
+    paper's Figs 8–12 first."""
     timing = scenario_timing(settings)
     frames = {case: result.frame for case, result in results.items()}
     first = next(iter(frames.values()))
-    figures = {}
+    figures = FigureBuilders({})
     if settings.control.sensorless and {PI_CASE, MMRAS_CASE} & set(frames):
-        figures.update(paper_figures(frames, inertia=settings.motor.inertia,
-                                     damping=settings.motor.damping,
-                                     pi_label=pi_label(settings)))
-    figures.update({
-        "speed": speed_figure(frames),
-        "torque": torque_figure(first),
-        "phase_currents": currents_figure(first),
-        "back_emf": backemf_figure(first),
-        "commutation": commutation_figure(first, timing),
+        figures = paper_figures(frames, inertia=settings.motor.inertia,
+                                damping=settings.motor.damping, pi_label=pi_label(settings))
+    return figures | FigureBuilders({
+        "speed": lambda: speed_figure(frames),
+        "torque": lambda: torque_figure(first),
+        "phase_currents": lambda: currents_figure(first),
+        "back_emf": lambda: backemf_figure(first),
+        "commutation": lambda: commutation_figure(first, timing),
     })
-    return figures
 
 
 def pi_label(settings: Settings) -> str:

@@ -9,15 +9,17 @@ terminal voltages) keep the minimum and the maximum of every bin of samples, so 
 ripple stays visible as a band of its true peak-to-peak width.
 """
 
+import gc
 import io
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib import rc_context
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
@@ -31,6 +33,10 @@ MAX_POINTS = 5000
 PNG_DPI = 110
 """Resolution of the saved PNG files, dots per inch."""
 
+PATH_CHUNK = 1000
+"""Vertices a line is drawn in at a time: a thinned trace of a long run still swings across its
+axes thousands of times, and drawn in one piece the rasterizer's cells took 70 MB a figure."""
+
 ZOOM_SECTORS = 1.5
 """Width of the commutation zoom, in electrical sectors (60° each)."""
 
@@ -39,6 +45,34 @@ PHASES = ("a", "b", "c")
 
 _WIDTH_IN = 9.0
 _ROW_HEIGHT_IN = 3.2
+
+
+class FigureBuilders(Mapping[str, Figure]):
+    """Figures by name, each built when it is read (and again at every read).
+
+    :func:`save_figures` then holds one figure at a time: a long run's dozen figures, built
+    together, took as much memory again as a third of its record.
+
+    Parameters
+    ----------
+    builders
+        Name to a function of no arguments that builds that figure.
+    """
+
+    def __init__(self, builders: Mapping[str, Callable[[], Figure]]) -> None:
+        self._builders = dict(builders)
+
+    def __getitem__(self, name: str) -> Figure:
+        return self._builders[name]()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._builders)
+
+    def __len__(self) -> int:
+        return len(self._builders)
+
+    def __or__(self, other: "FigureBuilders") -> "FigureBuilders":
+        return FigureBuilders({**self._builders, **other._builders})
 
 
 def speed_figure(frames: Mapping[str, pd.DataFrame]) -> Figure:
@@ -237,14 +271,18 @@ def save_figures(figs: Mapping[str, Figure], folder: str | os.PathLike[str]) -> 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fig in figs.items():
+    for name in figs:
         if not name or Path(name).name != name:
             raise ValueError(f"figure name {name!r} is not a plain file name")
+    for name, fig in figs.items():
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=PNG_DPI)
+        with rc_context({"agg.path.chunksize": PATH_CHUNK}):
+            fig.savefig(buffer, format="png", dpi=PNG_DPI)
         path = folder / f"{name}.png"
         write_bytes_atomic(path, buffer.getvalue())
         paths.append(path)
+        del fig
+        gc.collect()  # a figure is a web of reference cycles: free it (and its canvas) now
     return paths
 
 

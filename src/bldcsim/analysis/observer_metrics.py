@@ -34,9 +34,6 @@ OBSERVER_METRIC_NAMES: tuple[str, ...] = (
 
 LOAD_TORQUE_BAND_NM = 0.15
 """The load-torque estimate counts as settled within this band of the true load, N·m."""
-WINDOW_COLUMNS = ("e_alpha", "e_beta", "e_alpha_est", "e_beta_est", "sector", "sector_est",
-                  "speed_rpm", "torque", "torque_est", "load_torque", "load_torque_est")
-"""The columns the steady window's metrics read."""
 LOAD_STEP_WINDOW_S = 0.2
 """The peak speed-estimate error is taken over this long after the load step, s."""
 
@@ -70,21 +67,30 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
     """
     t = frame["t"].to_numpy(dtype=float)
     steady = (t >= steady_window(frame, timing)[0]) & (frame["mode"].to_numpy() == RUNNING)
-    # The columns as arrays: a frame's own indexing and arithmetic cost more than the metrics.
-    window = {name: frame[name].to_numpy()[steady] for name in WINDOW_COLUMNS}
-    e_true = window["e_alpha"] + 1j * window["e_beta"]
-    e_est = window["e_alpha_est"] + 1j * window["e_beta_est"]
+    # The columns as arrays, each taken over the window when a metric reads it (a frame's own
+    # indexing and arithmetic cost more than the metrics; all at once, a long run's window
+    # took a third as much memory again as its record).
+
+    def window(name: str) -> np.ndarray:
+        return frame[name].to_numpy()[steady]
+
+    e_true = window("e_alpha") + 1j * window("e_beta")
+    e_est = window("e_alpha_est") + 1j * window("e_beta_est")
+    emf_peak = _max(np.abs(e_true))
+    emf_rms_error = _rms(np.abs(e_est - e_true))
+    emf_lag = _mean(np.angle(e_true * np.conj(e_est)))
+    del e_true, e_est
     speed_error = frame["speed_est_rpm"].to_numpy() - frame["speed_rpm"].to_numpy()
     inertia_est = frame["inertia_est"].to_numpy()
     inertia_after = inertia_est[
         t >= (timing.load_step_time_s if timing.load_step_time_s is not None else math.inf)]
+    torque_est = window("torque_est")
     metrics = {
-        "emf_q_peak_v": _max(np.abs(window["e_alpha"])),
-        "emf_rms_error_pct": 100.0 * _ratio(_rms(np.abs(e_est - e_true)), _max(np.abs(e_true))),
-        "emf_lag_deg": math.degrees(_mean(np.angle(e_true * np.conj(e_est))))
-        * _direction(window["speed_rpm"]),
+        "emf_q_peak_v": _max(np.abs(window("e_alpha"))),
+        "emf_rms_error_pct": 100.0 * _ratio(emf_rms_error, emf_peak),
+        "emf_lag_deg": math.degrees(emf_lag) * _direction(window("speed_rpm")),
         "sector_mismatch_pct": 100.0 * _mean(
-            (window["sector_est"] != window["sector"]).astype(float)),
+            (window("sector_est") != window("sector")).astype(float)),
         "speed_est_rms_error_rpm": _rms(speed_error[steady]),
         "speed_est_peak_error_rpm": _load_step_peak(t, speed_error, timing),
         "inertia_error_pct": 100.0 * (inertia_est[-1] / inertia - 1.0),
@@ -92,10 +98,9 @@ def observer_metrics(frame: pd.DataFrame, timing: ScenarioTiming, *, inertia: fl
         if damping > 0.0 else math.nan,
         "inertia_drift_pct": 100.0 * (np.ptp(inertia_after) / inertia
                                       if inertia_after.size else math.nan),
-        "torque_est_ripple_pp_nm": float(np.ptp(window["torque_est"]))
-        if window["torque_est"].size else math.nan,
-        "torque_est_mean_error_nm": _mean(window["torque_est"] - window["torque"]),
-        "load_torque_error_nm": _mean(window["load_torque_est"] - window["load_torque"]),
+        "torque_est_ripple_pp_nm": float(np.ptp(torque_est)) if torque_est.size else math.nan,
+        "torque_est_mean_error_nm": _mean(torque_est - window("torque")),
+        "load_torque_error_nm": _mean(window("load_torque_est") - window("load_torque")),
         "load_torque_settle_s": _load_settle(t, frame, timing),
         "startup_time_s": _startup_time(t, frame["mode"].to_numpy()),
     }

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from bldcsim.analysis.figures import (
     _ROW_HEIGHT_IN,
     _WIDTH_IN,
+    FigureBuilders,
     _finish,
     _new_figure,
     _plot,
@@ -402,18 +403,22 @@ def observer_error(frame: pd.DataFrame) -> Figure:
         legend.
     """
     fig, axes = _new_figure(3)
-    running = frame[frame["mode"].to_numpy() == RUNNING]
-    if running.empty:
+    running = frame["mode"].to_numpy() == RUNNING
+    if not running.any():
         axes[0].set_title("The observer never runs")
         return fig
-    t = _time(running)
+
+    def column(name: str) -> FloatArray:  # the running samples of one column
+        return frame[name].to_numpy(dtype=float)[running]
+
+    t = column("t")
     start = steady_window(frame, _timing(frame))[0]
     steady = t >= start
-    emf = np.hypot(running["e_alpha_est"] - running["e_alpha"],
-                   running["e_beta_est"] - running["e_beta"]).to_numpy(dtype=float)
-    peak = _max(np.hypot(running["e_alpha"], running["e_beta"]).to_numpy(dtype=float)[steady])
-    angle = np.degrees(_wrap(running["theta_e_est"].to_numpy() - running["theta_e"].to_numpy()))
-    speed = (running["speed_est_rpm"] - running["speed_rpm"]).to_numpy(dtype=float)
+    emf = np.hypot(column("e_alpha_est") - column("e_alpha"),
+                   column("e_beta_est") - column("e_beta"))
+    peak = _max(np.hypot(column("e_alpha")[steady], column("e_beta")[steady]))
+    angle = np.degrees(_wrap(column("theta_e_est") - column("theta_e")))
+    speed = column("speed_est_rpm") - column("speed_rpm")
     panels = (
         (emf, r"$|\hat{e}_{\alpha\beta} - e_{\alpha\beta}|$", "V", "Back-EMF estimation error"),
         (angle, r"$\hat{\theta}_e - \theta_e$", "° electrical", "Rotor angle error"),
@@ -438,8 +443,9 @@ def observer_error(frame: pd.DataFrame) -> Figure:
 
 def paper_figures(
     frames: Mapping[str, pd.DataFrame], *, inertia: float, damping: float, pi_label: str
-) -> dict[str, Figure]:
-    """All figures of this module, keyed by the file stem to save them under.
+) -> FigureBuilders:
+    """All figures of this module, keyed by the file stem to save them under, each built when
+    it is read.
 
     Parameters
     ----------
@@ -453,7 +459,7 @@ def paper_figures(
 
     Returns
     -------
-    dict of str to Figure
+    FigureBuilders
         In this order: ``fig08_emf_q``, ``fig09_emf_d``, ``fig10_parameters``,
         ``fig11_torque``, ``fig12_speed``, ``zoom_load_step``, ``zoom_startup`` and
         ``observer_error``.
@@ -466,16 +472,18 @@ def paper_figures(
     if not frames:
         raise ValueError("paper_figures needs at least one recorded run")
     main = frames[MMRAS_CASE] if MMRAS_CASE in frames else next(iter(frames.values()))
-    return {
-        "fig08_emf_q": fig08_emf_q(main),
-        "fig09_emf_d": fig09_emf_d(main),
-        "fig10_parameters": fig10_parameters(main, inertia, damping),
-        "fig11_torque": fig11_torque(main),
-        "fig12_speed": fig12_speed(frames, pi_label),
-        "zoom_load_step": zoom_load_step(frames, pi_label=pi_label),
-        "zoom_startup": zoom_startup(main),
-        "observer_error": observer_error(main),
-    }
+    if not {PI_CASE, MMRAS_CASE} & set(frames):
+        raise ValueError(f"fig12_speed needs the case {PI_CASE!r} or {MMRAS_CASE!r}")
+    return FigureBuilders({
+        "fig08_emf_q": lambda: fig08_emf_q(main),
+        "fig09_emf_d": lambda: fig09_emf_d(main),
+        "fig10_parameters": lambda: fig10_parameters(main, inertia, damping),
+        "fig11_torque": lambda: fig11_torque(main),
+        "fig12_speed": lambda: fig12_speed(frames, pi_label),
+        "zoom_load_step": lambda: zoom_load_step(frames, pi_label=pi_label),
+        "zoom_startup": lambda: zoom_startup(main),
+        "observer_error": lambda: observer_error(main),
+    })
 
 
 def _emf_figure(

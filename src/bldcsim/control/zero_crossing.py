@@ -60,7 +60,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from scipy.integrate import quad
 
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control import emf_position as ep
@@ -199,6 +198,8 @@ def build_integration(settings: Settings, nominal: MotorSettings) -> Integration
 
 def _unit_flux(params: ZeroCrossingParams) -> float:
     """``∫ f_app dθ_e`` over the 30° after a crossing (sector 1's, forward), electrical rad."""
+    from scipy.integrate import quad  # here: scipy.integrate costs every process 40 MB
+
     middle = fp.sector_middle(1)
     floating = fp.FLOATING_PHASE[1]
 
