@@ -1,34 +1,38 @@
-"""A long run with default settings: its peak memory and wall time, beside a machine calibration.
+"""Long runs as a user starts them: verdict, final speed, wall time and peak memory.
 
-The paper preset (sensorless, MMRAS) run for 600 s in a fresh process: the record is kept within
-``simulation.max_record_mb`` by logging more sparsely, so the peak memory stays bounded. The
-calibration is the rate of a fixed compiled loop, so that a wall time can be compared between
-machines (the same code has measured 3x apart on two of them).
+Each case is ``bldcsim run`` in a fresh process writing its whole run folder (time series,
+figures, report); its peak resident memory is the operating system's account of that process
+(what GNU ``time -v`` reports as its maximum resident set size). The record is kept within
+``simulation.max_record_mb`` by logging more sparsely, so the peak stays bounded however long
+the run. The calibration is the rate of a fixed compiled loop, measured before and after, so
+that a wall time can be compared between machines (the same code has measured 3x apart on two
+of them).
 
-    python benchmarks/bench_long_run.py [DURATION_S]
+    python benchmarks/bench_long_run.py [CASE ...]
+
+with CASE one of the names of :data:`CASES` (default: all).
 """
 
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-LONG_RUN = """
-import json, re, sys, time
-from pathlib import Path
-started = time.perf_counter()
-import bldcsim
-result = bldcsim.simulate(bldcsim.load_config("paper", {"simulation.duration": float(sys.argv[1]),
-                                                        "control.speed_controller": "mmras"}))
-peak_kb = int(re.search(r"VmHWM:\\s+(\\d+)", Path("/proc/self/status").read_text()).group(1))
-print(json.dumps({"wall_s": time.perf_counter() - started, "peak_rss_mb": peak_kb / 1024,
-                  "status": result.status, "reason": result.reason,
-                  "log_period_s": result.metrics["log_period_s"], "rows": len(result.frame),
-                  "final_speed_rpm": result.metrics["final_speed_rpm"]}))
-"""
+CASES = {
+    # The paper's scenario for ten minutes, the load step at 1 s.
+    "paper-600s": ("paper", {"simulation.duration": 600, "load.time": 1.0}),
+    # One hour at twice the paper's speed.
+    "paper-3000rpm-3600s": ("paper", {"simulation.duration": 3600, "load.time": 1.0,
+                                      "reference.speed_rpm": 3000}),
+    # One hour of the 16-pole flat motor at its rated speed (the preset's reference and load).
+    "maxon_ec45_flat-3600s": ("maxon_ec45_flat_24v", {"simulation.duration": 3600}),
+}
 
 
 @njit(cache=True)
@@ -52,19 +56,48 @@ def calibration_rate() -> float:
     return best
 
 
-def main(duration: float) -> None:
+def run_case(preset: str, overrides: dict, folder: Path) -> dict:
+    """``bldcsim run`` of one case (PI) in a fresh process; its wall time, peak memory and
+    outcome."""
+    command = [sys.executable, "-m", "bldcsim.cli", "run", preset, "--controller", "pi",
+               "--quiet", "--out", str(folder)]
+    for key, value in overrides.items():
+        command += ["--set", f"{key}={value}"]
+    started = time.perf_counter()
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(process.pid, 0)
+    wall = time.perf_counter() - started
+    metrics = json.loads((folder / "metrics.json").read_text()) if (
+        folder / "metrics.json").exists() else {"cases": {}, "verdicts": {}}
+    case = metrics["cases"].get("pi", {})
+    verdict = metrics["verdicts"].get("pi", {})
+    return {"exit": os.waitstatus_to_exitcode(status), "wall_s": wall,
+            "peak_rss_mb": usage.ru_maxrss / 1024.0, "status": verdict.get("status"),
+            "reason": verdict.get("reason", process.stderr.read().decode()[-300:]),
+            "final_speed_rpm": case.get("final_speed_rpm"),
+            "log_period_s": case.get("log_period_s")}
+
+
+def main(names: list[str]) -> None:
     before = calibration_rate()
-    done = subprocess.run([sys.executable, "-c", LONG_RUN, str(duration)], capture_output=True,
-                          text=True, check=True)
-    run = json.loads(done.stdout)
+    results = {}
+    with tempfile.TemporaryDirectory() as root:
+        for name in names:
+            preset, overrides = CASES[name]
+            results[name] = run_case(preset, overrides, Path(root) / name)
     after = calibration_rate()
-    print(f"calibration: {before:.1f} / {after:.1f} M iterations per s (before / after)")
-    print(f"{duration:g} s of the paper drive (sensorless MMRAS, default settings): "
-          f"{run['wall_s']:.1f} s wall, {duration / run['wall_s']:.2f} sim-s per wall-s, "
-          f"peak memory {run['peak_rss_mb']:.0f} MB")
-    print(f"record: {run['rows']} rows at {run['log_period_s'] * 1e6:.0f} µs; verdict "
-          f"{run['status']} {run['reason']}; final speed {run['final_speed_rpm']:.2f} rpm")
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True, cwd=Path(__file__).parent).stdout.strip()
+    print(f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration: {before:.1f} / "
+          f"{after:.1f} M iterations per s (before / after)")
+    for name, run in results.items():
+        duration = CASES[name][1]["simulation.duration"]
+        print(f"{name}: exit {run['exit']}, verdict {run['status']}, final speed "
+              f"{run['final_speed_rpm']:.2f} rpm, {run['wall_s']:.1f} s wall "
+              f"({duration / run['wall_s']:.1f} sim-s per wall-s, compile included if the "
+              f"cache was cold), peak memory {run['peak_rss_mb']:.0f} MiB, logged every "
+              f"{run['log_period_s'] * 1e6:.0f} µs {run['reason']}")
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 600.0)
+    main(sys.argv[1:] or list(CASES))
