@@ -1,6 +1,8 @@
 """Coulomb friction in the plant: it opposes a turning shaft, holds one at rest, and lets it
 through zero speed when the torques on it exceed it."""
 
+import math
+
 import pytest
 
 import bldcsim
@@ -40,8 +42,10 @@ def test_a_coasting_shaft_decelerates_at_the_friction_and_stops_for_good():
     assert speeds[k] == pytest.approx(100.0 - FRICTION_NM / INERTIA * 0.4, rel=1e-9)
     stopped = [v for v in speeds[round(stop_s / STEP_S) + 1:]]
     assert stopped and all(v == 0.0 for v in stopped)  # no creep, no chatter, no reversal
-    # The angle covered is that of a uniform deceleration: ω0²/(2·T_c/J).
-    assert state[4] == pytest.approx(100.0**2 / (2.0 * FRICTION_NM / INERTIA), rel=1e-6)
+    # The angle covered is that of a uniform deceleration, ω0²/(2·T_c/J) (the plant keeps the
+    # angle within a turn).
+    covered = 100.0**2 / (2.0 * FRICTION_NM / INERTIA)
+    assert state[4] == pytest.approx(math.fmod(covered, 2.0 * math.pi), abs=1e-6 * covered)
 
 
 @pytest.mark.parametrize("share", [0.3, 0.99])
