@@ -79,24 +79,21 @@ def run_case(preset: str, overrides: dict, folder: Path) -> dict:
 
 
 def main(names: list[str]) -> None:
-    before = calibration_rate()
-    results = {}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True, cwd=Path(__file__).parent).stdout.strip()
+    print(f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration before: "
+          f"{calibration_rate():.1f} M iterations per s", flush=True)
     with tempfile.TemporaryDirectory() as root:
         for name in names:
             preset, overrides = CASES[name]
-            results[name] = run_case(preset, overrides, Path(root) / name)
-    after = calibration_rate()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True, cwd=Path(__file__).parent).stdout.strip()
-    print(f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration: {before:.1f} / "
-          f"{after:.1f} M iterations per s (before / after)")
-    for name, run in results.items():
-        duration = CASES[name][1]["simulation.duration"]
-        print(f"{name}: exit {run['exit']}, verdict {run['status']}, final speed "
-              f"{run['final_speed_rpm']:.2f} rpm, {run['wall_s']:.1f} s wall "
-              f"({duration / run['wall_s']:.1f} sim-s per wall-s, compile included if the "
-              f"cache was cold), peak memory {run['peak_rss_mb']:.0f} MiB, logged every "
-              f"{run['log_period_s'] * 1e6:.0f} µs {run['reason']}")
+            run = run_case(preset, overrides, Path(root) / name)
+            duration = overrides["simulation.duration"]
+            print(f"{name}: exit {run['exit']}, verdict {run['status']}, final speed "
+                  f"{run['final_speed_rpm']:.2f} rpm, {run['wall_s']:.1f} s wall "
+                  f"({duration / run['wall_s']:.1f} sim-s per wall-s, compile included if the "
+                  f"cache was cold), peak memory {run['peak_rss_mb']:.0f} MiB, logged every "
+                  f"{run['log_period_s'] * 1e6:.0f} µs {run['reason']}", flush=True)
+    print(f"calibration after: {calibration_rate():.1f} M iterations per s")
 
 
 if __name__ == "__main__":
