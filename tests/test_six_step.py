@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.build import controller_params
+from bldcsim.config import ConfigError
 
 PWM_HZ = 20e3
 SIX_STEP = {"control.sensorless": False, "sensors.position": "hall",
@@ -187,3 +189,17 @@ def test_the_papers_sensorless_drive_runs_on_the_six_step_stage(mode):
     assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
     assert result.metrics["pwm_frequency_hz"] == pytest.approx(PWM_HZ, rel=0.02)
     assert result.metrics["emf_rms_error_pct"] < 10.0  # measured 7.3 %
+
+
+def test_the_six_step_stage_runs_once_per_pwm_period_unless_told_otherwise():
+    six_step = bldcsim.load_config("paper", {"control.commutation": "six_step"})
+    assert six_step.control.control_period == pytest.approx(1.0 / 20e3, rel=1e-15)
+    controller_params(six_step)  # the stage accepts it
+    faster = bldcsim.load_config("paper", {"control.commutation": "six_step",
+                                           "control.pwm.frequency": 40e3})
+    assert faster.control.control_period == pytest.approx(1.0 / 40e3, rel=1e-15)
+    assert bldcsim.load_config("paper").control.control_period == 20e-6  # the DTC's
+    told = bldcsim.load_config("paper", {"control.commutation": "six_step",
+                                         "control.control_period": 2e-5})
+    with pytest.raises(ConfigError, match="control.control_period = 1/frequency"):
+        controller_params(told)

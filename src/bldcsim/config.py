@@ -531,8 +531,28 @@ class CurrentSettings(_Section):
                              "2*R*bandwidth")
 
 
+PWM_PERIOD_STAGES = ("six_step", "external_duty")
+"""Commutation stages that run once per PWM period: their control period defaults to it."""
+
+
 class ControlSettings(_Section):
     """Drive controller: DTC torque loop and outer speed loop."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _pwm_period_by_default(cls, data: Any) -> Any:
+        """An unset control period of a stage in :data:`PWM_PERIOD_STAGES` is one PWM period."""
+        if (isinstance(data, dict) and "control_period" not in data
+                and data.get("commutation") in PWM_PERIOD_STAGES):
+            pwm = data.get("pwm", {})
+            frequency = pwm.get("frequency") if isinstance(pwm, dict) else getattr(
+                pwm, "frequency", None)
+            frequency = PWMSettings.model_fields["frequency"].default if frequency is None \
+                else frequency
+            if isinstance(frequency, int | float) and not isinstance(frequency, bool) \
+                    and frequency > 0:
+                data = {**data, "control_period": 1.0 / frequency}
+        return data
 
     sensorless: bool = Field(
         False, description="estimate position instead of measuring it: the position source is "
@@ -559,7 +579,11 @@ class ControlSettings(_Section):
         "and B throughout) or a registered one; None: 'rls' if observer.rls.enabled, else "
         "'none'"
     )
-    control_period: float = Field(20e-6, gt=0, description="control (DTC) period Tc [s]")
+    control_period: float = Field(
+        20e-6, gt=0, description="control period Tc [s]; unset: one PWM period "
+        "(1/control.pwm.frequency) for a stage that runs once per PWM period ('six_step', "
+        "'external_duty'), else 20 µs"
+    )
     speed_period: float = Field(1e-3, gt=0, description="speed-loop period [s]")
     torque_band: float = Field(0.1, ge=0, description="torque hysteresis half-band h [N*m]")
     torque_limit: float = Field(8.0, gt=0, description="torque reference limit [N*m]")
