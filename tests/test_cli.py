@@ -1,5 +1,6 @@
 """The command line: a run folder on success, one clear line and exit code 2 on bad input."""
 
+import importlib.metadata
 import json
 import subprocess
 import sys
@@ -112,3 +113,15 @@ def test_the_installed_command_exits_2_without_traceback(tmp_path):
     assert done.stderr.strip().startswith("bldcsim: error: motor.poles")
     assert "Traceback" not in done.stderr
     assert not Path(tmp_path, "runs").exists()
+
+
+def test_version_and_plain_help(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.strip() == f"bldcsim {importlib.metadata.version('bldcsim')}"
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    shown = capsys.readouterr().out
+    assert "``" not in shown and ":mod:" not in shown  # no docstring markup
+    assert "Exit codes" in shown

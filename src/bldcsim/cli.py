@@ -9,6 +9,7 @@ case, with its reason; its results are written all the same).
 """
 
 import argparse
+import importlib.metadata
 import sys
 import warnings
 from collections.abc import Sequence
@@ -23,7 +24,11 @@ EXIT_FAILED_RUN = 1
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bldcsim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="bldcsim", description="Simulate position-sensorless brushless DC motor drives.",
+        epilog="Exit codes: 0 every case ok, 1 a case's verdict not ok, 2 bad input.")
+    parser.add_argument("--version", action="version",
+                        version=f"bldcsim {importlib.metadata.version('bldcsim')}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate a scenario and write its run folder")
     _scenario_arguments(run, "runs/<scenario>-<timestamp>")
