@@ -56,3 +56,18 @@ def test_the_plant_keeps_its_angle_within_a_turn():
     theta = step.state[4]
     assert 0.0 <= theta < 2.0 * math.pi
     assert theta == pytest.approx(500.0 * 2e-5 - 1e-3, abs=1e-6)  # turned on past zero
+
+
+def test_samples_due_at_a_control_instant_are_taken_there_late_in_a_run():
+    # Past 128 s, n·log_period and k·Tc round 2.8e-14 s apart: a sample due at a control
+    # instant was then taken either just before the controller's step or just after it.
+    period = 20e-6
+    result = bldcsim.simulate(load_config("paper", {
+        "control.sensorless": False, "simulation.duration": 130.0,
+        "simulation.log_period": 101 * period}))
+    t = result.frame["t"].to_numpy()
+    late = t > 128.0
+    assert late.sum() > 500
+    steps = np.round(t[late] / period)
+    assert np.array_equal(t[late], steps * period)  # each at its control instant, k·Tc
+    assert np.all(np.diff(steps) == 101)

@@ -58,6 +58,8 @@ STATUS_DIVERGED = 1
 DIVERGED_SPEED = 1e5  # rad/s: a speed estimate beyond this means the estimation diverged
 NO_DEAD_TIME = -1.0  # a leg's dead-time end when it is not in one
 TIME_TOLERANCE = 1e-9  # share of a plant interval within which two instants are one
+TIME_ROUNDING = 8.0 * 2.0**-52  # an absolute instant (k·Tc, n·log period) is this share of it
+# off at most: the products round to a few units in the last place of the time
 ROW_BLOCK = 64  # logged samples gathered sample by sample before they go to the record
 
 
@@ -137,6 +139,7 @@ def _run_chunk(
     status = STATUS_OK
     for k in range(counters[NEXT_CONTROL_STEP], stop_step):
         t_k = k * period
+        slack = tolerance + TIME_ROUNDING * t_k  # instants within it of t_k or t_k + Tc are those
         active = active_faults(t_k, faults)
         supply = supply_voltage(t_k, plant.dc_voltage, faults)
         meas = measure(currents, voltages, samples, state[4], v_dc, plant.motor.pole_pairs,
@@ -184,7 +187,8 @@ def _run_chunk(
             switching_loss = _take_switchings(inverter_legs, legs, state, turn_ons, t_k + t,
                                               plant.switch_energy_per_va * v_dc)
             row = counters[ROWS]
-            if row < record.shape[1] and row * sim.log_period - t_k <= t + tolerance:
+            if row < record.shape[1] and _log_offset(row, sim.log_period, t_k, period,
+                                                     slack) <= t + tolerance:
                 _record_row(record, rows, row, t_k + t, state, legs, torque_load, plant,
                             signals, v_dc, active.phase_open, since_log, turn_ons)
                 counters[ROWS] = row + 1
@@ -193,8 +197,8 @@ def _run_chunk(
                 t, period, longest, tolerance,
                 math.inf if limited or edges_taken == 2 else edges[edges_taken],
                 math.inf if limited else _earliest(dead_time_end) - t_k,
-                counters[ROWS] * sim.log_period - t_k if counters[ROWS] < record.shape[1]
-                else math.inf)
+                _log_offset(counters[ROWS], sim.log_period, t_k, period, slack)
+                if counters[ROWS] < record.shape[1] else math.inf)
             tau = t_next - t
             step = plant_interval(state, legs, plant, torque_load, tau, v_dc, active.phase_open)
             if not limited:
@@ -307,6 +311,23 @@ def _next_instant(t: float, period: float, longest: float, tolerance: float, edg
         if t + tolerance < instant < grid - tolerance:  # (none a round-off's width away)
             grid = instant
     return grid
+
+
+@njit(cache=True, inline="always")
+def _log_offset(row: int, log_period: float, t_k: float, period: float, slack: float) -> float:
+    """The logged instant ``row·log_period``, s from the start ``t_k`` of its control period.
+
+    An instant within the rounding ``slack`` of the period's start or end is taken as that
+    control instant exactly: ``row·log_period`` and ``k·Tc`` round apart as the time grows
+    (2.8e-14 s from 128 s on), and a sample due at a control instant was taken sometimes just
+    before the controller's step and sometimes after it.
+    """
+    offset = row * log_period - t_k
+    if abs(offset) <= slack:
+        return 0.0
+    if abs(offset - period) <= slack:
+        return period
+    return offset
 
 
 @njit(cache=True)
