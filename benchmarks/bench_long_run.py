@@ -64,16 +64,19 @@ def run_case(preset: str, overrides: dict, folder: Path) -> dict:
     for key, value in overrides.items():
         command += ["--set", f"{key}={value}"]
     started = time.perf_counter()
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(process.pid, 0)
-    wall = time.perf_counter() - started
+    with tempfile.TemporaryFile() as errors:  # (a pipe left unread could block the run)
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=errors)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - started
+        errors.seek(0)
+        stderr = errors.read().decode(errors="replace")
     metrics = json.loads((folder / "metrics.json").read_text()) if (
         folder / "metrics.json").exists() else {"cases": {}, "verdicts": {}}
     case = metrics["cases"].get("pi", {})
     verdict = metrics["verdicts"].get("pi", {})
     return {"exit": os.waitstatus_to_exitcode(status), "wall_s": wall,
             "peak_rss_mb": usage.ru_maxrss / 1024.0, "status": verdict.get("status"),
-            "reason": verdict.get("reason", process.stderr.read().decode()[-300:]),
+            "reason": verdict.get("reason", stderr[-300:]),
             "final_speed_rpm": case.get("final_speed_rpm"),
             "log_period_s": case.get("log_period_s")}
 

@@ -35,7 +35,8 @@ PNG_DPI = 110
 
 PATH_CHUNK = 1000
 """Vertices a line is drawn in at a time: a thinned trace of a long run still swings across its
-axes thousands of times, and drawn in one piece the rasterizer's cells took 70 MB a figure."""
+axes thousands of times, and drawn in one piece the rasterizer's cells took 76 MB for Fig. 8
+of a 600 s run (26 MB in pieces of 1000)."""
 
 ZOOM_SECTORS = 1.5
 """Width of the commutation zoom, in electrical sectors (60° each)."""
@@ -50,8 +51,8 @@ _ROW_HEIGHT_IN = 3.2
 class FigureBuilders(Mapping[str, Figure]):
     """Figures by name, each built when it is read (and again at every read).
 
-    :func:`save_figures` then holds one figure at a time: a long run's dozen figures, built
-    together, took as much memory again as a third of its record.
+    :func:`save_figures` then holds one figure at a time: built together, the figures of a
+    600 s run held 40 MB more beside its 100 MB record.
 
     Parameters
     ----------

@@ -280,9 +280,7 @@ def fig12_speed(frames: Mapping[str, pd.DataFrame], pi_label: str) -> Figure:
     ValueError
         If neither case is in ``frames``.
     """
-    shown = [case for case in (PI_CASE, MMRAS_CASE) if case in frames]
-    if not shown:
-        raise ValueError(f"fig12_speed needs the case {PI_CASE!r} or {MMRAS_CASE!r}")
+    shown = _speed_cases(frames)
     fig, axes = _new_figure(2 * len(shown))
     for k, case in enumerate(shown):
         label = _case_label(case, pi_label)
@@ -472,8 +470,7 @@ def paper_figures(
     if not frames:
         raise ValueError("paper_figures needs at least one recorded run")
     main = frames[MMRAS_CASE] if MMRAS_CASE in frames else next(iter(frames.values()))
-    if not {PI_CASE, MMRAS_CASE} & set(frames):
-        raise ValueError(f"fig12_speed needs the case {PI_CASE!r} or {MMRAS_CASE!r}")
+    _speed_cases(frames)  # now: the figures are built later, when they are saved
     return FigureBuilders({
         "fig08_emf_q": lambda: fig08_emf_q(main),
         "fig09_emf_d": lambda: fig09_emf_d(main),
@@ -484,6 +481,20 @@ def paper_figures(
         "zoom_startup": lambda: zoom_startup(main),
         "observer_error": lambda: observer_error(main),
     })
+
+
+def _speed_cases(frames: Mapping[str, pd.DataFrame]) -> list[str]:
+    """The cases Fig. 12 shows, :data:`PI_CASE` and :data:`MMRAS_CASE` where present.
+
+    Raises
+    ------
+    ValueError
+        If neither is in ``frames``.
+    """
+    shown = [case for case in (PI_CASE, MMRAS_CASE) if case in frames]
+    if not shown:
+        raise ValueError(f"fig12_speed needs the case {PI_CASE!r} or {MMRAS_CASE!r}")
+    return shown
 
 
 def _emf_figure(
