@@ -94,7 +94,7 @@ def test_resolved_toml_has_every_default_but_no_none() -> None:
     text = settings_to_toml(load_config())
     assert "ramp_duration = 0.1" in text and "anti_windup = true" in text
     assert "[control.pi]" in text
-    assert "kp" not in text and "fan_speed_rpm" not in text
+    assert "\nkp =" not in text and "fan_speed_rpm" not in text  # (None: left out)
 
 
 def test_overrides_by_dotted_path_parse_strings() -> None:

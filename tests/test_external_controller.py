@@ -11,7 +11,13 @@ import bldcsim
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
-from bldcsim.control.six_step import COMPLEMENTARY, conducting_pair
+from bldcsim.control.six_step import (
+    AHEAD_SECTOR,
+    AHEAD_SENSE,
+    COMPLEMENTARY,
+    commutation_share,
+    held_pair,
+)
 from bldcsim.control.torque import torque_estimate
 
 
@@ -97,6 +103,7 @@ class PythonCurrentPI:
     def __init__(self, six):
         self.six = six
         self.integral = 0.0
+        self.ahead = np.zeros(3)  # the six-step stage's record of a commutation ahead
 
     def reset(self, info):
         self.integral = 0.0
@@ -107,7 +114,15 @@ class PythonCurrentPI:
             sense = 1.0 if speed > 0.0 else -1.0
         else:
             sense = 1.0 if torque_ref >= 0.0 else -1.0
-        _, _, up, down = conducting_pair(six, x.theta_e_rad, sense)
+        # The pair the stage drives: the sector of the angle, or the next one if it commutated
+        # there ahead of the angle within the last period (its predicted instant).
+        _, sector, up, down, ahead = held_pair(self.ahead, x.theta_e_rad, sense,
+                                               six.advance_rad)
+        share = 1.0 if ahead else commutation_share(x.theta_e_rad + sense * six.advance_rad,
+                                                    sense, speed * six.pole_pairs, six.period)
+        if share < 1.0:
+            self.ahead[AHEAD_SECTOR] = sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
+            self.ahead[AHEAD_SENSE] = sense
         motoring = sense * torque_ref
         if six.mode != COMPLEMENTARY:
             motoring = max(motoring, 0.0)

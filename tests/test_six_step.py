@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
 
@@ -203,3 +204,23 @@ def test_the_six_step_stage_runs_once_per_pwm_period_unless_told_otherwise():
                                          "control.control_period": 2e-5})
     with pytest.raises(ConfigError, match="control.control_period = 1/frequency"):
         controller_params(told)
+
+
+def test_the_stage_commutates_at_its_instant_between_control_instants():
+    # The EC 45 flat at 6000 rpm on its Halls: a sector of its 8 pole pairs lasts 4.2 PWM
+    # periods at 20 kHz, so a commutation at the next control instant would come up to 14.4°
+    # late. The stage predicts the instant from the Hall angle and speed and switches there
+    # (the inverter's legs logged every 1 µs, 0.29° at this speed).
+    settings = bldcsim.load_config("maxon_ec45_flat_24v", {
+        "control.sensorless": False, "sensors.position": "hall",
+        "control.commutation": "six_step", "control.pwm.frequency": 20e3,
+        "control.control_period": 5e-5, "control.pwm.mode": "complementary",
+        "reference.speed_rpm": 6000.0, "load.kind": "none",
+        "simulation.initial_speed_rpm": 6000.0, "simulation.duration": 0.3,
+        "simulation.log_period": 1e-6, "simulation.max_record_mb": 200.0})
+    frame = bldcsim.simulate(settings).frame
+    late = commutation_timing_errors(frame, 0.0, 0.15)
+    assert frame.speed_rpm[frame.t > 0.15].mean() == pytest.approx(6000.0, rel=0.01)
+    assert late.size == pytest.approx(0.15 * 100.0 * 8 * 6, rel=0.02)  # 100 rev/s, 48 a turn
+    assert np.sqrt(np.mean(late**2)) < 1.0  # measured 0.17°
+    assert np.abs(late).max() < 1.0  # measured 0.29°

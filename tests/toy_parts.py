@@ -93,7 +93,7 @@ def fixed_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
         legs_out[x] = 0
         later_legs_out[1, x] = 0
     later_legs_out[0, 0], later_legs_out[0, 1], later_legs_out[0, 2] = 1, 0, -1
-    return 1, 1, 0.0, 0.5 - 0.5 * params.duty, 0.5 + 0.5 * params.duty
+    return 1, 1, 0.0, 0.5 - 0.5 * params.duty, 0.5 + 0.5 * params.duty, 1.0
 
 
 DUTY = 0.3

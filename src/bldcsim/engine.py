@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.control.drive import ControllerState, controller_step
+from bldcsim.control.drive import MAX_EDGES, ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
@@ -146,13 +146,14 @@ def _run_chunk(
                        sensors, active, edge_age)
         angle_at_instant = state[4]
         v_sum = (0.0, 0.0, 0.0)
-        first, second = controller_step(k, meas, control, tables, controller, legs_command)
+        first, second, third = controller_step(k, meas, control, tables, controller,
+                                               legs_command)
         if counters[PROTECTION] == PROTECTION_NONE:  # the first protection to latch stays
             counters[PROTECTION] = latched_protection(int(signals[Signal.PROTECTION]), meas,
                                                       control)
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
-            first, second = 1.0, 1.0
+            first, second, third = 1.0, 1.0, 1.0
         vector = int(signals[Signal.VECTOR])
         if k > 0 and vector != counters[LAST_VECTOR]:
             counters[SWITCH_EVENTS] += 1
@@ -161,7 +162,8 @@ def _run_chunk(
         signals[Signal.PROTECTION] = counters[PROTECTION]
         # Instants within the period, s from its start; inf: none (any more).
         edges = (first * period if first < 1.0 else math.inf,
-                 second * period if second < 1.0 else math.inf)
+                 second * period if second < 1.0 else math.inf,
+                 third * period if third < 1.0 else math.inf)
         edges_taken = 0
         _apply_dead_time(legs_command, legs_applied, dead_time_end, plant.dead_time, t_k)
         state = open_phase_currents(state, active.phase_open)
@@ -170,7 +172,7 @@ def _run_chunk(
         t = 0.0
         while True:
             if not limited:
-                while edges_taken < 2 and edges[edges_taken] <= t + tolerance:
+                while edges_taken < MAX_EDGES and edges[edges_taken] <= t + tolerance:
                     for x in range(3):
                         legs_command[x] = later_legs[edges_taken, x]
                     _apply_dead_time(legs_command, legs_applied, dead_time_end,
@@ -195,7 +197,7 @@ def _run_chunk(
             since_log[LOG_LOSS] += switching_loss
             t_next = _next_instant(
                 t, period, longest, tolerance,
-                math.inf if limited or edges_taken == 2 else edges[edges_taken],
+                math.inf if limited or edges_taken == MAX_EDGES else edges[edges_taken],
                 math.inf if limited else _earliest(dead_time_end) - t_k,
                 _log_offset(counters[ROWS], sim.log_period, t_k, period, slack)
                 if counters[ROWS] < record.shape[1] else math.inf)
@@ -438,6 +440,7 @@ def _record_row(record, rows, row, t, state, legs, torque_load, plant, signals, 
         rows[Signal.V_A + j, slot] = v_term[j]
         rows[Signal.E_A + j, slot] = emf[j]
     rows[Signal.I_CIRCULATING, slot] = state[5]
+    rows[Signal.LEGS, slot] = 100 * (legs[0] + 1) + 10 * (legs[1] + 1) + (legs[2] + 1)
     e_alpha, e_beta = clarke(emf[0], emf[1], emf[2])
     rows[Signal.E_ALPHA, slot] = e_alpha
     rows[Signal.E_BETA, slot] = e_beta

@@ -118,15 +118,19 @@ class Signal(IntEnum):
     INVERTER_LOSS = 39  # plant: W, mean conduction and switching loss from the sample to the next
     TURN_ON_INTERVAL = 40  # plant: s, between the last two turn-ons of the switch last on
     I_CIRCULATING = 41  # plant: A, round a delta winding (0 for a star)
+    LEGS = 42  # plant: the inverter's legs a, b, c at the sample, one decimal digit each (a
+    # first): 2 the upper switch on, 0 the lower one on, 1 both off (e.g. 210: a to the upper
+    # rail, b open, c to the lower rail)
 
 
 COLUMNS = tuple(signal.name.lower() for signal in Signal)
-INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection")
+INTEGER_COLUMNS = ("sector", "sector_est", "vector", "switch_events", "mode", "protection",
+                   "legs")
 PLANT_SIGNALS = (Signal.T, Signal.SPEED_RPM, Signal.TORQUE, Signal.LOAD_TORQUE, Signal.I_A,
                  Signal.I_B, Signal.I_C, Signal.V_A, Signal.V_B, Signal.V_C, Signal.E_A,
                  Signal.E_B, Signal.E_C, Signal.E_ALPHA, Signal.E_BETA, Signal.THETA_E,
                  Signal.SECTOR, Signal.V_DC, Signal.I_DC, Signal.INVERTER_LOSS,
-                 Signal.TURN_ON_INTERVAL, Signal.I_CIRCULATING)
+                 Signal.TURN_ON_INTERVAL, Signal.I_CIRCULATING, Signal.LEGS)
 DRIVE_SIGNALS = np.array([s for s in Signal if s not in PLANT_SIGNALS], dtype=np.int64)
 RECORD_SCALE = np.array([RAD_S_TO_RPM if name.endswith("_rpm") else 1.0 for name in COLUMNS])
 """Factor from a signal's SI value to its column's unit."""

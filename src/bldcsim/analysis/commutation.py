@@ -38,3 +38,28 @@ def desyncs(frame: pd.DataFrame, from_s: float = 0.0) -> int:
     late = frame.t.to_numpy()[1:] >= from_s
     detected = int(np.sum((mode[1:] == COASTING) & (mode[:-1] != COASTING) & late))
     return detected + int(np.sum(np.abs(commutation_errors(frame, from_s)) > DESYNC_DEG))
+
+
+def commutation_timing_errors(frame: pd.DataFrame, advance_deg: float = 0.0,
+                              from_s: float = 0.0) -> np.ndarray:
+    """Electrical degrees by which each commutation the inverter made after ``from_s`` (s)
+    comes late (negative: early) against its ideal instant, the border of the rotor's true
+    sector less ``advance_deg``, in the sense of rotation.
+
+    A commutation is a change of the open leg (the ``legs`` column: the one leg with both
+    switches off, a six-step pair's floating phase), read from a record logged finely enough
+    to resolve it (its error is at most a log period's angle late). Samples with two or three
+    legs open (a high- or low-side PWM's off-time, a dead time, a drive that coasts) are
+    skipped: read a complementary PWM.
+    """
+    legs = frame["legs"].to_numpy()
+    open_legs = np.stack([legs // 100, legs // 10 % 10, legs % 10]) == 1
+    single = np.flatnonzero(open_legs.sum(axis=0) == 1)
+    floating = np.argmax(open_legs[:, single], axis=0)
+    at = single[np.flatnonzero(np.diff(floating) != 0) + 1]
+    at = at[frame.t.to_numpy()[at] >= from_s]
+    sense = np.where(frame.speed_rpm.to_numpy()[at] >= 0.0, 1.0, -1.0)
+    advanced = np.degrees(frame.theta_e.to_numpy()[at]) + sense * advance_deg
+    within = (advanced - 150.0) % 60.0  # past the last border turning forward
+    late = np.where(within < 30.0, within, within - 60.0)
+    return sense * late

@@ -59,6 +59,8 @@ from bldcsim.signals import (
     new_signal_array,
 )
 
+MAX_EDGES = 3  # edges a commutation stage may put within a control period
+
 # Layout of the speed-loop state array.
 (TORQUE_REF, SPEED_REF, SPEED_EST, TORQUE_SUM, SPEED_SUM, SAMPLES, SPEED_VALID, ANGLE_PREV,
  ANGLE_PROGRESS) = range(9)
@@ -75,7 +77,7 @@ class ControllerState(NamedTuple):
     startup: np.ndarray  # see bldcsim.control.startup
     loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
     last_legs: np.ndarray  # (3,) int, legs commanded at the start of the previous period
-    later_legs: np.ndarray  # (2, 3) int, legs from the commutation's first and second edge on
+    later_legs: np.ndarray  # (MAX_EDGES, 3) int, legs from each of the commutation's edges on
     signals: np.ndarray  # what the drive reports, indexed by bldcsim.signals.Signal
 
 
@@ -89,7 +91,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         np.zeros(9),
         part_of(params.shaft).new_state(params.shaft, signals),
         su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
-        np.zeros((2, 3), np.int64), signals,
+        np.zeros((MAX_EDGES, 3), np.int64), signals,
     )
 
 
@@ -97,13 +99,13 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
 def controller_step(
     k: int, meas: Measurements, params: ControllerParams, tables: ControllerTables,
     state: ControllerState, legs_out
-) -> tuple[float, float]:
+) -> tuple[float, float, float]:
     """Run the controller at control instant ``k``; write the leg commands into ``legs_out``
     and the drive's signals into ``state.signals``.
 
     Returns
     -------
-    (first_edge, second_edge) : tuple of float
+    (first_edge, second_edge, third_edge) : tuple of float
         The shares of the period from which the rows of ``state.later_legs`` apply (1.0: none).
     """
     edges = _period(k, meas, params, tables, state, legs_out)
@@ -113,7 +115,7 @@ def controller_step(
     return edges
 
 
-def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
+def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
     """The sensorless or the sensored period, by the position source (uncompiled runs)."""
     if is_sensorless(params.position):
         return _sensorless_step(k, meas, params, tables, state, legs_out)
@@ -134,7 +136,7 @@ def _period_compiled(k, meas, params, tables, state, legs_out):
 
 
 @njit(cache=True, inline="always")
-def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
+def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
     """Position and speed from the sensor, then the speed loop and the commutation."""
     t = k * params.control_period
     loop, signals = state.speed_loop, state.signals
@@ -150,7 +152,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
             speed_law_reset(params.speed_law, state.speed_law, loop[SPEED_EST], signals)
         _speed_loop(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
                     params.motor.damping, 0.0, signals)
-    vector, sector, torque_est, first, second = commutation_step(
+    vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
         loop[TORQUE_REF], legs_out, state.later_legs)
     _report(signals, vector, sector, estimate.theta_e, torque_est, loop, RUNNING,
@@ -159,11 +161,11 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
     signals[Signal.INERTIA_EST] = math.nan
     signals[Signal.DAMPING_EST] = math.nan
     signals[Signal.LOAD_TORQUE_EST] = math.nan
-    return first, second
+    return first, second, third
 
 
 @njit(cache=True, inline="always")
-def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, float]:
+def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
     """Start-up, then run on the position source; hand back, coast and catch.
 
     The start-up takes its direction from the speed reference now (:func:`su.follow_reference`);
@@ -190,12 +192,12 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     protection = _protection(startup_state, sync)  # of this period's mode, like the record's
     inertia, damping, _, scale = _shaft_estimates(params, state.shaft)
     load = estimate.load_torque
-    first, second = 1.0, 1.0
+    first, second, third = 1.0, 1.0, 1.0
     if mode == RUNNING:
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, True, inertia, damping, load,
                         signals)
-        vector, sector, torque_est, first, second = commutation_step(
+        vector, sector, torque_est, first, second, third = commutation_step(
             params.commutation, state.commutation, theta_e, estimate.speed, meas,
             loop[TORQUE_REF], legs_out, state.later_legs)
         speed, emf_speed = position_correct(params.position, state.position, estimate,
@@ -212,13 +214,13 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
                              params.loss_of_sync.detection_steps)
                 or position_lost(params.position, state.position)):
             _lose_sync(params, state, legs_out)
-            vector, first, second = 0, 1.0, 1.0
+            vector, first, second, third = 0, 1.0, 1.0, 1.0
     elif mode == GO:
         if startup.from_rest:
-            vector, sector, torque_est, first, second, handover = _from_rest(
+            vector, sector, torque_est, first, second, third, handover = _from_rest(
                 meas, params, state, estimate, direction, legs_out)
         else:
-            vector, sector, torque_est, first, second, handover = _go(
+            vector, sector, torque_est, first, second, third, handover = _go(
                 meas, params, state, estimate, direction, legs_out)
         if k % params.speed_steps == 0:
             _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
@@ -271,7 +273,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     signals[Signal.INERTIA_EST] = scale * inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = scale * damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
-    return first, second
+    return first, second, third
 
 
 @njit(cache=True, inline="always")
@@ -280,18 +282,18 @@ def _go(meas, params, state, estimate, direction, legs_out):
 
     Returns
     -------
-    (vector, sector, torque_est, first_edge, second_edge, handover)
+    (vector, sector, torque_est, first_edge, second_edge, third_edge, handover)
     """
     startup = params.startup
     state.speed_loop[TORQUE_REF] = direction * startup.go_torque
     # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
-    vector, _, torque_est, first, second = commutation_step(
+    vector, _, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
         state.speed_loop[TORQUE_REF], legs_out, state.later_legs)
     handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)
-    return vector, su.GO_SECTOR, torque_est, first, second, handover
+    return vector, su.GO_SECTOR, torque_est, first, second, third, handover
 
 
 @njit(cache=True, inline="always")
@@ -302,7 +304,7 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
 
     Returns
     -------
-    (vector, sector, torque_est, first_edge, second_edge, handover)
+    (vector, sector, torque_est, first_edge, second_edge, third_edge, handover)
     """
     startup, startup_state, loop = params.startup, state.startup, state.speed_loop
     theta_e, speed = estimate.theta_e, estimate.speed
@@ -313,14 +315,14 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
                        0.0)
         theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
     loop[TORQUE_REF] = direction * startup.start_torque
-    vector, sector, torque_est, first, second = commutation_step(
+    vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],
         legs_out, state.later_legs)
     handover = position_locked(params.position, state.position, direction)
     if position_lost(params.position, state.position):
         position_stop(params.position, state.position)
         su.retry(startup_state, startup.retries)
-    return vector, sector, torque_est, first, second, handover
+    return vector, sector, torque_est, first, second, third, handover
 
 
 @njit(cache=True, inline="always")

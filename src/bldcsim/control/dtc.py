@@ -92,8 +92,8 @@ def new_dtc_state(params: DTCParams, signals: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def dtc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
-    """Torque estimate, hysteresis comparator and Table I; ``(vector, sector, T̂e, 1.0, 1.0)``:
-    the vector is held for the whole period."""
+    """Torque estimate, hysteresis comparator and Table I; ``(vector, sector, T̂e, 1.0, 1.0,
+    1.0)``: the vector is held for the whole period."""
     torque_est = torque_estimate(theta_e, meas.currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
     increasing = torque_hysteresis(state[0] > 0.5, torque_est, torque_ref, params.torque_band)
@@ -102,7 +102,7 @@ def dtc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     vector = switching_vector(sector, increasing)
     for x in range(3):
         legs_out[x] = VECTOR_LEGS[vector - 1, x]
-    return vector, sector, torque_est, 1.0, 1.0
+    return vector, sector, torque_est, 1.0, 1.0, 1.0
 
 
 DTC = register(Part(

@@ -46,9 +46,11 @@ from bldcsim.control.six_step import (
     COMPLEMENTARY,
     SixStepParams,
     build_six_step,
-    conducting_pair,
+    commutation_share,
+    held_pair,
     pwm_period,
 )
+from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
 
@@ -172,7 +174,7 @@ def build_external_law(settings: Settings, nominal: MotorSettings) -> ExternalLa
 def new_external_law_state(params: ExternalLawParams, signals: np.ndarray) -> np.ndarray:
     """Tell the controller the run begins; no state of its own."""
     _controller(params.key).reset({"event": "power_up"})
-    return np.zeros(1)
+    return np.zeros(SIX_STEP_SLOTS)
 
 
 def call_speed_law(key: int, inputs: np.ndarray) -> float:
@@ -248,7 +250,7 @@ def new_external_stage_state(params: ExternalStageParams | ExternalDutyParams,
                              signals: np.ndarray) -> np.ndarray:
     """Tell the controller the run begins; no state of its own."""
     _controller(params.key).reset({"event": "power_up"})
-    return np.zeros(1)
+    return np.zeros(SIX_STEP_SLOTS)
 
 
 def _commutation_inputs(inputs: np.ndarray) -> CommutationInputs:
@@ -278,7 +280,7 @@ def call_stage(key: int, inputs: np.ndarray) -> int:
 @njit(cache=True)
 def external_stage_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
                         later_legs_out):
-    """The controller's vector, held for the whole period; ``(vector, sector, T̂e, 1, 1)``
+    """The controller's vector, held for the whole period; ``(vector, sector, T̂e, 1, 1, 1)``
     with the torque estimated on the position source's angle (eq. 4)."""
     inputs = _stage_inputs(theta_e, speed, torque_ref, meas)
     key = params.key
@@ -288,7 +290,7 @@ def external_stage_step(params, state, theta_e, speed, meas, torque_ref, legs_ou
         legs_out[x] = 0 if vector == 0 else VECTOR_LEGS[vector - 1, x]
     torque_est = torque_estimate(theta_e, meas.currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
-    return vector, sector_from_angle(theta_e), torque_est, 1.0, 1.0
+    return vector, sector_from_angle(theta_e), torque_est, 1.0, 1.0, 1.0
 
 
 EXTERNAL_STAGE = register(Part(
@@ -331,17 +333,24 @@ def call_duty(key: int, inputs: np.ndarray) -> float:
 def external_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
                        later_legs_out):
     """The six-step period of the controller's duty: the pair that motors in its sign's sense,
-    on for its magnitude's share (centre-aligned); ``(vector, sector, T̂e, edge, edge)``."""
+    on for its magnitude's share (centre-aligned), the commutation at its predicted instant as
+    the six-step stage's; ``(vector, sector, T̂e, edge, edge, edge)``."""
     inputs = _stage_inputs(theta_e, speed, torque_ref, meas)
     key = params.key
     with objmode(duty="float64"):
         duty = call_duty(key, inputs)
     six = params.six_step
-    vector, sector, up, down = conducting_pair(six, theta_e, math.copysign(1.0, duty))
-    first, second = pwm_period(six, vector, up, down, abs(duty), legs_out, later_legs_out)
+    sense = math.copysign(1.0, duty)
+    vector, sector, up, down, ahead = held_pair(state, theta_e, sense, six.advance_rad)
+    share = 1.0
+    if six.timed_commutation and not ahead:
+        share = commutation_share(theta_e + sense * six.advance_rad, sense,
+                                  speed * six.pole_pairs, six.period)
+    first, second, third = pwm_period(six.mode, state, sector, sense, abs(duty), share,
+                                      legs_out, later_legs_out)
     torque_est = torque_estimate(theta_e, meas.currents, six.ke, six.shape_kind,
                                  six.half_ramp_rad)
-    return vector, sector, torque_est, first, second
+    return vector, sector, torque_est, first, second, third
 
 
 def duty_brakes(params: ExternalDutyParams) -> bool:

@@ -24,13 +24,14 @@ Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Sig
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
 
 - commutation: ``step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge)`` from the angle to
-  commutate on, the position source's speed (mechanical rad/s, NaN while unknown) and the
-  measurements (:class:`bldcsim.signals.Measurements`): leg commands
+  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge, third_edge)`` from
+  the angle to commutate on, the position source's speed (mechanical rad/s, NaN while
+  unknown) and the measurements (:class:`bldcsim.signals.Measurements`): leg commands
   ``+1/−1/0`` for the period's start into ``legs_out`` (3,), and, for a stage that modulates
-  within the period, those from ``first_edge`` and from ``second_edge`` on into the rows of
-  ``later_legs_out`` (2, 3); the edges are shares of the control period, ``0 ≤ first ≤ second
-  ≤ 1``, 1.0 for none (a centre-aligned PWM period is off, on, off).
+  or commutates within the period, those from each edge on into the rows of
+  ``later_legs_out`` (3, 3); the edges are shares of the control period, ``0 ≤ first ≤ second
+  ≤ third ≤ 1``, 1.0 for none (a centre-aligned PWM period is on, off, on; a commutation at
+  its instant adds an edge).
 - position: ``estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
   signals) -> PositionEstimate`` at control instant ``k`` from the measurements ``meas``
   (:class:`bldcsim.signals.Measurements`) and the legs commanded over the last period;

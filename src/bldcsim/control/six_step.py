@@ -23,6 +23,18 @@ driven by the EMF itself, in on- and off-time alike, and nothing but R would lim
 current reference of those modes is therefore never negative: the drive coasts instead of
 braking).
 
+The commutation falls at its instant, as a drive's commutation timer makes it, not at the next
+control instant: from the position source's angle and speed at the control instant the stage
+predicts when the advanced angle reaches the next sector's border (:func:`commutation_share`)
+and, if that is within the period, switches to the next pair there (an edge of its own beside
+the PWM's two). The prediction assumes the speed holds over the period. A source that holds its
+angle at its sector's end because an edge is overdue (the Hall sensors of a slowing rotor) makes
+no prediction: that commutation waits for the edge, seen at the next control instant. Once
+commutated ahead of the source the stage stays in the new sector until the source reaches it.
+A sensorless source's drive still commutates at the control instants: the crossing sources
+time their commutation themselves, 30° after each crossing, and read the floating terminal
+over whole periods, which a commutation within one would cut in two.
+
 Default gains cancel the pair's pole: ``Kp = 2·L_s·ω_c``, ``Ki = 2·R·ω_c`` with the bandwidth
 ``ω_c = 2π·f_pwm/20``, so that the loop is first order at ω_c, well below the PWM frequency.
 """
@@ -38,12 +50,19 @@ from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
 from bldcsim.control.motor_model import inductance_s, shape_kind
 from bldcsim.control.parts import Part, register
 from bldcsim.control.torque import torque_estimate
-from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
 
 HIGH_SIDE, LOW_SIDE, COMPLEMENTARY = range(3)
 MODES = {"high_side": HIGH_SIDE, "low_side": LOW_SIDE, "complementary": COMPLEMENTARY}
 BANDWIDTH_PWM_SHARE = 1.0 / 20.0  # default ω_c / (2π·f_pwm)
-INTEGRAL = 0  # the state array's only entry: the PI's integral, V
+INTEGRAL, AHEAD_SECTOR, AHEAD_SENSE = range(3)  # the state: the PI's integral (V), the
+# sector commutated into ahead of the position source (0: none) and its sense
+STATE_SLOTS = 3
+CHOP, COMMUTATE = range(2)  # what an edge of a period does
+SECTOR_RAD = math.pi / 3.0
+SECTOR1_START_RAD = 5.0 * math.pi / 6.0  # where sector 1 begins (dtc.sector_from_angle)
+HELD_ANGLE_RAD = 1e-5
+"""An angle this close to its sector's end is held there by its source (an overdue edge)."""
 
 
 class SixStepParams(NamedTuple):
@@ -55,6 +74,8 @@ class SixStepParams(NamedTuple):
     ki: float  # V/(A·s)
     dc_voltage: float  # V, nominal: the duty's scale
     period: float  # s, the PWM (and control) period
+    pole_pairs: float  # nominal, for the electrical speed of the commutation's prediction
+    timed_commutation: bool  # commutate at the predicted instant (a sensor's source only)
     ke: float  # nominal V·s/rad
     shape_kind: int
     half_ramp_rad: float
@@ -84,6 +105,8 @@ def build_six_step(settings: Settings, nominal: MotorSettings) -> SixStepParams:
         ki=current.ki if current.ki is not None else ki,
         dc_voltage=settings.inverter.dc_voltage,
         period=c.control_period,
+        pole_pairs=nominal.poles // 2,
+        timed_commutation=not c.sensorless,
         ke=nominal.ke,
         shape_kind=shape_kind(nominal),
         half_ramp_rad=half_ramp_rad(nominal.flat_top_deg),
@@ -97,19 +120,20 @@ def current_pi_gains(bandwidth: float, motor: MotorSettings) -> tuple[float, flo
 
 
 def new_six_step_state(params: SixStepParams, signals: np.ndarray) -> np.ndarray:
-    """An empty integrator."""
-    return np.zeros(1)
+    """An empty integrator, no commutation ahead."""
+    return np.zeros(STATE_SLOTS)
 
 
 @njit(cache=True, inline="always")
 def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
-    """The pair of the sector, the PI's duty, the centre-aligned period (module docstring)."""
+    """The pair of the sector, the PI's duty, the centre-aligned period with the commutation at
+    its predicted instant (module docstring)."""
     currents = meas.currents
     if speed > 0.0 or speed < 0.0:
         sense = 1.0 if speed > 0.0 else -1.0
     else:  # at standstill, or no speed known yet
         sense = 1.0 if torque_ref >= 0.0 else -1.0
-    vector, sector, up, down = conducting_pair(params, theta_e, sense)
+    vector, sector, up, down, ahead = held_pair(state, theta_e, sense, params.advance_rad)
     motoring = sense * torque_ref
     if params.mode != COMPLEMENTARY:
         motoring = max(motoring, 0.0)
@@ -117,16 +141,29 @@ def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
                  0.5 * (currents[up] - currents[down]))
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
-    first, second = pwm_period(params, vector, up, down, duty, legs_out, later_legs_out)
-    return vector, sector, torque_est, first, second
+    share = 1.0
+    if params.timed_commutation and not ahead:
+        share = commutation_share(theta_e + sense * params.advance_rad, sense,
+                                  speed * params.pole_pairs, params.period)
+    first, second, third = pwm_period(params.mode, state, sector, sense, duty, share,
+                                      legs_out, later_legs_out)
+    return vector, sector, torque_est, first, second, third
 
 
 @njit(cache=True, inline="always")
-def conducting_pair(params, theta_e: float, sense: float) -> tuple[int, int, int, int]:
+def conducting_pair(theta_e: float, sense: float,
+                    advance_rad: float) -> tuple[int, int, int, int]:
     """``(vector, sector, up, down)``: the vector that motors in ``sense`` (+1 forward, −1
-    backward) in the sector of the advanced angle, and its phases fed from the upper and the
-    lower rail."""
-    sector = sector_from_angle(theta_e + sense * params.advance_rad)
+    backward) in the sector of the angle advanced by ``advance_rad``, and its phases fed from
+    the upper and the lower rail."""
+    sector = sector_from_angle(theta_e + sense * advance_rad)
+    vector, up, down = sector_pair(sector, sense)
+    return vector, sector, up, down
+
+
+@njit(cache=True, inline="always")
+def sector_pair(sector: int, sense: float) -> tuple[int, int, int]:
+    """``(vector, up, down)`` that motors in ``sense`` in ``sector``."""
     vector = switching_vector(sector, sense > 0.0)
     up, down = 0, 0
     for x in range(3):
@@ -135,33 +172,105 @@ def conducting_pair(params, theta_e: float, sense: float) -> tuple[int, int, int
             up = x
         elif leg < 0:
             down = x
-    return vector, sector, up, down
+    return vector, up, down
 
 
 @njit(cache=True, inline="always")
-def pwm_period(params, vector: int, up: int, down: int, duty: float, legs_out,
-               later_legs_out) -> tuple[float, float]:
-    """The centre-aligned period of ``duty`` (in [0, 1]) on the pair of ``vector``: the legs
-    for its start into ``legs_out``, those of the off-time and of the second on-time into
-    ``later_legs_out``; the two edges, shares of the period (1.0: none)."""
-    for x in range(3):
-        leg = VECTOR_LEGS[vector - 1, x]
-        legs_out[x] = leg
-        later_legs_out[1, x] = leg
-        later_legs_out[0, x] = leg
-    if params.mode == HIGH_SIDE:
-        later_legs_out[0, up] = 0
-    elif params.mode == LOW_SIDE:
-        later_legs_out[0, down] = 0
+def held_pair(state, theta_e: float, sense: float,
+              advance_rad: float) -> tuple[int, int, int, int, bool]:
+    """:func:`conducting_pair`, except that a commutation made ahead of the position source
+    (at its predicted instant, :func:`commutation_share`) is kept until the source's angle
+    reaches that sector too: the drive does not step back a sector on a rotor that came late.
+
+    Returns
+    -------
+    (vector, sector, up, down, ahead) : tuple
+        ``ahead``: the sector is the one commutated into ahead of the source.
+    """
+    vector, sector, up, down = conducting_pair(theta_e, sense, advance_rad)
+    ahead = int(state[AHEAD_SECTOR])
+    if ahead == 0:
+        return vector, sector, up, down, False
+    if sense == state[AHEAD_SENSE] and ahead == _next_sector(sector, sense):
+        vector, up, down = sector_pair(ahead, sense)
+        return vector, ahead, up, down, True
+    state[AHEAD_SECTOR] = 0.0  # the source has caught up (or the rotor turned back)
+    return vector, sector, up, down, False
+
+
+@njit(cache=True, inline="always")
+def _next_sector(sector: int, sense: float) -> int:
+    """The sector after ``sector`` turning in ``sense``."""
+    return sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
+
+
+@njit(cache=True, inline="always")
+def commutation_share(theta_advanced: float, sense: float, omega_e: float,
+                      period: float) -> float:
+    """The share of the control period at which the advanced angle reaches the next sector's
+    border turning at ``omega_e`` (electrical rad/s) in ``sense``; 1.0 if not within the
+    period, with no speed, or while the angle rests within :data:`HELD_ANGLE_RAD` of the border
+    (a position source holding its angle at a sector's end for an edge that is overdue: a
+    slowing rotor is not commutated before its edge)."""
+    if not (omega_e * sense > 0.0):
+        return 1.0
+    within = wrap_angle(theta_advanced - SECTOR1_START_RAD) % SECTOR_RAD
+    remaining = SECTOR_RAD - within if sense > 0.0 else within
+    if remaining <= HELD_ANGLE_RAD:
+        return 1.0
+    share = remaining / (abs(omega_e) * period)
+    return share if share < 1.0 else 1.0
+
+
+@njit(cache=True, inline="always")
+def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
+               commutation: float, legs_out, later_legs_out) -> tuple[float, float, float]:
+    """The centre-aligned period of ``duty`` (in [0, 1]) on the pair of ``sector``, commutated
+    to the next sector's pair at the share ``commutation`` (1.0: none): the legs for its start
+    into ``legs_out``, those from each later edge on into the rows of ``later_legs_out``; the
+    three edges, shares of the period in order (1.0: none). A commutation made is remembered
+    for :func:`held_pair`."""
+    pwm_on = duty > 0.0
+    chopping = 0.0 < duty < 1.0
+    off_edge = 0.5 * duty if chopping else 1.0
+    on_edge = 1.0 - 0.5 * duty if chopping else 1.0
+    if commutation < off_edge:
+        edges = (commutation, off_edge, on_edge)
+        kinds = (COMMUTATE, CHOP, CHOP)
+    elif commutation < on_edge:
+        edges = (off_edge, commutation, on_edge)
+        kinds = (CHOP, COMMUTATE, CHOP)
     else:
-        later_legs_out[0, up] = -1
-    if duty <= 0.0:  # off the whole period
-        for x in range(3):
-            legs_out[x] = later_legs_out[0, x]
-        return 1.0, 1.0
-    if duty >= 1.0:
-        return 1.0, 1.0
-    return 0.5 * duty, 1.0 - 0.5 * duty
+        edges = (off_edge, on_edge, commutation)
+        kinds = (CHOP, CHOP, COMMUTATE)
+    _pair_legs(mode, sector, sense, pwm_on, legs_out)
+    for j in range(3):
+        if edges[j] >= 1.0:
+            break
+        if kinds[j] == CHOP:
+            pwm_on = not pwm_on
+        else:
+            sector = _next_sector(sector, sense)
+            state[AHEAD_SECTOR] = sector
+            state[AHEAD_SENSE] = sense
+        _pair_legs(mode, sector, sense, pwm_on, later_legs_out[j])
+    return edges
+
+
+@njit(cache=True, inline="always")
+def _pair_legs(mode: int, sector: int, sense: float, on: bool, legs) -> None:
+    """The legs of the pair of ``sector`` in ``sense``, in its on- or its off-time."""
+    vector, up, down = sector_pair(sector, sense)
+    for x in range(3):
+        legs[x] = VECTOR_LEGS[vector - 1, x]
+    if on:
+        return
+    if mode == HIGH_SIDE:
+        legs[up] = 0
+    elif mode == LOW_SIDE:
+        legs[down] = 0
+    else:
+        legs[up] = -1
 
 
 @njit(cache=True, inline="always")
