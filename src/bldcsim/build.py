@@ -83,6 +83,9 @@ def plant_params(settings: Settings) -> PlantParams:
         dc_capacitance=inv.dc_capacitance or 0.0,
         supply_conductance=1.0 / inv.supply_resistance,
         supply_sinks_current=inv.supply_sinks_current,
+        sink_conductance=(1.0 / inv.supply_sink_resistance
+                          if inv.supply_sink_resistance else 0.0),
+        sink_current_max=inv.supply_sink_current_max or math.inf,
         brake_conductance=1.0 / inv.brake_resistance if inv.brake_resistance else 0.0,
         brake_voltage=inv.brake_voltage or math.inf,
     )

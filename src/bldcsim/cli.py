@@ -1,6 +1,7 @@
 """Command line: ``bldcsim run [SCENARIO] [--out DIR] [--set key=value …] [--controller pi,mmras]``,
 ``bldcsim motor [SCENARIO] [--out DIR] [--points N] [--max-torque NM]``
-(:mod:`bldcsim.characteristic`), ``bldcsim tune …``, ``bldcsim sweep …`` and
+(:mod:`bldcsim.characteristic`), ``bldcsim replay CAPTURE --scenario PRESET [--out DIR]``
+(:mod:`bldcsim.bench.replay`), ``bldcsim tune …``, ``bldcsim sweep …`` and
 ``bldcsim robustness …`` (see :mod:`bldcsim.tuning.commands`).
 
 Exit code 0 when every case's verdict is ok, 2 on bad input with one line on stderr that names
@@ -45,6 +46,19 @@ def _parser() -> argparse.ArgumentParser:
     motor.add_argument("--max-torque", type=float, default=None, metavar="NM",
                        help="largest load torque [N*m] (default: half the ideal stall torque)")
     motor.set_defaults(handler=_motor)
+    replay = commands.add_parser(
+        "replay", help="run a throttle drive under a bench capture's commands and compare")
+    replay.add_argument("capture", type=Path,
+                        help="AM32 jsonl (cmd and status rows) or CSV (t, throttle, rpm, "
+                        "optionally v_bus, i_bus); .gz accepted")
+    replay.add_argument("--scenario", required=True,
+                        help="preset name or TOML file of a throttle drive "
+                        "(control.speed_controller = 'throttle')")
+    replay.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: runs/<scenario>-replay-<timestamp>)")
+    replay.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a setting by its dotted path")
+    replay.set_defaults(handler=_replay)
     add_batch_commands(commands)
     return parser
 
@@ -112,6 +126,27 @@ def _motor(args: argparse.Namespace) -> int:
     _, summary = write_characteristic(settings, folder, args.points, args.max_torque)
     print(summary)
     print(f"characteristic: {folder / 'characteristic.csv'}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    import time
+
+    from bldcsim.bench.capture import read_capture
+    from bldcsim.bench.replay import replay_settings, run_replay
+    from bldcsim.bench.replay_outputs import replay_table, write_replay
+    from bldcsim.build import check_buildable
+    from bldcsim.run_folder import prepare_folder
+
+    capture = read_capture(args.capture)
+    settings = load_config(args.scenario, parse_set_options(args.overrides))
+    check_buildable(replay_settings(settings, capture))
+    folder = prepare_folder(args.out or Path("runs") / (
+        f"{settings.name}-replay-{time.strftime('%Y%m%d-%H%M%S')}"))
+    replay = run_replay(settings, capture)
+    path = write_replay(replay, folder)
+    print(replay_table(replay.summary))
+    print(f"replay: {path}")
     return 0
 
 

@@ -215,6 +215,14 @@ class InverterSettings(_Section):
         True, description="whether the supply takes current back (false: a diode rectifier "
         "or a battery that may not be charged, so braking charges the link)"
     )
+    supply_sink_resistance: float | None = Field(
+        None, gt=0, description="a supply that does not sink current still absorbs "
+        "(v - dc_voltage)/R through this resistance above its voltage [ohm] (a bench "
+        "supply's own load); None: nothing"
+    )
+    supply_sink_current_max: float | None = Field(
+        None, gt=0, description="the most that sink absorbs [A]; None: no bound"
+    )
     brake_resistance: float | None = Field(
         None, gt=0, description="brake chopper resistor [ohm], switched across the link above "
         "brake_voltage and off 2 % below it; None: no chopper"
@@ -531,7 +539,147 @@ class CurrentSettings(_Section):
                              "2*R*bandwidth")
 
 
-PWM_PERIOD_STAGES = ("six_step", "external_duty")
+class EscSettings(_Section):
+    """The ESC stage's own behaviour (control.commutation = "esc"): how it turns the throttle
+    into a duty. Every default is neutral: the duty is the throttle, unclamped, unlimited."""
+
+    min_duty: float = Field(
+        0.0, ge=0, lt=1, description="duty at the smallest non-zero throttle [share]; the duty "
+        "rises linearly from it to 1 at full_scale_throttle (a zero throttle opens the legs)"
+    )
+    full_scale_throttle: float = Field(
+        1.0, gt=0, description="throttle at which the duty's line reaches 1 [share]; above 1 "
+        "the duty stays below 1 at full throttle"
+    )
+    startup_duty: float = Field(
+        0.0, ge=0, le=1, description="least duty during the start [share], for the first "
+        "startup_commutations commutations"
+    )
+    startup_duty_max: float = Field(
+        1.0, gt=0, le=1, description="greatest duty during the start [share]"
+    )
+    startup_commutations: int = Field(
+        30, ge=0, description="commutations from a standstill that count as the start"
+    )
+    slew_startup: float | None = Field(
+        None, gt=0, description="duty slew limit during the start [share/s], while fewer than "
+        "slew_startup_commutations commutations have passed or the duty is below "
+        "slew_startup_duty; None: no limit"
+    )
+    slew_startup_commutations: int = Field(
+        150, ge=0, description="commutations from a standstill under the start's slew limit"
+    )
+    slew_startup_duty: float = Field(
+        0.075, ge=0, le=1, description="duty below which the start's slew limit applies "
+        "[share]"
+    )
+    slew_low_speed: float | None = Field(
+        None, gt=0, description="duty slew limit below slew_high_speed_from_erpm [share/s]; "
+        "None: no limit"
+    )
+    slew_high_speed: float | None = Field(
+        None, gt=0, description="duty slew limit from slew_high_speed_from_erpm on [share/s]; "
+        "None: no limit"
+    )
+    slew_high_speed_from_erpm: float = Field(
+        40000.0, gt=0, description="electrical speed from which the high-speed slew limit "
+        "applies [electrical rpm]"
+    )
+    duty_cap_low_erpm: float | None = Field(
+        None, gt=0, description="the low-speed duty cap: at and below this electrical speed "
+        "the duty is at most duty_cap_min [electrical rpm]; None: no cap"
+    )
+    duty_cap_high_erpm: float | None = Field(
+        None, gt=0, description="electrical speed from which the cap is 1; it rises linearly "
+        "in between [electrical rpm]"
+    )
+    duty_cap_min: float = Field(
+        0.2, gt=0, le=1, description="the low-speed cap at and below duty_cap_low_erpm [share]"
+    )
+    auto_advance_deg: list[float] | None = Field(
+        None, min_length=2, max_length=2, description="[advance at auto_advance_duty[0], at "
+        "auto_advance_duty[1]] [electrical degrees], linear in the duty between, held beyond; "
+        "None: control.pwm.advance_deg"
+    )
+    auto_advance_duty: list[float] = Field(
+        [0.05, 1.0], min_length=2, max_length=2, description="the duties of auto_advance_deg "
+        "[share]"
+    )
+    current_limit: float | None = Field(
+        None, gt=0, description="bus current the limiter holds the duty's ceiling to [A]; "
+        "None: no limiter"
+    )
+    current_limit_kp: float = Field(
+        1.0, ge=0, description="the limiter's proportional gain: the ceiling falls this fast "
+        "per ampere over the limit [share/(s*A)]"
+    )
+    current_limit_kd: float = Field(
+        0.0, ge=0, description="the limiter's derivative gain: the ceiling falls this much "
+        "per ampere the current rose since the last update [share/A]"
+    )
+    current_limit_rate: float = Field(
+        5.0, gt=0, description="fastest change of the ceiling [share/s]"
+    )
+    current_limit_period: float = Field(
+        1e-3, gt=0, description="update period of the limiter [s]"
+    )
+    current_filter_samples: int = Field(
+        1, ge=1, le=256, description="the limiter's current is the mean of this many of its "
+        "periods' bus-current readings (a moving average)"
+    )
+
+    @model_validator(mode="after")
+    def _ranges(self) -> EscSettings:
+        if self.startup_duty > self.startup_duty_max:
+            raise ConfigError(
+                f"control.esc.startup_duty: must be <= control.esc.startup_duty_max (got "
+                f"{self.startup_duty:g} vs {self.startup_duty_max:g})")
+        if (self.duty_cap_low_erpm is None) != (self.duty_cap_high_erpm is None):
+            missing = ("control.esc.duty_cap_high_erpm" if self.duty_cap_high_erpm is None
+                       else "control.esc.duty_cap_low_erpm")
+            raise ConfigError(f"{missing}: control.esc.duty_cap_low_erpm and "
+                              "duty_cap_high_erpm go together; give both")
+        if self.duty_cap_low_erpm is not None and not (
+                self.duty_cap_low_erpm < self.duty_cap_high_erpm):
+            raise ConfigError(
+                f"control.esc.duty_cap_high_erpm: must be > duty_cap_low_erpm (got "
+                f"{self.duty_cap_high_erpm:g} vs {self.duty_cap_low_erpm:g})")
+        low, high = self.auto_advance_duty
+        if not 0.0 <= low < high <= 1.0:
+            raise ConfigError(f"control.esc.auto_advance_duty: must be two duties in [0, 1], "
+                              f"the first below the second (got {low:g}, {high:g})")
+        for value in self.auto_advance_deg or ():
+            if not -60.0 < value < 60.0:
+                raise ConfigError(f"control.esc.auto_advance_deg: each advance must lie "
+                                  f"within (-60, 60) electrical degrees (got {value:g})")
+        return self
+
+
+class ThrottleSettings(_Section):
+    """The throttle commanded to a throttle drive (control.speed_controller = "throttle"),
+    piecewise constant: value[k] from time[k] on, 0 before time[0]."""
+
+    time: list[float] = Field([0.0], description="instants the throttle changes [s]")
+    value: list[float] = Field([0.0], description="the throttle from each instant on [share, "
+                               "0..1]; 0 opens the legs")
+
+    @model_validator(mode="after")
+    def _profile(self) -> ThrottleSettings:
+        if len(self.time) != len(self.value) or not self.time:
+            raise ConfigError(f"throttle.value: needs one value per throttle.time (got "
+                              f"{len(self.value)} values for {len(self.time)} times)")
+        for k, (t, v) in enumerate(zip(self.time, self.value, strict=True)):
+            if not (math.isfinite(t) and t >= 0.0):
+                raise ConfigError(f"throttle.time: entry {k} must be a time >= 0 (got {t:g})")
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(f"throttle.value: entry {k} must lie in [0, 1] (got {v:g})")
+            if k and t < self.time[k - 1]:
+                raise ConfigError(f"throttle.time: must not decrease (entry {k}, {t:g} s, "
+                                  f"after {self.time[k - 1]:g} s)")
+        return self
+
+
+PWM_PERIOD_STAGES = ("six_step", "external_duty", "esc")
 """Commutation stages that run once per PWM period: their control period defaults to it."""
 
 
@@ -566,12 +714,14 @@ class ControlSettings(_Section):
     )
     commutation: str = Field(
         "dtc", description="commutation stage: 'dtc' (torque hysteresis and Table I), "
-        "'six_step' (120-degree conduction, PWM), 'external' / 'external_duty' (a Python "
+        "'six_step' (120-degree conduction, PWM), 'esc' (a throttle-commanded six-step ESC, "
+        "control.esc), 'external' / 'external_duty' (a Python "
         "controller's vectors / six-step duty: bldcsim.simulate(controller=) or bldcsim.env) "
         "or a registered one"
     )
     speed_controller: str = Field(
-        "pi", description="speed law: 'pi', 'mmras', 'external' (a Python controller: "
+        "pi", description="speed law: 'pi', 'mmras', 'throttle' (no speed loop: the ESC stage "
+        "follows [throttle]), 'external' (a Python controller: "
         "bldcsim.simulate(controller=) or bldcsim.env) or a registered one"
     )
     shaft_estimator: str | None = Field(
@@ -582,7 +732,7 @@ class ControlSettings(_Section):
     control_period: float = Field(
         20e-6, gt=0, description="control period Tc [s]; unset: one PWM period "
         "(1/control.pwm.frequency) for a stage that runs once per PWM period ('six_step', "
-        "'external_duty'), else 20 µs"
+        "'external_duty', 'esc'), else 20 µs"
     )
     speed_period: float = Field(1e-3, gt=0, description="speed-loop period [s]")
     torque_band: float = Field(0.1, ge=0, description="torque hysteresis half-band h [N*m]")
@@ -595,6 +745,7 @@ class ControlSettings(_Section):
     )
     pwm: PWMSettings = Field(PWMSettings(), description="six-step PWM")
     current: CurrentSettings = Field(CurrentSettings(), description="six-step current loop")
+    esc: EscSettings = Field(EscSettings(), description="the ESC stage's throttle to duty")
 
 
 class SimulationSettings(_Section):
@@ -717,6 +868,8 @@ class Settings(_Section):
     sensors: SensorSettings = Field(SensorSettings(), description="measurements")
     load: LoadSettings = Field(LoadSettings(), description="load torque")
     reference: ReferenceSettings = Field(ReferenceSettings(), description="speed reference")
+    throttle: ThrottleSettings = Field(ThrottleSettings(), description="throttle command "
+                                       "(control.speed_controller = 'throttle')")
     control: ControlSettings = Field(ControlSettings(), description="controller")
     observer: ObserverSettings = Field(ObserverSettings(), description="sensorless estimation")
     startup: StartupSettings = Field(StartupSettings(), description="sensorless start-up")
@@ -802,6 +955,13 @@ class Settings(_Section):
             if value is not None:
                 _require(value > inv.dc_voltage, name, "> inverter.dc_voltage", value,
                          inv.dc_voltage)
+        if inv.supply_sink_resistance is None and inv.supply_sink_current_max is not None:
+            raise ConfigError("inverter.supply_sink_current_max: bounds the sink of "
+                              "inverter.supply_sink_resistance; give that too")
+        if inv.supply_sink_resistance is not None and inv.supply_sinks_current:
+            raise ConfigError("inverter.supply_sink_resistance: a supply that sinks current "
+                              "(inverter.supply_sinks_current = true) needs no sink; set "
+                              "supply_sinks_current = false")
         if inv.dc_capacitance is None:
             if inv.brake_resistance is not None:
                 raise ConfigError("inverter.brake_resistance: a brake chopper needs "

@@ -46,6 +46,8 @@ class PlantParams(NamedTuple):
     dc_capacitance: float  # F, 0: a stiff link (see model.dc_link)
     supply_conductance: float  # S, 1/R_s
     supply_sinks_current: bool
+    sink_conductance: float  # S, 1/R_sink of a supply that does not sink current (0: none)
+    sink_current_max: float  # A, the most that sink takes
     brake_conductance: float  # S, 1/R_brake, 0: no chopper
     brake_voltage: float  # V, the chopper's switch-on level
 

@@ -2,6 +2,7 @@
 
 from bldcsim.control import (  # noqa: F401
     dtc,
+    esc,
     external,
     mmras,
     nominal_shaft,

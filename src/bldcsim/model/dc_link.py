@@ -6,9 +6,13 @@ protection), ``i_dc`` the current the inverter draws from the positive rail and
 ``i_brake = v/R_brake`` while the chopper conducts: it switches on above ``brake_voltage`` and
 off again :data:`BRAKE_HYSTERESIS` below it. Without a capacitance the link is stiff: ``v = V_s``.
 
-Over one plant interval ``i_dc`` is held (its mean over the interval) and which of the supply
-and the chopper conduct is decided at its start; the remaining linear equation is integrated
-exactly.
+A bench supply that cannot take current back may still absorb a little above its set voltage
+(its output stage's own load): ``i_supply = −min((v − V_s)/R_sink, I_sink_max)`` for
+``v > V_s``, with the sink's resistance and greatest current.
+
+Over one plant interval ``i_dc`` is held (its mean over the interval) and which of the supply,
+its sink (linear, or at its greatest current) and the chopper conduct is decided at its start;
+the remaining linear equation is integrated exactly.
 """
 
 import math
@@ -50,6 +54,12 @@ def dc_link_step(v_dc: float, brake_on: bool, i_dc: float, supply_voltage: float
     g_supply = plant.supply_conductance if supplying else 0.0
     g_brake = plant.brake_conductance if brake_on else 0.0
     source = g_supply * supply_voltage - i_dc
+    if not supplying and plant.sink_conductance > 0.0:
+        if (v_dc - supply_voltage) * plant.sink_conductance < plant.sink_current_max:
+            g_supply = plant.sink_conductance
+            source += g_supply * supply_voltage
+        else:
+            source -= plant.sink_current_max
     conductance = g_supply + g_brake
     if conductance <= 0.0:
         return v_dc + h * source / plant.dc_capacitance, brake_on
