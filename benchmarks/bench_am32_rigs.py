@@ -3,8 +3,9 @@ through the same metric code; the replay's wall time beside the calibration.
 
     python benchmarks/bench_am32_rigs.py [--fit]
 
-``--fit`` first fits the plant values the presets name as fitted (``bldcsim.bench.fit``, on each
-rig's steady sweep alone) and prints them; the replays then use the presets as they are.
+``--fit`` first fits ke, damping and the drag (``bldcsim.bench.fit``, on each rig's steady
+sweep alone) and prints them; the replays then use the presets as they are (the Nano's holds
+its fit, the 1404's keeps AM32's values: see the presets).
 """
 
 import subprocess
@@ -26,8 +27,15 @@ RIGS = {
     "am32_vimdrones_nano_2216": ("VIMDRONES_NANO_2216", "sweep1", "square1",
                                  {"square1": "sitl_square_v1"}),
 }
-FITTED = {"am32_vimdrones_1404": ("motor.ke", "motor.damping", "load.torque"),
-          "am32_vimdrones_nano_2216": ("motor.ke", "motor.damping", "load.torque")}
+# The settings fitted per rig, and whether its sweep's bus current is a valid reading (the
+# 1404's sweep1 ran stock firmware, whose current sense read +3.27 A at standstill).
+FITTED = {"am32_vimdrones_1404": (("motor.ke", "motor.damping", "load.torque"), False),
+          "am32_vimdrones_nano_2216": (("motor.ke", "motor.damping", "load.torque"), True)}
+
+
+HOLD_S = {"am32_vimdrones_1404": 1.0, "am32_vimdrones_nano_2216": 2.5}
+"""Each steady level's hold in the fit: several mechanical time constants (the Nano's propeller
+makes its own about 0.3 s)."""
 
 
 def _number(value, digits=0) -> str:
@@ -68,8 +76,9 @@ def main(fit: bool) -> None:
         settings = load_config(preset)
         if fit:
             started = time.perf_counter()
+            parameters, currents = FITTED[preset]
             result = fit_steady(settings, read_capture(DATA / folder / f"{sweep}.jsonl.gz"),
-                                FITTED[preset])
+                                parameters, hold_s=HOLD_S[preset], currents=currents)
             print(f"\n{preset}: fitted on {sweep} in {time.perf_counter() - started:.0f} s "
                   f"({result.evaluations} runs):")
             for path, value in result.values.items():

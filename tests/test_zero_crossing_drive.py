@@ -113,7 +113,7 @@ def test_the_speed_loop_holds_with_a_lighter_rotor_and_with_voltage_noise(positi
 
 
 # Rated load on the maxon presets. The EC 45 flat's six-step drive needs a timing advance for
-# its rated point: at full duty under the rated 91.1 mN·m it tops out at 5064 rpm without one
+# its rated point: at full duty under the rated 91.1 mN·m it tops out at 5060 rpm without one
 # (w_e*L/R = 1.7; examples/timing_advance.py), 2 % short of its rated 5170 rpm.
 RATED = {
     "maxon_ec45_flat_24v": (_pwm(50e3) | {"control.pwm.advance_deg": 15.0, "load.time": 1.0,

@@ -32,6 +32,8 @@ from bldcsim.results import Result
 from bldcsim.scenarios import set_dotted
 
 FIT_LOG_PERIOD_S = 1e-3
+JACOBIAN_STEP = 0.05
+"""The finite-difference step of the fit's Jacobian, in the log of each factor (5 %)."""
 
 
 @dataclass(frozen=True)
@@ -72,10 +74,11 @@ def shortened_commands(commands: pd.DataFrame, end_s: float,
 
 
 def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
-               hold_s: float = 1.0, bound: float = 1.0,
+               hold_s: float = 1.0, bound: float = 1.0, currents: bool = True,
                simulate: Callable[[Settings], Result] | None = None) -> SteadyFit:
     """Fit ``parameters`` (dotted settings, each positive) of ``base`` to the capture's steady
-    sweep (module docstring); each may move by a factor within ``exp(±bound)``.
+    sweep (module docstring); each may move by a factor within ``exp(±bound)``. ``currents``
+    false leaves the capture's bus current out (a reading known to be wrong).
 
     Raises
     ------
@@ -90,10 +93,10 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
     if not real:
         raise ConfigError(f"{capture.source}: no steady level (a hold of at least "
                           f"{STEADY_HOLD_MIN_S:g} s) to fit to")
-    currents = status["i_bus"].to_numpy()
-    real_current = (steady_levels(capture.commands, status["t"].to_numpy(), currents,
+    amps = status["i_bus"].to_numpy()
+    real_current = (steady_levels(capture.commands, status["t"].to_numpy(), amps,
                                   capture.end_time_s)
-                    if np.isfinite(currents).any() and np.nanmax(currents) > 0.0 else {})
+                    if currents and np.isfinite(amps).any() and np.nanmax(amps) > 0.0 else {})
     commands, end = shortened_commands(capture.commands, capture.end_time_s, hold_s)
     levels = sorted(real)
     start = {path: _get(base, path) for path in parameters}
@@ -102,10 +105,10 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
     raw["simulation"] |= {"duration": end, "log_period": FIT_LOG_PERIOD_S}
     scale = max(real_current.values(), default=1.0)
     evaluations = 0
-    last: dict[float, float] = {}
+    speeds_at: dict[bytes, dict[float, float]] = {}
 
     def residual(x: np.ndarray) -> np.ndarray:
-        nonlocal evaluations, last
+        nonlocal evaluations
         evaluations += 1
         trial = copy.deepcopy(raw)
         for path, factor in zip(parameters, np.exp(x), strict=True):
@@ -114,18 +117,41 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
         frame = simulate(settings).frame
         times = np.arange(0.0, end, 0.005)
         sim = telemetry(frame, times, settings.motor.poles)
-        speeds = steady_levels(commands, times, sim["rpm"].to_numpy(), end)
-        last = speeds
+        speeds = steady_levels(commands, times, sim["rpm"].to_numpy(), end, min_hold_s=0.0)
+        speeds_at[x.tobytes()] = speeds
         errors = [speeds.get(level, 0.0) / real[level] - 1.0 for level in levels]
         if real_current:
-            amps = steady_levels(commands, times, sim["i_bus"].to_numpy(), end)
-            errors += [(amps.get(level, 0.0) - real_current[level]) / scale
+            drawn = steady_levels(commands, times, sim["i_bus"].to_numpy(), end,
+                                  min_hold_s=0.0)
+            errors += [(drawn.get(level, 0.0) - real_current[level]) / scale
                        for level in levels if level in real_current]
         return np.array(errors)
 
-    solution = least_squares(residual, np.zeros(len(parameters)), bounds=(-bound, bound),
-                             diff_step=1e-2, x_scale=0.1, max_nfev=40)
-    residual(solution.x)  # the speeds of the solution itself
+    cache: dict[bytes, np.ndarray] = {}
+
+    def evaluated(x: np.ndarray) -> np.ndarray:
+        key = np.asarray(x, float).tobytes()
+        if key not in cache:
+            cache[key] = residual(np.asarray(x, float))
+        return cache[key]
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        # Forward differences over JACOBIAN_STEP in log space: a simulated steady speed can
+        # jump by a few per cent between nearby values where the commutation locks to the
+        # PWM (the 1404 at 0.40: 16 678 or 17 142 rpm), so a finer step measures that, not
+        # the slope.
+        base_residual = evaluated(x)
+        columns = []
+        for j in range(len(x)):
+            shifted = np.array(x, float)
+            shifted[j] += JACOBIAN_STEP
+            columns.append((evaluated(shifted) - base_residual) / JACOBIAN_STEP)
+        return np.array(columns).T
+
+    solution = least_squares(evaluated, np.zeros(len(parameters)), jac=jacobian,
+                             bounds=(-bound, bound), max_nfev=12)
+    evaluated(solution.x)  # the speeds of the solution itself
+    last = speeds_at[np.asarray(solution.x, float).tobytes()]
     values = {path: start[path] * math.exp(x)
               for path, x in zip(parameters, solution.x, strict=True)}
     return SteadyFit(values, start, levels, [real[level] for level in levels],

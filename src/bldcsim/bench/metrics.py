@@ -58,13 +58,13 @@ def holds(commands: pd.DataFrame, end_s: float) -> list[Hold]:
             for v, p, a, b in zip(value, previous, t, ends, strict=True)]
 
 
-def steady_levels(commands: pd.DataFrame, t: np.ndarray, rpm: np.ndarray,
-                  end_s: float) -> dict[float, float]:
-    """Level (throttle) to its steady mean rpm (module docstring); levels with no sample left
-    out."""
+def steady_levels(commands: pd.DataFrame, t: np.ndarray, rpm: np.ndarray, end_s: float,
+                  min_hold_s: float = STEADY_HOLD_MIN_S) -> dict[float, float]:
+    """Level (throttle) to its steady mean rpm (module docstring) over the holds of at least
+    ``min_hold_s``; levels with no sample left out."""
     pooled: dict[float, list[np.ndarray]] = {}
     for hold in holds(commands, end_s):
-        if hold.throttle <= 0.0 or hold.end_s - hold.start_s < STEADY_HOLD_MIN_S:
+        if hold.throttle <= 0.0 or hold.end_s - hold.start_s < min_hold_s:
             continue
         begin = hold.start_s + STEADY_SKIP_SHARE * (hold.end_s - hold.start_s)
         keep = (t > begin) & (t < hold.end_s) & (rpm > 0.0)

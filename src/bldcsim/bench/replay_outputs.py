@@ -58,7 +58,7 @@ def replay_table(summary: dict) -> str:
     def number(value, digits: int = 0) -> str:
         return "-" if value is None else f"{value:.{digits}f}"
 
-    lines = ["steady   throttle   real rpm    sim rpm   error %"]
+    lines = ["steady   throttle   real rpm    sim rpm   error %"] if summary["steady"] else []
     for row in summary["steady"]:
         lines.append(f"         {row['throttle']:8.3f} {number(row['real_rpm']):>10} "
                      f"{number(row['sim_rpm']):>10} {number(row['error_pct'], 2):>9}")

@@ -1,0 +1,59 @@
+"""bldcsim replay against the AM32 rigs' captures: what it writes, and how close the presets
+come to the real rigs where the model is complete enough to say so."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bldcsim.cli import main
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "am32"
+
+
+def _replay(capture: Path, scenario: str, out: Path, capsys) -> dict:
+    assert main(["replay", str(capture), "--scenario", scenario, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"replay: {out / 'replay.json'}" in printed and "bus peak [V]" in printed
+    assert (out / "figures" / "replay.png").stat().st_size > 10_000
+    return json.loads((out / "replay.json").read_text())
+
+
+def test_the_1404_square_wave_replay_meets_the_real_down_times_and_bus_peak(tmp_path, capsys):
+    # Nothing of the square capture was fitted: AM32's plant values, the firmware's behaviour.
+    summary = _replay(DATA / "VIMDRONES_L431" / "square2.jsonl.gz", "am32_vimdrones_1404",
+                      tmp_path / "out", capsys)
+    assert summary["measured"] and summary["steady"] == []
+    down = [row for row in summary["square"] if row["direction"] == "down"]
+    assert [row["delta"] for row in down] == pytest.approx([0.03 * k for k in range(1, 9)])
+    for row in down:  # measured: 59/45 ms at 0.03, within 6 ms of the real from 0.06 on
+        assert abs(row["sim_ms"] - row["real_ms"]) <= max(20.0, 0.2 * row["real_ms"]), row
+    peak = summary["bus_peak_v"]
+    assert peak["sim"] == pytest.approx(peak["real"], rel=0.10)  # measured 17.78 V, 17.97 V
+    assert summary["desyncs"] == {"real": 1, "sim": None}
+
+
+def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tmp_path,
+                                                                              capsys):
+    # The preset's ke, damping and drag are fitted on this sweep (its speeds and currents);
+    # the 0.05 level runs in the real ESC's polling mode, the 0.85-0.95 ones on its 8 A limiter.
+    summary = _replay(DATA / "VIMDRONES_NANO_2216" / "sweep1.jsonl.gz",
+                      "am32_vimdrones_nano_2216", tmp_path / "out", capsys)
+    errors = {row["throttle"]: row["error_pct"] for row in summary["steady"]}
+    assert len(errors) == 19
+    for level, error in errors.items():
+        if 0.1 <= level <= 0.8:
+            assert abs(error) < 1.6, (level, error)  # measured -1.33 ... +1.52 %
+    assert max(abs(errors[level]) for level in (0.85, 0.9, 0.95)) < 3.5  # measured 3.24 %
+
+
+def test_a_throttle_profile_without_speeds_is_replayed_as_a_prediction(tmp_path, capsys):
+    profile = tmp_path / "profile.csv"
+    profile.write_text("t,throttle\n0.1,0.2\n2.6,0.4\n5.1,0.0\n")
+    summary = _replay(profile, "am32_vimdrones_1404", tmp_path / "out", capsys)
+    assert not summary["measured"]
+    assert [row["throttle"] for row in summary["steady"]] == [0.2, 0.4]
+    assert all(row["real_rpm"] is None and row["sim_rpm"] > 0 for row in summary["steady"])
+    low, high = (row["sim_rpm"] for row in summary["steady"])
+    assert 1.8 < high / low < 2.2  # the speed about in proportion to the duty
+    assert summary["bus_peak_v"]["real"] is None
