@@ -38,11 +38,13 @@ def _metrics_of(path: Path):
     return capture, steady, swings
 
 
-def test_the_1404_sweep_gives_the_steady_speeds_of_the_calibration_window():
+def test_the_1404_sweep_gives_its_expected_steady_speeds():
     # The mean of the last 60 % of each 4 s hold, both legs pooled: 4372/8576/12956/17105/21004
-    # rpm at 0.10..0.50 (the rig's expected.json rounds some of them differently: 4373, 8577,
-    # 12965, 17106, 21004).
+    # rpm at 0.10..0.50; the rig's expected.json holds 4373, 8577, 12965, 17106, 21004 (within
+    # 9 rpm, 0.07 %: its values were taken from another window of the same capture).
     _, steady, _ = _metrics_of(DATA / "VIMDRONES_L431" / "sweep1.jsonl.gz")
+    for level, rpm in _expected("VIMDRONES_L431")["steady"]["levels"].items():
+        assert steady[float(level)] == pytest.approx(rpm, abs=10.0)
     got = [round(steady[level]) for level in (0.1, 0.2, 0.3, 0.4, 0.5)]
     assert got == [4372, 8576, 12956, 17105, 21004]
     assert len(steady) == 10  # 0.05 … 0.50
@@ -188,6 +190,19 @@ def test_a_missing_or_corrupt_capture_is_refused(tmp_path, capsys):
     path.write_bytes(b"not gzip")
     with pytest.raises(CaptureError, match="cannot be read"):
         read_capture(path)
+
+
+def test_a_capture_too_short_to_replay_or_damaged_inside_is_refused(tmp_path, capsys):
+    short = tmp_path / "short.csv"
+    short.write_text("t,throttle\n0,0.5\n")
+    assert main(["replay", str(short), "--scenario", "am32_vimdrones_1404"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the capture spans 0 s; a replay needs at least" in err[0]
+    damaged = tmp_path / "damaged.jsonl.gz"
+    body = gzip.compress(b'{"t": 0.1, "type": "cmd", "throttle": 0.2}\n' * 200)
+    damaged.write_bytes(body[:20] + b"\xff" * 40 + body[60:])
+    with pytest.raises(CaptureError, match="cannot be read"):
+        read_capture(damaged)
 
 
 def test_replay_refuses_a_scenario_that_is_no_throttle_drive(tmp_path, capsys):

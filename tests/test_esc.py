@@ -176,6 +176,7 @@ def test_the_limiter_filters_its_readings_and_kicks_on_their_rise():
     ({"throttle.value": [0.1, 0.2], "throttle.time": [1.0, 0.5]},
      "throttle.time: must not decrease"),
     ({"inverter.supply_sinks_current": True}, "inverter.supply_sink_resistance: a supply"),
+    ({"inverter.dc_capacitance": None}, "inverter.supply_sink_resistance: a supply's sink needs"),
 ])
 def test_bad_esc_settings_are_refused_naming_the_setting(overrides, message):
     with pytest.raises(ConfigError) as error:
@@ -189,7 +190,9 @@ def test_the_bench_supply_absorbs_through_its_sink_resistance_then_at_its_most()
     # R_sink·C while (v − V_s)/R_sink is below the sink's greatest current, linearly at
     # I_max/C beyond it.
     plant = plant_params(bldcsim.load_config(RIG))
-    r_sink, i_max, c, v_s = 15.0, 0.045, 2e-3, 12.0
+    r_sink, i_max = 1.0 / plant.sink_conductance, plant.sink_current_max
+    c, v_s = plant.dc_capacitance, plant.dc_voltage
+    assert (r_sink, i_max) == pytest.approx((15.0, 0.045))  # the rig's 0.5 V and 6 V below
     v0 = v_s + 0.5  # 33 mA: within the sink's 45 mA
     v, _ = dc_link_step(v0, False, 0.0, v_s, plant, 0.01)
     assert v == pytest.approx(v_s + 0.5 * math.exp(-0.01 / (r_sink * c)), rel=1e-12)

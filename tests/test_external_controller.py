@@ -118,8 +118,8 @@ class PythonCurrentPI:
         # there ahead of the angle within the last period (its predicted instant).
         _, sector, up, down, ahead = held_pair(self.ahead, x.theta_e_rad, sense,
                                                six.advance_rad)
-        share = 1.0 if ahead else commutation_share(x.theta_e_rad + sense * six.advance_rad,
-                                                    sense, speed * six.pole_pairs, six.period)
+        share = 1.0 if ahead else commutation_share(x.theta_e_rad, six.advance_rad, sense,
+                                                    speed * six.pole_pairs, six.period)
         if share < 1.0:
             self.ahead[AHEAD_SECTOR] = sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
             self.ahead[AHEAD_SENSE] = sense

@@ -1,5 +1,7 @@
 """Six-step commutation with a centre-aligned 20 kHz PWM, on the paper's motor with Halls."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ import bldcsim
 from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
+from bldcsim.control.six_step import commutation_share
 
 PWM_HZ = 20e3
 SIX_STEP = {"control.sensorless": False, "sensors.position": "hall",
@@ -224,3 +227,20 @@ def test_the_stage_commutates_at_its_instant_between_control_instants():
     assert late.size == pytest.approx(0.15 * 100.0 * 8 * 6, rel=0.02)  # 100 rev/s, 48 a turn
     assert np.sqrt(np.mean(late**2)) < 1.0  # measured 0.17°
     assert np.abs(late).max() < 1.0  # measured 0.29°
+
+
+def test_an_angle_held_for_an_overdue_edge_predicts_no_commutation_whatever_the_advance():
+    # The Hall source holds its angle 1e-6 rad inside its sector while the next edge is
+    # overdue; with a retard the advanced angle is then still 10° from its border, and at a
+    # sector per period the prediction would commutate within the period, before the edge.
+    omega_e = math.pi / 3.0 / 5e-5  # a sector per 50 µs period
+    end_of_sector_1 = math.radians(210.0) - 1e-6
+    for advance in (math.radians(-10.0), 0.0, math.radians(10.0)):
+        assert commutation_share(end_of_sector_1, advance, 1.0, omega_e, 5e-5) == 1.0
+    # Not held: 30° before the border, half a period, less the advance.
+    middle = math.radians(180.0)
+    assert commutation_share(middle, 0.0, 1.0, omega_e, 5e-5) == pytest.approx(0.5)
+    assert commutation_share(middle, math.radians(-10.0), 1.0, omega_e, 5e-5) == pytest.approx(
+        40.0 / 60.0)
+    assert commutation_share(middle, 0.0, -1.0, -omega_e, 5e-5) == pytest.approx(0.5)
+    assert commutation_share(middle, 0.0, 1.0, -omega_e, 5e-5) == 1.0  # turning the other way

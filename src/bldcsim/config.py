@@ -559,7 +559,7 @@ class EscSettings(_Section):
         1.0, gt=0, le=1, description="greatest duty during the start [share]"
     )
     startup_commutations: int = Field(
-        30, ge=0, description="commutations from a standstill that count as the start"
+        30, ge=0, description="commutations since the throttle was last 0 that count as the start"
     )
     slew_startup: float | None = Field(
         None, gt=0, description="duty slew limit during the start [share/s], while fewer than "
@@ -567,7 +567,8 @@ class EscSettings(_Section):
         "slew_startup_duty; None: no limit"
     )
     slew_startup_commutations: int = Field(
-        150, ge=0, description="commutations from a standstill under the start's slew limit"
+        150, ge=0, description="commutations since the throttle was last 0 under the start's "
+        "slew limit"
     )
     slew_startup_duty: float = Field(
         0.075, ge=0, le=1, description="duty below which the start's slew limit applies "
@@ -962,6 +963,9 @@ class Settings(_Section):
             raise ConfigError("inverter.supply_sink_resistance: a supply that sinks current "
                               "(inverter.supply_sinks_current = true) needs no sink; set "
                               "supply_sinks_current = false")
+        if inv.dc_capacitance is None and inv.supply_sink_resistance is not None:
+            raise ConfigError("inverter.supply_sink_resistance: a supply's sink needs "
+                              "inverter.dc_capacitance (a stiff link never rises)")
         if inv.dc_capacitance is None:
             if inv.brake_resistance is not None:
                 raise ConfigError("inverter.brake_resistance: a brake chopper needs "

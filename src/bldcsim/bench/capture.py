@@ -21,6 +21,7 @@ import gzip
 import io
 import json
 import math
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,7 +95,7 @@ def read_capture(path: str | Path) -> Capture:
     try:
         raw = path.read_bytes()
         text = (gzip.decompress(raw) if name.endswith(".gz") else raw).decode("utf-8")
-    except (OSError, EOFError, gzip.BadGzipFile, UnicodeDecodeError) as error:
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as error:
         raise CaptureError(f"{path}: cannot be read ({error})") from None
     commands, status, mid = (_from_jsonl if kind == "jsonl" else _from_csv)(text, path)
     _check(commands, status, path)

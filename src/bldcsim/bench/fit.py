@@ -26,7 +26,7 @@ from scipy.optimize import least_squares
 
 from bldcsim.bench.capture import Capture
 from bldcsim.bench.metrics import STEADY_HOLD_MIN_S, steady_levels
-from bldcsim.bench.replay import telemetry
+from bldcsim.bench.replay import telemetry, validated
 from bldcsim.config import ConfigError, Settings
 from bldcsim.results import Result
 from bldcsim.scenarios import set_dotted
@@ -63,10 +63,10 @@ def _get(settings: Settings, path: str) -> float:
 
 def shortened_commands(commands: pd.DataFrame, end_s: float,
                        hold_s: float) -> tuple[pd.DataFrame, float]:
-    """The command sequence with every hold of a steady level cut to ``hold_s`` (s)."""
+    """The command sequence with every hold of a steady level cut to ``hold_s`` (s) if longer."""
     t = commands["t"].to_numpy(float)
     lengths = np.diff(np.append(t, end_s))
-    kept = np.where(lengths >= STEADY_HOLD_MIN_S, hold_s, lengths)
+    kept = np.where(lengths >= STEADY_HOLD_MIN_S, np.minimum(lengths, hold_s), lengths)
     start = t[0] if t.size else 0.0
     times = start + np.concatenate(([0.0], np.cumsum(kept[:-1])))
     return (pd.DataFrame({"t": times, "throttle": commands["throttle"].to_numpy(float)}),
@@ -83,7 +83,7 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
     Raises
     ------
     ConfigError
-        If the capture has no steady level or holds shorter than ``hold_s`` are asked for.
+        If the capture has no steady level, or a fitted setting is not a positive number.
     """
     if simulate is None:
         from bldcsim.simulation import simulate
@@ -95,7 +95,7 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
                           f"{STEADY_HOLD_MIN_S:g} s) to fit to")
     amps = status["i_bus"].to_numpy()
     real_current = (steady_levels(capture.commands, status["t"].to_numpy(), amps,
-                                  capture.end_time_s)
+                                  capture.end_time_s, positive=False)
                     if currents and np.isfinite(amps).any() and np.nanmax(amps) > 0.0 else {})
     commands, end = shortened_commands(capture.commands, capture.end_time_s, hold_s)
     levels = sorted(real)
@@ -113,7 +113,7 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
         trial = copy.deepcopy(raw)
         for path, factor in zip(parameters, np.exp(x), strict=True):
             set_dotted(trial, path, start[path] * factor)
-        settings = Settings.model_validate(trial)
+        settings = validated(trial)
         frame = simulate(settings).frame
         times = np.arange(0.0, end, 0.005)
         sim = telemetry(frame, times, settings.motor.poles)
@@ -122,7 +122,7 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
         errors = [speeds.get(level, 0.0) / real[level] - 1.0 for level in levels]
         if real_current:
             drawn = steady_levels(commands, times, sim["i_bus"].to_numpy(), end,
-                                  min_hold_s=0.0)
+                                  min_hold_s=0.0, positive=False)
             errors += [(drawn.get(level, 0.0) - real_current[level]) / scale
                        for level in levels if level in real_current]
         return np.array(errors)

@@ -59,15 +59,17 @@ def holds(commands: pd.DataFrame, end_s: float) -> list[Hold]:
 
 
 def steady_levels(commands: pd.DataFrame, t: np.ndarray, rpm: np.ndarray, end_s: float,
-                  min_hold_s: float = STEADY_HOLD_MIN_S) -> dict[float, float]:
+                  min_hold_s: float = STEADY_HOLD_MIN_S,
+                  positive: bool = True) -> dict[float, float]:
     """Level (throttle) to its steady mean rpm (module docstring) over the holds of at least
-    ``min_hold_s``; levels with no sample left out."""
+    ``min_hold_s``; levels with no sample left out. ``positive`` false keeps the samples at or
+    below zero too (for a series that is not a speed, a bus current)."""
     pooled: dict[float, list[np.ndarray]] = {}
     for hold in holds(commands, end_s):
         if hold.throttle <= 0.0 or hold.end_s - hold.start_s < min_hold_s:
             continue
         begin = hold.start_s + STEADY_SKIP_SHARE * (hold.end_s - hold.start_s)
-        keep = (t > begin) & (t < hold.end_s) & (rpm > 0.0)
+        keep = (t > begin) & (t < hold.end_s) & ((rpm > 0.0) if positive else np.isfinite(rpm))
         pooled.setdefault(round(hold.throttle, 4), []).append(rpm[keep])
     means = {}
     for level, parts in sorted(pooled.items()):

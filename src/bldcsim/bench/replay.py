@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from pydantic import ValidationError
 from scipy.signal import lfilter
 
 from bldcsim.bench.capture import Capture
@@ -24,7 +25,7 @@ from bldcsim.bench.metrics import (
     square_swings,
     steady_levels,
 )
-from bldcsim.config import ConfigError, Settings
+from bldcsim.config import ConfigError, Settings, validation_error
 from bldcsim.results import Result
 
 REPLAY_LOG_PERIOD_S = 1e-3
@@ -58,11 +59,23 @@ def replay_settings(base: Settings, capture: Capture) -> Settings:
         raise ConfigError(f"--scenario: {base.name!r} is not a throttle drive (its "
                           f"control.speed_controller is {base.control.speed_controller!r}, "
                           "a replay needs 'throttle')")
+    shortest = max(base.control.speed_period, REPLAY_LOG_PERIOD_S)
+    if capture.end_time_s < shortest:
+        raise ConfigError(f"{capture.source}: the capture spans {capture.end_time_s:g} s; a "
+                          f"replay needs at least {shortest:g} s")
     raw = base.model_dump()
     raw["throttle"] = {"time": capture.commands["t"].tolist(),
                        "value": capture.commands["throttle"].tolist()}
     raw["simulation"] |= {"duration": capture.end_time_s, "log_period": REPLAY_LOG_PERIOD_S}
-    return Settings.model_validate(raw)
+    return validated(raw)
+
+
+def validated(raw: dict) -> Settings:
+    """``Settings`` of ``raw``, a bad value one :class:`ConfigError`."""
+    try:
+        return Settings.model_validate(raw)
+    except ValidationError as error:
+        raise validation_error(error) from None
 
 
 def telemetry(frame: pd.DataFrame, times: np.ndarray, poles: int) -> pd.DataFrame:

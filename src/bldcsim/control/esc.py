@@ -8,14 +8,14 @@ which the firmware turns into the PWM duty of a six-step drive (Theory, "The six
 order (``[control.esc]``, each step off by default):
 
 1. **map**: ``d* = d_min + (1 − d_min)·min(u/u_full, 1)`` for a throttle ``u > 0``;
-2. **start clamp**: for the first ``startup_commutations`` commutations from a standstill,
-   ``d*`` is held within ``[startup_duty, startup_duty_max]``;
+2. **start clamp**: for the first ``startup_commutations`` commutations since the throttle
+   was last 0 (or since power-up), ``d*`` is held within ``[startup_duty, startup_duty_max]``;
 3. **low-speed cap**: ``d* ≤ c(n_e)``, rising linearly from ``duty_cap_min`` at
    ``duty_cap_low_erpm`` to 1 at ``duty_cap_high_erpm`` of the electrical speed ``n_e``;
 4. **current limiter**: ``d* ≤`` its ceiling, which every ``current_limit_period`` ``T``
    moves by ``−clip(K_p·T·e + K_d·(e − e_prev), ±rate·T)``, ``e = ī − I_limit`` the error of the
    mean of the last ``current_filter_samples`` readings of the bus current ``d·i_pair``
-   (each the mean over one period), within ``[d_min, 1]``;
+   (each the mean over one limiter period), within ``[d_min, 1]``;
 5. **slew**: the duty moves toward ``d*`` by at most the slew limit times the PWM period: the
    start's while fewer than ``slew_startup_commutations`` commutations have passed or the duty
    is below ``slew_startup_duty``, the low-speed one below ``slew_high_speed_from_erpm``, the
@@ -41,6 +41,7 @@ from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.motor_model import shape_kind
 from bldcsim.control.parts import Part, register
 from bldcsim.control.six_step import (
+    AHEAD_SECTOR,
     COMPLEMENTARY,
     MODES,
     commutation_share,
@@ -56,7 +57,7 @@ ERPM_TO_RAD_S = 2.0 * math.pi / 60.0  # electrical rpm to electrical rad/s
 # Layout of the stage's state array: the six-step stage's slots (its commutation ahead of the
 # source), these, then the current readings' ring buffer.
 (STEPS, THROTTLE_INDEX, DUTY, CEILING, LAST_ERROR, COMMUTATIONS, LAST_SECTOR, BUS_CHARGE,
- READING_INDEX, STATE_SLOTS) = range(SIX_STEP_SLOTS, SIX_STEP_SLOTS + 10)
+ BUS_SAMPLES, READING_INDEX, STATE_SLOTS) = range(SIX_STEP_SLOTS, SIX_STEP_SLOTS + 11)
 
 
 class EscParams(NamedTuple):
@@ -122,9 +123,9 @@ def build_esc(settings: Settings, nominal: MotorSettings) -> EscParams:
             f"control.control_period: the ESC stage runs once per PWM period; leave it unset "
             f"or set 1/control.pwm.frequency = {1.0 / pwm.frequency:.6g} s (got "
             f"{c.control_period:g} s)")
-    limiter_steps = round(esc.current_limit_period / c.control_period)
-    if limiter_steps < 1 or not math.isclose(limiter_steps * c.control_period,
-                                             esc.current_limit_period, rel_tol=1e-6):
+    limiter_steps = max(round(esc.current_limit_period / c.control_period), 1)
+    if esc.current_limit is not None and not math.isclose(
+            limiter_steps * c.control_period, esc.current_limit_period, rel_tol=1e-6):
         raise ConfigError(
             f"control.esc.current_limit_period: must be a whole number of PWM periods "
             f"({c.control_period:.6g} s; got {esc.current_limit_period:g} s)")
@@ -191,6 +192,9 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
         state[DUTY] = 0.0
         state[COMMUTATIONS] = 0.0
         state[LAST_SECTOR] = 0.0
+        state[AHEAD_SECTOR] = 0.0  # no commutation ahead of the source any more
+        state[BUS_CHARGE] = 0.0
+        state[BUS_SAMPLES] = 0.0
         return 0, 0, torque_est, 1.0, 1.0, 1.0
     duty = _duty(params, state, throttle, abs(speed_m))
     advance = params.advance_rad
@@ -202,7 +206,7 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
             state[COMMUTATIONS] += 1.0
         state[LAST_SECTOR] = sector
     _limiter(params, state, duty * 0.5 * (currents[up] - currents[down]))
-    share = 1.0 if ahead else commutation_share(theta_e + advance, 1.0,
+    share = 1.0 if ahead else commutation_share(theta_e, advance, 1.0,
                                                 speed_m * params.pole_pairs, params.period)
     first, second, third = pwm_period(params.mode, state, sector, 1.0, duty, share, legs_out,
                                       later_legs_out)
@@ -227,7 +231,7 @@ def _duty(params, state, throttle: float, speed: float) -> float:
         throttle / params.full_scale_throttle, 1.0)
     if state[COMMUTATIONS] < params.startup_commutations:
         target = min(max(target, params.startup_duty), params.startup_duty_max)
-    if speed < params.duty_cap_high:
+    if math.isfinite(params.duty_cap_high) and speed < params.duty_cap_high:
         share = (speed - params.duty_cap_low) / (params.duty_cap_high - params.duty_cap_low)
         cap = params.duty_cap_min + (1.0 - params.duty_cap_min) * min(max(share, 0.0), 1.0)
         target = min(target, cap)
@@ -263,10 +267,12 @@ def _limiter(params, state, bus_current: float) -> None:
     if not math.isfinite(params.current_limit):
         return
     state[BUS_CHARGE] += bus_current
+    state[BUS_SAMPLES] += 1.0
     if int(state[STEPS]) % params.limiter_steps != 0:
         return
-    reading = state[BUS_CHARGE] / params.limiter_steps
+    reading = state[BUS_CHARGE] / state[BUS_SAMPLES]
     state[BUS_CHARGE] = 0.0
+    state[BUS_SAMPLES] = 0.0
     state[STATE_SLOTS + int(state[READING_INDEX]) % params.filter_samples] = reading
     state[READING_INDEX] += 1.0
     count = min(int(state[READING_INDEX]), params.filter_samples)

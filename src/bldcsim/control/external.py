@@ -344,8 +344,8 @@ def external_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out
     vector, sector, up, down, ahead = held_pair(state, theta_e, sense, six.advance_rad)
     share = 1.0
     if six.timed_commutation and not ahead:
-        share = commutation_share(theta_e + sense * six.advance_rad, sense,
-                                  speed * six.pole_pairs, six.period)
+        share = commutation_share(theta_e, six.advance_rad, sense, speed * six.pole_pairs,
+                                  six.period)
     first, second, third = pwm_period(six.mode, state, sector, sense, abs(duty), share,
                                       legs_out, later_legs_out)
     torque_est = torque_estimate(theta_e, meas.currents, six.ke, six.shape_kind,

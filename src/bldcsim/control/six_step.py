@@ -143,7 +143,7 @@ def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
                                  params.half_ramp_rad)
     share = 1.0
     if params.timed_commutation and not ahead:
-        share = commutation_share(theta_e + sense * params.advance_rad, sense,
+        share = commutation_share(theta_e, params.advance_rad, sense,
                                   speed * params.pole_pairs, params.period)
     first, second, third = pwm_period(params.mode, state, sector, sense, duty, share,
                                       legs_out, later_legs_out)
@@ -205,21 +205,27 @@ def _next_sector(sector: int, sense: float) -> int:
 
 
 @njit(cache=True, inline="always")
-def commutation_share(theta_advanced: float, sense: float, omega_e: float,
+def commutation_share(theta_e: float, advance_rad: float, sense: float, omega_e: float,
                       period: float) -> float:
-    """The share of the control period at which the advanced angle reaches the next sector's
-    border turning at ``omega_e`` (electrical rad/s) in ``sense``; 1.0 if not within the
-    period, with no speed, or while the angle rests within :data:`HELD_ANGLE_RAD` of the border
-    (a position source holding its angle at a sector's end for an edge that is overdue: a
-    slowing rotor is not commutated before its edge)."""
+    """The share of the control period at which the angle ``theta_e`` advanced by
+    ``advance_rad`` reaches the next sector's border turning at ``omega_e`` (electrical rad/s)
+    in ``sense``; 1.0 if not within the period, with no speed, or while the source's own angle
+    rests within :data:`HELD_ANGLE_RAD` of its sector's end (a position source holding its
+    angle there for an edge that is overdue: a slowing rotor is not commutated before its
+    edge, whatever the advance)."""
     if not (omega_e * sense > 0.0):
         return 1.0
-    within = wrap_angle(theta_advanced - SECTOR1_START_RAD) % SECTOR_RAD
-    remaining = SECTOR_RAD - within if sense > 0.0 else within
-    if remaining <= HELD_ANGLE_RAD:
+    if _to_border(theta_e, sense) <= HELD_ANGLE_RAD:
         return 1.0
-    share = remaining / (abs(omega_e) * period)
+    share = _to_border(theta_e + sense * advance_rad, sense) / (abs(omega_e) * period)
     return share if share < 1.0 else 1.0
+
+
+@njit(cache=True, inline="always")
+def _to_border(theta_e: float, sense: float) -> float:
+    """The angle from ``theta_e`` to its sector's border ahead in ``sense``, rad."""
+    within = wrap_angle(theta_e - SECTOR1_START_RAD) % SECTOR_RAD
+    return SECTOR_RAD - within if sense > 0.0 else within
 
 
 @njit(cache=True, inline="always")
