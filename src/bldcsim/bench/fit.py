@@ -136,10 +136,9 @@ def fit_steady(base: Settings, capture: Capture, parameters: Sequence[str],
         return cache[key]
 
     def jacobian(x: np.ndarray) -> np.ndarray:
-        # Forward differences over JACOBIAN_STEP in log space: a simulated steady speed can
-        # jump by a few per cent between nearby values where the commutation locks to the
-        # PWM (the 1404 at 0.40: 16 678 or 17 142 rpm), so a finer step measures that, not
-        # the slope.
+        # Forward differences over JACOBIAN_STEP in log space: a simulated steady speed is
+        # not smooth at a fine scale (a commutation pattern can change between nearby
+        # values), and with scipy's own finite differences the fit did not leave its start.
         base_residual = evaluated(x)
         columns = []
         for j in range(len(x)):
