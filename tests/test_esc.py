@@ -217,5 +217,5 @@ def test_the_esc_commutates_at_its_instant_on_the_1404_at_20000_rpm():
     assert speed.min() > 19500.0
     expected = 0.03 * speed.mean() / 60.0 * 7 * 6  # commutations in the window
     assert late.size == pytest.approx(expected, rel=0.02)
-    assert np.sqrt(np.mean(late**2)) < 1.0  # measured 0.26°
-    assert np.abs(late).max() < 1.5  # measured 0.86°
+    assert np.sqrt(np.mean(late**2)) < 0.3  # measured 0.26°
+    assert np.abs(late).max() < 0.9  # measured 0.86°

@@ -225,8 +225,8 @@ def test_the_stage_commutates_at_its_instant_between_control_instants():
     late = commutation_timing_errors(frame, 0.0, 0.15)
     assert frame.speed_rpm[frame.t > 0.15].mean() == pytest.approx(6000.0, rel=0.01)
     assert late.size == pytest.approx(0.15 * 100.0 * 8 * 6, rel=0.02)  # 100 rev/s, 48 a turn
-    assert np.sqrt(np.mean(late**2)) < 1.0  # measured 0.17°
-    assert np.abs(late).max() < 1.0  # measured 0.29°
+    assert np.sqrt(np.mean(late**2)) < 0.2  # measured 0.17°
+    assert np.abs(late).max() < 0.3  # measured 0.29°
 
 
 def test_an_angle_held_for_an_overdue_edge_predicts_no_commutation_whatever_the_advance():
