@@ -11,7 +11,7 @@ import bldcsim
 from bldcsim.build import sensor_params
 from bldcsim.control.drive import controller_step
 from bldcsim.model.faults import active_faults, no_faults
-from bldcsim.model.sensors import measure
+from bldcsim.model.sensors import NO_FRONT_END, measure
 from bldcsim.signals import EncoderReading, NoPositionReading
 
 CONTROL = Path(bldcsim.__file__).parent / "control"
@@ -87,11 +87,11 @@ def test_a_sensorless_controller_is_handed_no_position_field():
     assert sensorless.control.sensorless and sensorless.sensors.position == "encoder"
     state, faults = (0.0, 0.0, 0.0, 10.0, 1.0, 0.0), active_faults(0.0, no_faults())
     reading = measure(state[:3], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), state[4], 300.0, 1.0,
-                      sensor_params(sensorless), faults, 0.0).position
+                      sensor_params(sensorless), faults, 0.0, NO_FRONT_END).position
     assert reading == NoPositionReading() and reading._fields == ()
     sensored = bldcsim.load_config("paper", {"control.sensorless": False})
     reading = measure(state[:3], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), state[4], 300.0, 1.0,
-                      sensor_params(sensored), faults, 0.0).position
+                      sensor_params(sensored), faults, 0.0, NO_FRONT_END).position
     assert reading == EncoderReading(1.0)
 
 

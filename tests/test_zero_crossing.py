@@ -19,6 +19,7 @@ from bldcsim.config import ConfigError
 from bldcsim.control import floating_phase as fp
 from bldcsim.control import zero_crossing as zc
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
+from bldcsim.control.timer import new_timer
 from bldcsim.emf_shapes import phase_shapes
 from bldcsim.signals import RUNNING, Measurements, NoPositionReading, new_signal_array
 
@@ -92,7 +93,7 @@ def _run(settings, omega_e, periods, clamp_time=0.0, start_error=0.0, speed_erro
     legs = np.zeros(3, np.int64)
     estimate = zc.estimate(params, tables, state, 0, Measurements(
         (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), vdc, NoPositionReading(), (0.0, 0.0, 0.0)), legs,
-        False, RUNNING, sense, signals)
+        False, RUNNING, sense, signals, new_timer())
     zc.start(params, state, theta0 + sense * start_error, (1.0 + speed_error) * omega_e
              / params.pole_pairs)
     sector = sector_from_angle(theta0 + sense * start_error)
@@ -113,7 +114,7 @@ def _run(settings, omega_e, periods, clamp_time=0.0, start_error=0.0, speed_erro
         samples = _on_time_sample(rotor, speed, legs, floating, clamp, settings)
         estimate = zc.estimate(params, tables, state, k, Measurements(
             (0.0, 0.0, 0.0), voltages, vdc, NoPositionReading(), samples), legs, False,
-            RUNNING, sense, signals)
+            RUNNING, sense, signals, new_timer())
         lost = lost or zc.lost(params, state)
         new_sector = sector_from_angle(estimate.theta_e)
         if new_sector != sector:

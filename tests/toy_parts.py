@@ -55,7 +55,7 @@ class OffsetEncoderParams(NamedTuple):
 
 @njit
 def offset_encoder_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
-                            direction, signals):
+                            direction, signals, timer):
     angle_m = meas.position.angle_m  # an EncoderReading: the scenario has an encoder
     theta_e = params.pole_pairs * angle_m + params.offset_e
     previous, state[0] = state[0], angle_m
@@ -87,7 +87,7 @@ class FixedDutyParams(NamedTuple):
 
 @njit
 def fixed_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                    later_legs_out):
+                    later_legs_out, timer):
     # Centre-aligned: every leg off, V1 (a upper, c lower) for the duty about the middle, off.
     for x in range(3):
         legs_out[x] = 0

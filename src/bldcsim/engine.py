@@ -12,8 +12,11 @@ the EMF (:mod:`bldcsim.model.machine`). The load torque is evaluated at each con
 and held likewise. A protection that has latched (the controller's, or the over-current trip
 on the measured currents) opens every leg; the inverter's cycle-by-cycle current limit opens
 them for the rest of a period from the instant a phase current reaches it. Injected faults
-(:mod:`bldcsim.model.faults`) are taken at each control instant. Samples are logged every
-``sim.log_period``. The loop runs in chunks so that Python can report progress.
+(:mod:`bldcsim.model.faults`) are taken at each control instant. A comparator front end
+(:mod:`bldcsim.model.comparator`) is advanced over every plant interval, which then also ends
+where a diode blocks; the commutation timer the controller armed (:mod:`bldcsim.control.timer`)
+watches it and commutates within the period. Samples are logged every ``sim.log_period``. The
+loop runs in chunks so that Python can report progress.
 """
 
 import math
@@ -24,19 +27,30 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bldcsim.control import timer as tm
 from bldcsim.control.drive import MAX_EDGES, ControllerState, controller_step
 from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
+from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.fast_call import bound
 from bldcsim.jit_cache import stop_disk_cache
+from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
+from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
 from bldcsim.model.inverter import current_limit_reached, limit_crossing_share, switchings
 from bldcsim.model.machine import open_phase_currents, plant_interval, plant_outputs
 from bldcsim.model.mechanics import load_torque
-from bldcsim.model.sensors import edge_age_over, measure, sample_analog
+from bldcsim.model.sensors import (
+    edge_age_over,
+    front_end_reading,
+    front_end_step,
+    measure,
+    reads_within_period,
+    sample_analog,
+)
 from bldcsim.params import (
     ControllerParams,
     ControllerTables,
@@ -57,6 +71,7 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 DIVERGED_SPEED = 1e5  # rad/s: a speed estimate beyond this means the estimation diverged
 NO_DEAD_TIME = -1.0  # a leg's dead-time end when it is not in one
+SAMPLED_SLOTS = 16  # LoopState.sampled
 TIME_TOLERANCE = 1e-9  # share of a plant interval within which two instants are one
 TIME_ROUNDING = 8.0 * 2.0**-52  # an absolute instant (k·Tc, n·log period) is this share of it
 # off at most: the products round to a few units in the last place of the time
@@ -79,11 +94,13 @@ class LoopState(NamedTuple):
     # then the interval between the last two turn-ons of the switch that turned on last
     rows: np.ndarray  # (signals, ROW_BLOCK): the latest logged samples, one column each
     counters: np.ndarray  # int64, see NEXT_CONTROL_STEP …
-    sampled: np.ndarray  # (10,) the analogue samples (currents, A; terminal voltages, their
+    sampled: np.ndarray  # (16,) the analogue samples (currents, A; terminal voltages, their
     # period means and at the instant, V) of the next control instant, taken at the end of the
     # period before it: what the controller will read there
     # (:func:`bldcsim.model.sensors.sample_analog`); then the Hall edge's age there, s
-    # (:func:`bldcsim.model.sensors.edge_age_over`)
+    # (:func:`bldcsim.model.sensors.edge_age_over`); then the comparator front end's reading
+    # there (:func:`bldcsim.model.sensors.front_end_reading`)
+    front_end: np.ndarray  # the comparator front end's state (bldcsim.model.comparator)
 
 
 def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltage: float
@@ -96,7 +113,8 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
     return LoopState(plant, controller, np.zeros(3, np.int64), np.zeros(3, np.int64),
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
                      np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),
-                     np.zeros((len(Signal), ROW_BLOCK)), np.zeros(5, np.int64), np.zeros(10))
+                     np.zeros((len(Signal), ROW_BLOCK)), np.zeros(5, np.int64),
+                     np.zeros(SAMPLED_SLOTS), new_front_end_state())
 
 
 def _run_chunk(
@@ -114,9 +132,11 @@ def _run_chunk(
     would be reference-counted.
     """
     counters, since_log, inverter_legs = loop.counters, loop.since_log, loop.inverter_legs
-    turn_ons, rows = loop.turn_ons, loop.rows
+    turn_ons, rows, front = loop.turn_ons, loop.rows, loop.front_end
     controller = loop.controller
     signals, later_legs = controller.signals, controller.later_legs
+    timer, last_legs = controller.timer, controller.last_legs
+    stops = reads_within_period(sensors.position)  # the plant stops at diode blocks for it
     legs_command, legs_applied, dead_time_end = loop.legs_command, loop.legs, loop.dead_time_end
     period = sim.period
     longest = period / sim.intervals
@@ -130,12 +150,15 @@ def _run_chunk(
         currents, voltages, samples = _sample(state, legs_applied, v_sum, period, v_dc, plant,
                                               sensors, active_faults(0.0, faults))
         edge_age = 0.0
+        front_reading = front_end_reading(sensors.position, front, 0.0)
     else:
         sampled = loop.sampled
         currents = (sampled[0], sampled[1], sampled[2])
         voltages = (sampled[3], sampled[4], sampled[5])
         samples = (sampled[6], sampled[7], sampled[8])
         edge_age = sampled[9]
+        front_reading = (sampled[10], sampled[11], sampled[12], sampled[13], sampled[14],
+                         sampled[15])
     status = STATUS_OK
     for k in range(counters[NEXT_CONTROL_STEP], stop_step):
         t_k = k * period
@@ -143,7 +166,7 @@ def _run_chunk(
         active = active_faults(t_k, faults)
         supply = supply_voltage(t_k, plant.dc_voltage, faults)
         meas = measure(currents, voltages, samples, state[4], v_dc, plant.motor.pole_pairs,
-                       sensors, active, edge_age)
+                       sensors, active, edge_age, front_reading)
         angle_at_instant = state[4]
         v_sum = (0.0, 0.0, 0.0)
         first, second, third = controller_step(k, meas, control, tables, controller,
@@ -154,6 +177,7 @@ def _run_chunk(
         if counters[PROTECTION] != PROTECTION_NONE:
             open_all_legs(legs_command)
             first, second, third = 1.0, 1.0, 1.0
+            disarm(timer)
         vector = int(signals[Signal.VECTOR])
         if k > 0 and vector != counters[LAST_VECTOR]:
             counters[SWITCH_EVENTS] += 1
@@ -173,11 +197,19 @@ def _run_chunk(
         while True:
             if not limited:
                 while edges_taken < MAX_EDGES and edges[edges_taken] <= t + tolerance:
-                    for x in range(3):
-                        legs_command[x] = later_legs[edges_taken, x]
+                    if timer[DONE] > 0.0:  # commutated by the timer: the stage's rows after
+                        commuted_legs(timer, edges_taken + 1, legs_command)
+                    else:
+                        for x in range(3):
+                            legs_command[x] = later_legs[edges_taken, x]
                     _apply_dead_time(legs_command, legs_applied, dead_time_end,
                                      plant.dead_time, t_k + t)
                     edges_taken += 1
+                if due(timer) - t_k <= t + tolerance:
+                    commuted_legs(timer, edges_taken, legs_command)
+                    _apply_dead_time(legs_command, legs_applied, dead_time_end,
+                                     plant.dead_time, t_k + t)
+                    timer[DONE] = 1.0
                 _release_dead_time(legs_command, legs_applied, dead_time_end, t_k + t + tolerance)
                 if tripped or current_limit_reached(state, plant.current_limit):
                     limited = True  # the comparator opens every leg until the next period
@@ -186,6 +218,8 @@ def _run_chunk(
             if t >= period - tolerance:
                 break  # (an instant at the period's end belongs to the next control instant)
             legs = faulty_legs(legs_applied, active)
+            switched = (legs[0] != inverter_legs[0] or legs[1] != inverter_legs[1]
+                        or legs[2] != inverter_legs[2])
             switching_loss = _take_switchings(inverter_legs, legs, state, turn_ons, t_k + t,
                                               plant.switch_energy_per_va * v_dc)
             row = counters[ROWS]
@@ -197,12 +231,18 @@ def _run_chunk(
             since_log[LOG_LOSS] += switching_loss
             t_next = _next_instant(
                 t, period, longest, tolerance,
-                math.inf if limited or edges_taken == MAX_EDGES else edges[edges_taken],
+                math.inf if limited else min(
+                    math.inf if edges_taken == MAX_EDGES else edges[edges_taken],
+                    due(timer) - t_k),
                 math.inf if limited else _earliest(dead_time_end) - t_k,
                 _log_offset(counters[ROWS], sim.log_period, t_k, period, slack)
                 if counters[ROWS] < record.shape[1] else math.inf)
             tau = t_next - t
-            step = plant_interval(state, legs, plant, torque_load, tau, v_dc, active.phase_open)
+            step = plant_interval(state, legs, plant, torque_load, tau, v_dc, active.phase_open,
+                                  stops)
+            if step.duration < tau:  # (the front end's interval ends at a diode's block)
+                tau = step.duration
+                t_next = t + tau
             if not limited:
                 share = limit_crossing_share(state, step.state, plant.current_limit)
                 if share < 1.0:  # the comparator trips within the interval: stop there
@@ -210,7 +250,10 @@ def _run_chunk(
                     t_next = t + tau
                     tripped = True
                     step = plant_interval(state, legs, plant, torque_load, tau, v_dc,
-                                          active.phase_open)
+                                          active.phase_open, stops)
+            front_end_step(sensors.position, front, state, step.state, legs, plant, v_dc,
+                           active.phase_open, t_k + t, tau)
+            _watch_timer(timer, front, t_k, t_k + t, switched)
             state = step.state
             # The link also supplies the energy the switchings at the interval's start lost.
             charge = step.dc_charge + (switching_loss / v_dc if v_dc > 0.0 else 0.0)
@@ -221,11 +264,15 @@ def _run_chunk(
                      v_sum[2] + step.v_integral[2])
             t = t_next
         counters[NEXT_CONTROL_STEP] = k + 1
+        if timer[DONE] > 0.0:  # the legs the period ended on are the timer's
+            for x in range(3):
+                last_legs[x] = legs_command[x]
         at_end = active_faults((k + 1) * period, faults)
         currents, voltages, samples = _sample(state, legs_applied, v_sum, period, v_dc, plant,
                                               sensors, at_end)
         edge_age = edge_age_over(sensors.position, angle_at_instant, state[4],
                                  plant.motor.pole_pairs, at_end, period)
+        front_reading = front_end_reading(sensors.position, front, (k + 1) * period)
         # NaN is a legal speed estimate before the first one exists; a huge one is not.
         if not (math.isfinite(state[0]) and math.isfinite(state[1]) and math.isfinite(state[3])
                 and math.isfinite(signals[Signal.TORQUE_REF])
@@ -244,6 +291,8 @@ def _run_chunk(
         loop.sampled[3 + j] = voltages[j]
         loop.sampled[6 + j] = samples[j]
     loop.sampled[9] = edge_age
+    for j in range(6):
+        loop.sampled[10 + j] = front_reading[j]
     loop.dc_link[0] = v_dc
     loop.dc_link[1] = 1.0 if brake_on else 0.0
     return status
@@ -300,6 +349,35 @@ def _sample(state, legs, v_sum, period: float, v_dc: float, plant: PlantParams, 
         v_terminals = plant_outputs(state, faulty_legs(legs, active), plant, v_dc,
                                     active.phase_open)[1]
     return sample_analog(state, v_sum, period, sensors, active, v_terminals)
+
+
+@njit(cache=True, inline="always")
+def _watch_timer(timer, front, period_start: float, interval_start: float,
+                 switched: bool) -> None:
+    """The commutation timer's watch (:mod:`bldcsim.control.timer`) over the comparator front
+    end's state ``front``, after each plant interval (from ``interval_start``, s;
+    ``switched``: the inverter switched there): fire on the watched comparator's edge to its
+    level at or after ``FROM`` within this period (from ``period_start``, s), or on a switching
+    where its input rings, or clear a fire the comparator undid within ``FILTER``."""
+    if timer[tm.ARMED] == 0.0 or timer[tm.DONE] > 0.0:
+        return
+    phase = int(timer[tm.PHASE])
+    since = front[HELD_SINCE, phase]
+    if timer[tm.FIRED] > 0.0:
+        if not timer[tm.EDGE_AT] < since <= timer[tm.EDGE_AT] + timer[tm.FILTER]:
+            return
+        timer[tm.FIRED] = 0.0  # the level did not hold over the re-reads
+    if front[FRONT_LEVEL, phase] != timer[tm.LEVEL]:
+        return
+    edge = math.inf
+    if since >= timer[tm.FROM] and since >= period_start:
+        edge = since
+    elif switched and timer[tm.RINGS] > 0.0 and interval_start >= timer[tm.FROM]:
+        edge = interval_start
+    if edge < math.inf:
+        timer[tm.FIRED] = 1.0
+        timer[tm.EDGE_AT] = edge
+        timer[tm.COMMUTE_AT] = edge + timer[tm.FILTER] + timer[tm.DELAY]
 
 
 @njit(cache=True)

@@ -65,13 +65,25 @@ class LoadParams(NamedTuple):
     table_torque: np.ndarray
 
 
+class ComparatorFrontEnd(NamedTuple):
+    """The ESC's comparator front end as the position "sensor" it replaces
+    (:mod:`bldcsim.model.comparator`): the divider's RC, the comparator's hysteresis and its
+    input noise."""
+
+    time_constant: float  # s, τ (0: none)
+    hysteresis: float  # V, h (0: none)
+    noise: float  # V rms, σ
+    noise_time_constant: float  # s, 1/(2π·f_n)
+
+
 class SensorParams(NamedTuple):
     """What the drive measures and how badly."""
 
     current_noise: float  # A rms
     current_offset: float  # A
     voltage_noise: float  # V rms
-    position: NamedTuple  # model.sensors.EncoderSensor, HallSensors or NoPositionSensor
+    position: NamedTuple  # model.sensors.EncoderSensor, HallSensors, NoPositionSensor or
+    # ComparatorFrontEnd
     seed: int
     terminal_samples: bool  # sample the terminals at each control instant (else NaN)
 

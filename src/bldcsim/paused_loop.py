@@ -15,7 +15,7 @@ from numba import njit
 from bldcsim.engine import PROTECTION
 from bldcsim.model.faults import active_faults
 from bldcsim.model.machine import plant_outputs
-from bldcsim.model.sensors import read_position, reading_value
+from bldcsim.model.sensors import NO_FRONT_END, read_position, reading_value
 from bldcsim.profiles import profile_value
 from bldcsim.signals import Signal
 
@@ -57,7 +57,8 @@ def look(step: int, loop, plant, sensors, faults, control, tables, period: float
     signals = loop.controller.signals
     out[SPEED_EST] = signals[Signal.SPEED_EST_RPM]  # (the signal array holds SI values)
     out[POSITION] = reading_value(read_position(sensors.position, p[4],
-                                                plant.motor.pole_pairs, active))
+                                                plant.motor.pole_pairs, active, 0.0,
+                                                NO_FRONT_END))
     out[SPEED] = p[3]
     out[THETA_M] = p[4]
     for j in range(3):

@@ -43,11 +43,20 @@ class NoPositionReading(NamedTuple):
     """What a drive without a position sensor, or with one it may not read, gets: nothing."""
 
 
+class ComparatorReading(NamedTuple):
+    """The comparator front end's outputs (:mod:`bldcsim.model.comparator`): no position, each
+    terminal's comparator against the virtual neutral."""
+
+    levels: tuple  # 0 / 1 per phase a, b, c at the instant
+    held: tuple  # s per phase: how long the comparator has held that level at the instant
+
+
 class Measurements(NamedTuple):
     """One control instant's measurements: all a controller may know of the plant.
 
     ``position`` is an :class:`EncoderReading`, a :class:`HallReading` or, for a sensorless
-    drive, a :class:`NoPositionReading`: a sensorless controller is handed no position field.
+    drive, a :class:`NoPositionReading`: a sensorless controller is handed no position field
+    (the ESC's comparator source gets its comparators' :class:`ComparatorReading` there).
     """
 
     currents: tuple  # A, phases a, b, c
@@ -121,6 +130,8 @@ class Signal(IntEnum):
     LEGS = 42  # plant: the inverter's legs a, b, c at the sample, one decimal digit each (a
     # first): 2 the upper switch on, 0 the lower one on, 1 both off (e.g. 210: a to the upper
     # rail, b open, c to the lower rail)
+    DESYNCS = 43  # drive: the losses of synchronism the position source has found itself so
+    # far (the comparator source's; NaN for a source without)
 
 
 COLUMNS = tuple(signal.name.lower() for signal in Signal)

@@ -42,6 +42,7 @@ from bldcsim.control.parts import (
     speed_law_step,
 )
 from bldcsim.control.protection import PROTECTION_NONE, open_all_legs
+from bldcsim.control.timer import new_timer
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.params import ControllerParams, ControllerTables
@@ -76,8 +77,10 @@ class ControllerState(NamedTuple):
     shaft: Any  # the shaft estimator's state
     startup: np.ndarray  # see bldcsim.control.startup
     loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
-    last_legs: np.ndarray  # (3,) int, legs commanded at the start of the previous period
+    last_legs: np.ndarray  # (3,) int, legs commanded for the end of the previous period (after
+    # its last edge: a commutation within it included)
     later_legs: np.ndarray  # (MAX_EDGES, 3) int, legs from each of the commutation's edges on
+    timer: np.ndarray  # the commutation timer (bldcsim.control.timer)
     signals: np.ndarray  # what the drive reports, indexed by bldcsim.signals.Signal
 
 
@@ -91,7 +94,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         np.zeros(9),
         part_of(params.shaft).new_state(params.shaft, signals),
         su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
-        np.zeros((MAX_EDGES, 3), np.int64), signals,
+        np.zeros((MAX_EDGES, 3), np.int64), new_timer(), signals,
     )
 
 
@@ -109,9 +112,14 @@ def controller_step(
         The shares of the period from which the rows of ``state.later_legs`` apply (1.0: none).
     """
     edges = _period(k, meas, params, tables, state, legs_out)
+    # The legs in force at the period's end: those of its last edge, if it has one.
+    last = -1
+    for j in range(MAX_EDGES):
+        if edges[j] < 1.0:
+            last = j
     last_legs = state.last_legs
     for x in range(3):
-        last_legs[x] = legs_out[x]
+        last_legs[x] = legs_out[x] if last < 0 else state.later_legs[last, x]
     return edges
 
 
@@ -141,7 +149,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
     t = k * params.control_period
     loop, signals = state.speed_loop, state.signals
     estimate = position_estimate(params.position, tables, state.position, k, meas,
-                                 state.last_legs, False, RUNNING, 1, signals)
+                                 state.last_legs, False, RUNNING, 1, signals, state.timer)
     loop[SPEED_EST] = estimate.speed
     if k % params.speed_steps == 0:
         # The speed loop starts once a speed is known (with the encoder: at the second
@@ -154,7 +162,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
                     params.motor.damping, 0.0, signals)
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
-        loop[TORQUE_REF], legs_out, state.later_legs)
+        loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
     _report(signals, vector, sector, estimate.theta_e, torque_est, loop, RUNNING,
             PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
@@ -187,7 +195,8 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     mode = int(startup_state[su.MODE])
     direction = int(startup_state[su.DIRECTION])
     estimate = position_estimate(params.position, tables, state.position, k, meas,
-                                 state.last_legs, aligning, mode, direction, signals)
+                                 state.last_legs, aligning, mode, direction, signals,
+                                 state.timer)
     theta_e = estimate.theta_e
     protection = _protection(startup_state, sync)  # of this period's mode, like the record's
     inertia, damping, _, scale = _shaft_estimates(params, state.shaft)
@@ -199,7 +208,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
                         signals)
         vector, sector, torque_est, first, second, third = commutation_step(
             params.commutation, state.commutation, theta_e, estimate.speed, meas,
-            loop[TORQUE_REF], legs_out, state.later_legs)
+            loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
         speed, emf_speed = position_correct(params.position, state.position, estimate,
                                             torque_est, inertia, damping,
                                             startup.handover_speed)
@@ -289,7 +298,7 @@ def _go(meas, params, state, estimate, direction, legs_out):
     # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
     vector, _, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
-        state.speed_loop[TORQUE_REF], legs_out, state.later_legs)
+        state.speed_loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
     handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)
@@ -317,7 +326,7 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     loop[TORQUE_REF] = direction * startup.start_torque
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],
-        legs_out, state.later_legs)
+        legs_out, state.later_legs, state.timer)
     handover = position_locked(params.position, state.position, direction)
     if position_lost(params.position, state.position):
         position_stop(params.position, state.position)

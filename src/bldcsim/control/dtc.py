@@ -91,7 +91,8 @@ def new_dtc_state(params: DTCParams, signals: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def dtc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
+def dtc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
+             timer):
     """Torque estimate, hysteresis comparator and Table I; ``(vector, sector, T̂e, 1.0, 1.0,
     1.0)``: the vector is held for the whole period."""
     torque_est = torque_estimate(theta_e, meas.currents, params.ke, params.shape_kind,

@@ -279,7 +279,7 @@ def call_stage(key: int, inputs: np.ndarray) -> int:
 
 @njit(cache=True)
 def external_stage_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                        later_legs_out):
+                        later_legs_out, timer):
     """The controller's vector, held for the whole period; ``(vector, sector, T̂e, 1, 1, 1)``
     with the torque estimated on the position source's angle (eq. 4)."""
     inputs = _stage_inputs(theta_e, speed, torque_ref, meas)
@@ -331,7 +331,7 @@ def call_duty(key: int, inputs: np.ndarray) -> float:
 
 @njit(cache=True)
 def external_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                       later_legs_out):
+                       later_legs_out, timer):
     """The six-step period of the controller's duty: the pair that motors in its sign's sense,
     on for its magnitude's share (centre-aligned), the commutation at its predicted instant as
     the six-step stage's; ``(vector, sector, T̂e, edge, edge, edge)``."""

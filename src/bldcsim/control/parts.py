@@ -24,20 +24,26 @@ Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Sig
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
 
 - commutation: ``step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-  later_legs_out) -> (vector, sector, torque_est, first_edge, second_edge, third_edge)`` from
+  later_legs_out, timer) -> (vector, sector, torque_est, first_edge, second_edge,
+  third_edge)`` from
   the angle to commutate on, the position source's speed (mechanical rad/s, NaN while
   unknown) and the measurements (:class:`bldcsim.signals.Measurements`): leg commands
   ``+1/−1/0`` for the period's start into ``legs_out`` (3,), and, for a stage that modulates
   or commutates within the period, those from each edge on into the rows of
   ``later_legs_out`` (3, 3); the edges are shares of the control period, ``0 ≤ first ≤ second
   ≤ third ≤ 1``, 1.0 for none (a centre-aligned PWM period is on, off, on; a commutation at
-  its instant adds an edge).
+  its instant adds an edge). ``timer`` is the commutation timer (:mod:`bldcsim.control.timer`)
+  that a source armed; a stage that does not complete it leaves it alone.
 - position: ``estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-  signals) -> PositionEstimate`` at control instant ``k`` from the measurements ``meas``
-  (:class:`bldcsim.signals.Measurements`) and the legs commanded over the last period;
+  signals, timer) -> PositionEstimate`` at control instant ``k`` from the measurements ``meas``
+  (:class:`bldcsim.signals.Measurements`) and the legs commanded for the last period's end
+  (after its last edge: for a six-step PWM period, on, off, on, the pair's on-time; a
+  commutation within the period included);
   ``aligning`` says that the start-up's open-loop alignment drives the motor now (a source may
   identify the machine then), ``mode`` and ``direction`` are the drive's mode and commanded
-  sense (:mod:`bldcsim.signals`). A source that needs no start-up (``sensorless=False``) needs
+  sense (:mod:`bldcsim.signals`), ``timer`` the commutation timer, which a source that
+  commutates on an edge within the period arms (:mod:`bldcsim.control.timer`; any other
+  leaves it alone). A source that needs no start-up (``sensorless=False``) needs
   nothing more; a sensorless one also gives ``correct(params, state, estimate, torque_est,
   inertia, damping, handover_speed) -> (speed, emf_speed)`` after the commutation,
   ``start(params, state, theta_e, speed)`` at a hand-over, ``stop(params, state)`` at a
@@ -130,6 +136,12 @@ class Part:
     allocates : bool
         Its compiled functions create arrays, so the loop must keep numba's reference counting
         (slower); bldcsim's own parts create none. A part from outside bldcsim is taken to.
+    front_end : callable, optional
+        For a position source that reads a measurement front end of its own instead of a
+        position sensor: ``front_end(settings) -> sensor``, the record the engine's
+        measurements are taken through (:mod:`bldcsim.model.sensors`); such a source is
+        sensorless in the settings' sense (``control.sensorless = true``) and starts the motor
+        itself (``sensorless`` False: the drive runs no start-up for it).
     """
 
     kind: str
@@ -143,6 +155,7 @@ class Part:
     brakes: Callable[..., bool] | None = None
     settling_time: Callable[..., float] | None = None
     allocates: bool = False
+    front_end: Callable[..., Any] | None = None
 
     @property
     def builtin(self) -> bool:
@@ -243,39 +256,41 @@ def _compiled(numba_type, function: str):
 # that the compiler resolves from the parameter record's type.
 
 def commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                     later_legs_out):
+                     later_legs_out, timer):
     return part_of(params).functions["step"](params, state, theta_e, speed, meas, torque_ref,
-                                             legs_out, later_legs_out)
+                                             legs_out, later_legs_out, timer)
 
 
 @overload(commutation_step, inline="always")
 def _commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                      later_legs_out):
+                      later_legs_out, timer):
     step = _compiled(params, "step")
     if step is None:
         return None
 
-    def impl(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
-        return step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out)
+    def impl(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out, timer):
+        return step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
+                    timer)
     return impl
 
 
 def position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                      signals):
+                      signals, timer):
     return part_of(params).functions["estimate"](params, tables, state, k, meas, last_legs,
-                                                 aligning, mode, direction, signals)
+                                                 aligning, mode, direction, signals, timer)
 
 
 @overload(position_estimate, inline="always")
 def _position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                       signals):
+                       signals, timer):
     estimate = _compiled(params, "estimate")
     if estimate is None:
         return None
 
-    def impl(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals):
+    def impl(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
+             timer):
         return estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                        signals)
+                        signals, timer)
     return impl
 
 

@@ -73,7 +73,7 @@ def new_position_state(params: SensorSourceParams, signals: np.ndarray) -> np.nd
 
 @njit(cache=True, inline="always")
 def sensor_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                    signals) -> PositionEstimate:
+                    signals, timer) -> PositionEstimate:
     """Angle from the sensor now; speed from the encoder's angle change over each speed-loop
     period, or from the Hall edges."""
     theta_e = _read(meas.position, params, state, k)

@@ -49,6 +49,7 @@ from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
 from bldcsim.control.motor_model import inductance_s, shape_kind
 from bldcsim.control.parts import Part, register
+from bldcsim.control.timer import ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
 
@@ -125,7 +126,8 @@ def new_six_step_state(params: SixStepParams, signals: np.ndarray) -> np.ndarray
 
 
 @njit(cache=True, inline="always")
-def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
+def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
+             timer):
     """The pair of the sector, the PI's duty, the centre-aligned period with the commutation at
     its predicted instant (module docstring)."""
     currents = meas.currents
@@ -261,6 +263,17 @@ def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
             state[AHEAD_SENSE] = sense
         _pair_legs(mode, sector, sense, pwm_on, later_legs_out[j])
     return edges
+
+
+@njit(cache=True, inline="always")
+def pwm_rows(mode: int, timer, sector: int, sense: float, duty: float) -> None:
+    """Into the commutation timer's rows (:mod:`bldcsim.control.timer`): the legs of
+    ``sector``'s pair in each segment of :func:`pwm_period`'s period of ``duty`` (on, off, on;
+    on throughout at a full or no chopping duty)."""
+    chopping = 0.0 < duty < 1.0
+    for segment in range(SEGMENTS):
+        on = duty > 0.0 and not (chopping and segment == 1)
+        _pair_legs(mode, sector, sense, on, timer[ROWS + 3 * segment:ROWS + 3 * segment + 3])
 
 
 @njit(cache=True, inline="always")

@@ -128,7 +128,8 @@ def new_smo_source_state(params: SMOParams, signals: np.ndarray) -> SMOState:
 
 
 @njit(cache=True, inline="always")
-def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals):
+def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
+             timer):
     """Observer over the last period, then the EMF angle in the sense of rotation.
 
     The sense comes from the observed speed once running (low-passed against its noise), from

@@ -219,7 +219,8 @@ def new_zero_crossing_state(params: ZeroCrossingParams, signals: np.ndarray
 
 
 @njit(cache=True, inline="always")
-def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals):
+def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
+             timer):
     """The crossing detector over the last period, then the angle and speed (module
     docstring)."""
     s = state.crossing

@@ -52,6 +52,8 @@ class Interval(NamedTuple):
     v_integral: tuple  # V·s, ∫ v_xN dt over the interval
     dc_charge: float  # A·s, ∫ i_dc dt: the charge drawn from the positive rail
     conduction_loss: float  # J, lost in the inverter's conducting switches and diodes
+    duration: float  # s, the interval advanced: the whole one asked for, or up to its first
+    # diode block (stop_at_block)
 
 
 @njit(cache=True)
@@ -94,7 +96,7 @@ def time_to_next_corner(plant: PlantParams, omega_m: float, theta_m: float) -> f
 
 @njit(cache=True)
 def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration: float,
-                   v_dc: float, open_phases) -> Interval:
+                   v_dc: float, open_phases, stop_at_block: bool = False) -> Interval:
     """Advance the plant over an interval under fixed leg commands.
 
     The interval is cut at its events: a freewheeling (diode) current that reaches zero (the
@@ -123,6 +125,10 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         DC-link voltage over the interval, V.
     open_phases : 3-tuple of bool
         Broken phase leads (an injected fault), whose current is zero.
+    stop_at_block : bool
+        End the interval where a diode first blocks (``Interval.duration`` says where): what
+        the terminals show changes there, which a front end reading them within the period
+        (the comparator's) must see.
     """
     i_a, i_b, i_c, omega, theta, i_0 = state
     r = plant.motor.resistance
@@ -194,6 +200,9 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         remaining -= tau
         if remaining <= 1e-12 * duration:
             break
+        if stop_at_block and blocked >= 0:
+            return Interval((i_a, i_b, i_c, omega, theta, i_0), (s_a, s_b, s_c), charge, loss,
+                            duration - remaining)
     if remaining > 1e-12 * duration:
         # More events than allowed (diode currents ending one after another at the interval's
         # end): the rest of it passes with the currents held where the last event left them,
@@ -210,7 +219,8 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         s_a += v_term[0] * remaining
         s_b += v_term[1] * remaining
         s_c += v_term[2] * remaining
-    return Interval((i_a, i_b, i_c, omega, theta, i_0), (s_a, s_b, s_c), charge, loss)
+    return Interval((i_a, i_b, i_c, omega, theta, i_0), (s_a, s_b, s_c), charge, loss,
+                    duration)
 
 
 @njit(cache=True)

@@ -19,9 +19,22 @@ from numba import njit
 from numba.extending import overload
 
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.model.comparator import (
+    HELD_SINCE,
+    LEVEL,
+    front_end_interval,
+    neutral_differences,
+)
 from bldcsim.model.faults import ActiveFaults
-from bldcsim.params import SensorParams
-from bldcsim.signals import EncoderReading, HallReading, Measurements, NoPositionReading
+from bldcsim.model.machine import plant_outputs
+from bldcsim.params import ComparatorFrontEnd, SensorParams
+from bldcsim.signals import (
+    ComparatorReading,
+    EncoderReading,
+    HallReading,
+    Measurements,
+    NoPositionReading,
+)
 
 
 class EncoderSensor(NamedTuple):
@@ -93,20 +106,30 @@ def sample_analog(state, v_integral, period: float, sensors: SensorParams,
     return currents, voltages, samples
 
 
+NO_FRONT_END = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""The comparator front end's reading (:func:`measure`) where there is none."""
+
+
 @njit(cache=True)
 def measure(currents, voltages, samples, theta_m: float, dc_voltage: float, pole_pairs: float,
-            sensors: SensorParams, faults: ActiveFaults, edge_age: float) -> Measurements:
+            sensors: SensorParams, faults: ActiveFaults, edge_age: float,
+            front_end) -> Measurements:
     """A control instant's measurements: the analogue samples (:func:`sample_analog`), the DC
     link and the position sensor's reading at the rotor angle ``theta_m`` (mechanical rad),
-    with the injected stuck Hall bits ``faults`` and the Hall edge's age ``edge_age`` (s,
-    :func:`edge_age_over`)."""
-    position = read_position(sensors.position, theta_m, pole_pairs, faults, edge_age)
+    with the injected stuck Hall bits ``faults``, the Hall edge's age ``edge_age`` (s,
+    :func:`edge_age_over`) and, for the comparator front end, its levels and how long each has
+    held (``front_end``, six floats: :func:`front_end_reading`)."""
+    position = read_position(sensors.position, theta_m, pole_pairs, faults, edge_age,
+                             front_end)
     return Measurements(currents, voltages, dc_voltage, position, samples)
 
 
-def read_position(sensor, theta_m: float, pole_pairs: float, faults, edge_age: float = 0.0):
+def read_position(sensor, theta_m: float, pole_pairs: float, faults, edge_age: float = 0.0,
+                  front_end=NO_FRONT_END):
     """The position sensor's reading at the rotor angle ``theta_m`` (mechanical rad); a Hall
-    reading carries ``edge_age``, the time since its code last changed (s).
+    reading carries ``edge_age``, the time since its code last changed (s); the comparator
+    front end gives no position, its comparators' ``front_end`` (levels a, b, c, then how long
+    each has held, s).
 
     Compiled, the reader is chosen by the type of ``sensor`` (an overload), run uncompiled by
     its value.
@@ -116,20 +139,34 @@ def read_position(sensor, theta_m: float, pole_pairs: float, faults, edge_age: f
     if isinstance(sensor, HallSensors):
         return HallReading(_hall_code(theta_m, pole_pairs, sensor.offset_rad, faults),
                            edge_age)
+    if isinstance(sensor, ComparatorFrontEnd):
+        return _comparator_reading(front_end)
     return NoPositionReading()
 
 
+@njit(cache=True, inline="always")
+def _comparator_reading(front_end) -> ComparatorReading:
+    """The six floats of a front end's reading as its record."""
+    return ComparatorReading((int(front_end[0]), int(front_end[1]), int(front_end[2])),
+                             (front_end[3], front_end[4], front_end[5]))
+
+
 @overload(read_position)
-def _read_position(sensor, theta_m, pole_pairs, faults, edge_age=0.0):
+def _read_position(sensor, theta_m, pole_pairs, faults, edge_age=0.0, front_end=NO_FRONT_END):
     kind = getattr(sensor, "instance_class", None)
     if kind is EncoderSensor:
-        return lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0: EncoderReading(
-            wrap_angle(theta_m))
+        return (lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0,
+                front_end=NO_FRONT_END: EncoderReading(wrap_angle(theta_m)))
     if kind is HallSensors:
-        return lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0: HallReading(
-            _hall_code(theta_m, pole_pairs, sensor.offset_rad, faults), edge_age)
+        return (lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0,
+                front_end=NO_FRONT_END: HallReading(
+                    _hall_code(theta_m, pole_pairs, sensor.offset_rad, faults), edge_age))
+    if kind is ComparatorFrontEnd:
+        return (lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0,
+                front_end=NO_FRONT_END: _comparator_reading(front_end))
     if kind is NoPositionSensor:
-        return lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0: NoPositionReading()
+        return (lambda sensor, theta_m, pole_pairs, faults, edge_age=0.0,
+                front_end=NO_FRONT_END: NoPositionReading())
     return None
 
 
@@ -141,6 +178,77 @@ def edge_age_over(sensor, theta_from: float, theta_to: float, pole_pairs: float,
         return hall_edge_age(theta_from, theta_to, pole_pairs, sensor.offset_rad, faults,
                              period)
     return 0.0
+
+
+def front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc: float,
+                   open_phases, t_from: float, tau: float) -> None:
+    """Advance the comparator front end's state ``front`` over a plant interval of ``tau`` s
+    from ``t_from`` (s), in which the plant went from ``state_from`` to ``state_to`` under the
+    inverter's ``legs`` (:func:`bldcsim.model.comparator.front_end_interval`); nothing for any
+    other sensor. Compiled, chosen by the type of ``sensor``."""
+    if isinstance(sensor, ComparatorFrontEnd):
+        _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
+                        t_from, tau)
+
+
+@njit(cache=True, inline="always")
+def _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
+                    t_from, tau) -> None:
+    u_start = neutral_differences(plant_outputs(state_from, legs, plant, v_dc, open_phases)[1])
+    u_end = neutral_differences(plant_outputs(state_to, legs, plant, v_dc, open_phases)[1])
+    front_end_interval(sensor, front, u_start, u_end, t_from, tau)
+
+
+@overload(front_end_step)
+def _front_end_step_compiled(sensor, front, state_from, state_to, legs, plant, v_dc,
+                             open_phases, t_from, tau):
+    if getattr(sensor, "instance_class", None) is ComparatorFrontEnd:
+        def step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
+                 tau):
+            _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc,
+                            open_phases, t_from, tau)
+        return step
+
+    def nothing(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
+                tau):
+        return None
+    return nothing
+
+
+def reads_within_period(sensor) -> bool:
+    """Whether the sensor reads the terminals within the period (the comparator front end),
+    so that the plant's intervals must end where a diode blocks. Compiled, chosen by the type
+    of ``sensor``."""
+    return isinstance(sensor, ComparatorFrontEnd)
+
+
+@overload(reads_within_period)
+def _reads_within_period(sensor):
+    if getattr(sensor, "instance_class", None) is ComparatorFrontEnd:
+        return lambda sensor: True
+    return lambda sensor: False
+
+
+def front_end_reading(sensor, front, t: float) -> tuple:
+    """The comparator front end's reading at ``t`` (s): its levels and how long each has held
+    (six floats, :func:`measure`); :data:`NO_FRONT_END` for any other sensor. Compiled, chosen
+    by the type of ``sensor``."""
+    if isinstance(sensor, ComparatorFrontEnd):
+        return _front_end_reading(front, t)
+    return NO_FRONT_END
+
+
+@njit(cache=True, inline="always")
+def _front_end_reading(front, t: float) -> tuple:
+    return (front[LEVEL, 0], front[LEVEL, 1], front[LEVEL, 2], t - front[HELD_SINCE, 0],
+            t - front[HELD_SINCE, 1], t - front[HELD_SINCE, 2])
+
+
+@overload(front_end_reading)
+def _front_end_reading_compiled(sensor, front, t):
+    if getattr(sensor, "instance_class", None) is ComparatorFrontEnd:
+        return lambda sensor, front, t: _front_end_reading(front, t)
+    return lambda sensor, front, t: NO_FRONT_END
 
 
 @overload(edge_age_over)
@@ -215,7 +323,7 @@ def reading_value(reading) -> float:
         return reading.angle_m
     if isinstance(reading, HallReading):
         return float(reading.code)
-    return math.nan
+    return math.nan  # (no position: none, or the comparator front end)
 
 
 @overload(reading_value)
@@ -225,6 +333,6 @@ def _reading_value(reading):
         return lambda reading: reading.angle_m
     if kind is HallReading:
         return lambda reading: float(reading.code)
-    if kind is NoPositionReading:
+    if kind is NoPositionReading or kind is ComparatorReading:
         return lambda reading: math.nan
     return None
