@@ -11,11 +11,14 @@ from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params, plant_params
 from bldcsim.config import ConfigError, Settings
 from bldcsim.control import esc
+from bldcsim.control.timer import new_timer
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.signals import HallReading, Measurements
 
 PERIOD = 1.0 / 24e3
 RIG = "am32_vimdrones_1404"
+ON_HALLS = {"control.position": "sensor", "control.sensorless": False,
+            "sensors.position": "hall"}  # the rig's ESC on Hall sensors instead of its comparator
 
 
 def _meas(pair_current: float = 0.0) -> Measurements:
@@ -33,7 +36,8 @@ def _run(params, state, periods: int, speed=0.0, current=0.0, theta=SECTOR_1):
     legs, later = np.zeros(3, np.int64), np.zeros((3, 3), np.int64)
     duties = []
     for _ in range(periods):
-        esc.esc_step(params, state, theta, speed, _meas(current), 0.0, legs, later)
+        esc.esc_step(params, state, theta, speed, _meas(current), 0.0, legs, later,
+                     new_timer())
         duties.append(state[esc.DUTY])
     return np.array(duties)
 
@@ -79,7 +83,7 @@ def test_a_zero_throttle_opens_every_leg_and_the_profile_is_followed_in_time():
     seen = []
     for _ in range(30):
         vector, _, _, first, second, third = esc.esc_step(
-            params, state, math.radians(160.0), 0.0, _meas(), 0.0, legs, later)
+            params, state, math.radians(160.0), 0.0, _meas(), 0.0, legs, later, new_timer())
         seen.append((state[esc.DUTY], vector, tuple(legs)))
     assert [s[0] for s in seen[:10]] == pytest.approx([0.3] * 10)
     assert all(s[0] == 0.0 and s[1] == 0 and s[2] == (0, 0, 0) for s in seen[10:20])
@@ -94,7 +98,8 @@ def test_the_start_clamp_holds_the_duty_for_its_commutations():
     assert _run(params, state, 1)[0] == pytest.approx(0.2)
     legs, later = np.zeros(3, np.int64), np.zeros((3, 3), np.int64)
     for degrees in (220.0, 280.0):  # two sectors on: two commutations, the start is over
-        esc.esc_step(params, state, math.radians(degrees), 0.0, _meas(), 0.0, legs, later)
+        esc.esc_step(params, state, math.radians(degrees), 0.0, _meas(), 0.0, legs, later,
+                     new_timer())
     assert state[esc.COMMUTATIONS] == 2
     assert _run(params, state, 1, theta=math.radians(280.0))[0] == pytest.approx(0.5)
     params, state = _stage_from(_neutral(esc__startup_duty=0.06, esc__startup_duty_max=0.2,
@@ -163,9 +168,9 @@ def test_the_limiter_filters_its_readings_and_kicks_on_their_rise():
 
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"control.speed_controller": "pi"}, "control.commutation: 'esc' is throttle-commanded"),
-    ({"control.commutation": "six_step"}, "control.speed_controller: 'throttle' drives the ESC"),
-    ({"control.sensorless": True, "sensors.position": "none"},
-     "control.commutation: 'esc' runs on a position sensor"),
+    ({**ON_HALLS, "control.commutation": "six_step"},
+     "control.speed_controller: 'throttle' drives the ESC"),
+    ({"control.position": "smo"}, "control.commutation: 'esc' runs on its comparator"),
     ({"control.esc.current_limit": 8.0, "control.esc.current_limit_period": 1.01e-3},
      "control.esc.current_limit_period: must be a whole number of PWM periods"),
     ({"control.esc.startup_duty": 0.3}, "control.esc.startup_duty: must be <="),
@@ -208,7 +213,7 @@ def test_the_esc_commutates_at_its_instant_on_the_1404_at_20000_rpm():
     # lasts 1.7 PWM periods, so a commutation at the next control instant would come up to
     # 36 degrees late.
     settings = bldcsim.load_config(RIG, {
-        "throttle.time": [0.0], "throttle.value": [0.5], "simulation.duration": 0.12,
+        **ON_HALLS, "throttle.time": [0.0], "throttle.value": [0.5], "simulation.duration": 0.12,
         "simulation.initial_speed_rpm": 20500.0, "simulation.log_period": 5e-7,
         "simulation.max_record_mb": 120.0})
     frame = bldcsim.simulate(settings).frame

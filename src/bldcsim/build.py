@@ -109,9 +109,10 @@ def load_params(settings: Settings) -> LoadParams:
 
 def sensor_params(settings: Settings) -> SensorParams:
     """The sensors' imperfections and the position sensor the controller reads: none for a
-    sensorless position source, whatever the shaft carries. The terminals are sampled at the
-    control instants only for a crossing detector that compares them with half the link (it
-    costs the loop a plant evaluation a period)."""
+    sensorless position source, whatever the shaft carries, or the source's own front end
+    (the comparator's). The terminals are sampled at the control instants only for a crossing
+    detector that compares them with half the link (it costs the loop a plant evaluation a
+    period)."""
     s = settings.sensors
     source = find("position", controller_parts(settings)["position"])
     return SensorParams(
@@ -119,6 +120,7 @@ def sensor_params(settings: Settings) -> SensorParams:
         current_offset=s.current_offset,
         voltage_noise=s.voltage_noise,
         position=(POSITION_SENSORS["none"] if source.sensorless
+                  else source.front_end(settings) if source.front_end is not None
                   else HallSensors(math.radians(s.hall_offset_deg)) if s.position == "hall"
                   else POSITION_SENSORS[s.position]),
         seed=s.seed,
@@ -380,7 +382,8 @@ def controller_params(settings: Settings) -> ControllerParams:
     c = settings.control
     m = c.motor.resolve(settings.motor)
     chosen = {kind: find(kind, name) for kind, name in controller_parts(settings).items()}
-    _check_sense_of_source(settings, chosen["position"].sensorless)
+    _check_sense_of_source(settings, chosen["position"].sensorless
+                           or chosen["position"].front_end is not None)
     if not settings.observer.rls.enabled and c.shaft_estimator not in (None, "none"):
         raise ConfigError(
             f"control.shaft_estimator: {c.shaft_estimator!r}, but observer.rls.enabled = false "

@@ -656,6 +656,103 @@ class EscSettings(_Section):
         return self
 
 
+class ComparatorSettings(_Section):
+    """The ESC's comparator front end and the firmware that reads it (control.position =
+    "comparator"). Intervals are commutation intervals, one sector (60 electrical degrees):
+    at n electrical rpm an interval lasts 10/n s."""
+
+    time_constant: float = Field(
+        0.0, ge=0, description="RC time constant of each terminal's divider to the comparator "
+        "[s]; 0: none"
+    )
+    hysteresis: float = Field(
+        0.0, ge=0, description="the comparator's hysteresis band, full width [V]; 0: none"
+    )
+    noise: float = Field(0.0, ge=0, description="the comparator's input noise [V rms]")
+    noise_bandwidth: float = Field(
+        100e3, gt=0, description="the input noise's first-order bandwidth [Hz]; keep it below "
+        "half the rate of the plant's intervals (simulation.step)"
+    )
+    blanking: float = Field(
+        0.5, ge=0, lt=1, description="an edge within this share of the commutation interval "
+        "after the last crossing is ignored (interrupt mode) [share]"
+    )
+    filter_reads: list[int] = Field(
+        [0, 0], min_length=2, max_length=2, description="re-reads of the comparator that must "
+        "all show the new level for an edge to count, at the commutation intervals "
+        "filter_intervals[0] and [1], linear between and held beyond; 0: none"
+    )
+    filter_intervals: list[float] = Field(
+        [50e-6, 250e-6], min_length=2, max_length=2, description="the mean commutation "
+        "intervals of filter_reads [s]"
+    )
+    filter_read_time: float = Field(
+        0.1e-6, gt=0, description="the time one re-read takes [s]"
+    )
+    switching_edges: bool = Field(
+        True, description="the comparator's input rings at every switching of the inverter, "
+        "as on a real board, so that its edge interrupt fires at the first switching past "
+        "the blanking where it shows the awaited level (interrupt mode); false: only its "
+        "input's own edges count"
+    )
+    polling_reads: int = Field(
+        2, ge=0, description="polling mode: a crossing needs more than this many reads of the "
+        "new level"
+    )
+    polling_reads_start: int = Field(
+        4, ge=0, description="polling_reads while fewer than 5 crossings have passed since "
+        "the (re)start"
+    )
+    polling_reject_reads: int = Field(
+        2, ge=0, description="polling mode: more than this many reads of the old level since "
+        "the last crossing start the count of new-level reads again"
+    )
+    polling_until_interval: float = Field(
+        1e-3, gt=0, description="polling mode ends once the commutation interval is below "
+        "this [s]"
+    )
+    polling_from_interval: float | None = Field(
+        1.25e-3, gt=0, description="the drive returns to polling once the mean commutation "
+        "interval is above this [s]; None: never"
+    )
+    polling_crossings: int | None = Field(
+        None, ge=0, description="polling mode ends after more than this many crossings, "
+        "whatever the interval, and never returns; None: by polling_until_interval"
+    )
+    timeout: float = Field(
+        22.5e-3, gt=0, description="no crossing this long after the last one (or the last "
+        "forced commutation): a commutation is forced [s]"
+    )
+    desync_change: float | None = Field(
+        0.5, gt=0, description="loss of synchronism: the mean commutation interval changed by "
+        "more than this share of itself within one electrical turn [share]; None: not watched"
+    )
+    desync_below_interval: float = Field(
+        1e-3, gt=0, description="the loss of synchronism is watched while the mean commutation "
+        "interval is below this [s]"
+    )
+    desync_after_crossings: int = Field(
+        10, ge=0, description="the loss of synchronism is watched once more than this many "
+        "crossings have passed since the (re)start"
+    )
+
+    @model_validator(mode="after")
+    def _ranges(self) -> ComparatorSettings:
+        low, high = self.filter_intervals
+        if not 0.0 < low < high:
+            raise ConfigError(f"control.comparator.filter_intervals: must be two intervals, "
+                              f"the first below the second (got {low:g}, {high:g})")
+        if min(self.filter_reads) < 0:
+            raise ConfigError(f"control.comparator.filter_reads: must be >= 0 (got "
+                              f"{self.filter_reads})")
+        if (self.polling_from_interval is not None
+                and self.polling_from_interval < self.polling_until_interval):
+            raise ConfigError(
+                f"control.comparator.polling_from_interval: must be >= polling_until_interval "
+                f"(got {self.polling_from_interval:g} vs {self.polling_until_interval:g})")
+        return self
+
+
 class ThrottleSettings(_Section):
     """The throttle commanded to a throttle drive (control.speed_controller = "throttle"),
     piecewise constant: value[k] from time[k] on, 0 before time[0]."""
@@ -710,7 +807,8 @@ class ControlSettings(_Section):
     position: str | None = Field(
         None, description="position source: 'sensor' (sensors.position), 'smo' (the sliding-mode "
         "EMF observer), 'zero_crossing' (back-EMF zero crossings, six-step only), "
-        "'integration' (the EMF integrated from each crossing, six-step only) or a registered "
+        "'integration' (the EMF integrated from each crossing, six-step only), 'comparator' "
+        "(an ESC's comparator front end, control.comparator; ESC only) or a registered "
         "one; None: 'smo' if sensorless, else 'sensor'"
     )
     commutation: str = Field(
@@ -747,6 +845,10 @@ class ControlSettings(_Section):
     pwm: PWMSettings = Field(PWMSettings(), description="six-step PWM")
     current: CurrentSettings = Field(CurrentSettings(), description="six-step current loop")
     esc: EscSettings = Field(EscSettings(), description="the ESC stage's throttle to duty")
+    comparator: ComparatorSettings = Field(
+        ComparatorSettings(), description="the comparator front end and its firmware "
+        "(control.position = 'comparator')"
+    )
 
 
 class SimulationSettings(_Section):

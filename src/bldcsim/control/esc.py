@@ -25,7 +25,11 @@ The advance is ``control.pwm.advance_deg``, or with ``auto_advance_deg`` a linea
 duty. The pair and its centre-aligned PWM period are the six-step stage's
 (:mod:`bldcsim.control.six_step`, its ``control.pwm.mode``); the ESC turns forward only. The
 stage counts its control periods itself (it runs every one of them), which gives the
-throttle's time; it therefore runs on a position sensor (``control.position = "sensor"``).
+throttle's time. It runs on its comparator front end (``control.position = "comparator"``,
+:mod:`bldcsim.control.comparator`), whose timer the stage's prediction of the commutation
+follows, or on a position sensor. A source whose speed turns unknown (NaN) after it was known
+has lost the rotor and starts again (the comparator's desync): the start's count of
+commutations begins again and the duty falls to at most half ``startup_duty``.
 
 The parameter record holds the throttle profile's two arrays: the drive's own parts run with
 numba's reference counting off, so arrays in a record cost nothing per period.
@@ -38,17 +42,21 @@ import numpy as np
 from numba import njit
 
 from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.control.floating_phase import next_sector
 from bldcsim.control.motor_model import shape_kind
 from bldcsim.control.parts import Part, register
 from bldcsim.control.six_step import (
     AHEAD_SECTOR,
     COMPLEMENTARY,
     MODES,
+    SECTOR_RAD,
     commutation_share,
     held_pair,
     pwm_period,
+    pwm_rows,
 )
 from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
+from bldcsim.control.timer import ARMED, CHAINED, DELAY, disarm
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
 
@@ -57,7 +65,8 @@ ERPM_TO_RAD_S = 2.0 * math.pi / 60.0  # electrical rpm to electrical rad/s
 # Layout of the stage's state array: the six-step stage's slots (its commutation ahead of the
 # source), these, then the current readings' ring buffer.
 (STEPS, THROTTLE_INDEX, DUTY, CEILING, LAST_ERROR, COMMUTATIONS, LAST_SECTOR, BUS_CHARGE,
- BUS_SAMPLES, READING_INDEX, STATE_SLOTS) = range(SIX_STEP_SLOTS, SIX_STEP_SLOTS + 11)
+ BUS_SAMPLES, READING_INDEX, SPEED_KNOWN, STATE_SLOTS) = range(SIX_STEP_SLOTS,
+                                                            SIX_STEP_SLOTS + 12)
 
 
 class EscParams(NamedTuple):
@@ -115,9 +124,12 @@ def build_esc(settings: Settings, nominal: MotorSettings) -> EscParams:
         raise ConfigError(f"control.commutation: 'esc' is throttle-commanded; set "
                           f"control.speed_controller = 'throttle' (got "
                           f"{c.speed_controller!r})")
-    if c.sensorless or (c.position not in (None, "sensor")):
-        raise ConfigError("control.commutation: 'esc' runs on a position sensor for now "
-                          "(control.position = 'sensor', control.sensorless = false)")
+    if c.position not in (None, "sensor", "comparator") or (c.sensorless
+                                                             and c.position != "comparator"):
+        raise ConfigError("control.commutation: 'esc' runs on its comparator front end "
+                          "(control.position = 'comparator', control.sensorless = true) or "
+                          "on a position sensor (control.position = 'sensor', "
+                          "control.sensorless = false)")
     if not math.isclose(c.control_period * pwm.frequency, 1.0, rel_tol=1e-9):
         raise ConfigError(
             f"control.control_period: the ESC stage runs once per PWM period; leave it unset "
@@ -173,7 +185,8 @@ def new_esc_state(params: EscParams, signals: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out):
+def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
+             timer):
     """One PWM period of the ESC (module docstring); ``(vector, sector, T̂e, edge, edge,
     edge)``, the commutation at its predicted instant (:mod:`bldcsim.control.six_step`).
 
@@ -183,10 +196,17 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     state[STEPS] += 1.0
     throttle = _throttle(params, state, t)
     speed_m = speed if math.isfinite(speed) else 0.0
+    if state[SPEED_KNOWN] > 0.0 and not math.isfinite(speed):
+        # The source lost the rotor and starts again: so does the start, from half the
+        # start's least duty.
+        state[COMMUTATIONS] = 0.0
+        state[DUTY] = min(state[DUTY], 0.5 * params.startup_duty)
+    state[SPEED_KNOWN] = 1.0 if math.isfinite(speed) else 0.0
     currents = meas.currents
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
     if throttle <= 0.0:  # stopped: every leg open, the start begins again
+        disarm(timer)
         for x in range(3):
             legs_out[x] = 0
         state[DUTY] = 0.0
@@ -206,11 +226,32 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
             state[COMMUTATIONS] += 1.0
         state[LAST_SECTOR] = sector
     _limiter(params, state, duty * 0.5 * (currents[up] - currents[down]))
-    share = 1.0 if ahead else commutation_share(theta_e, advance, 1.0,
-                                                speed_m * params.pole_pairs, params.period)
+    omega_e = speed_m * params.pole_pairs
+    share = 1.0
+    if timer[ARMED] > 0.0:
+        # The source waits for a crossing: the timer commutates (30° − advance)/ω after it,
+        # from this sector or, chained, from the next one the stage commutates into itself.
+        _complete_timer(params, timer, sector, duty, advance, omega_e)
+    if not ahead and not (timer[ARMED] > 0.0 and timer[CHAINED] == 0.0):
+        share = commutation_share(theta_e, advance, 1.0, omega_e, params.period)
     first, second, third = pwm_period(params.mode, state, sector, 1.0, duty, share, legs_out,
                                       later_legs_out)
     return vector, sector, torque_est, first, second, third
+
+
+@njit(cache=True, inline="always")
+def _complete_timer(params, timer, sector: int, duty: float, advance: float,
+                    omega_e: float) -> None:
+    """The delay from the crossing to the commutation, and the next sector's legs in each
+    segment of the period (on, off, on: the PWM's own edges); disarmed without a speed."""
+    if not omega_e > 0.0:
+        disarm(timer)
+        return
+    timer[DELAY] = max(0.5 * SECTOR_RAD - advance, 0.0) / omega_e
+    after = next_sector(sector, 1.0)
+    if timer[CHAINED] > 0.0:
+        after = next_sector(after, 1.0)
+    pwm_rows(params.mode, timer, after, 1.0, duty)
 
 
 @njit(cache=True, inline="always")

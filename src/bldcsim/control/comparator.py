@@ -1,0 +1,390 @@
+"""Position source ``"comparator"``: an ESC firmware's zero-crossing detection on its
+comparator front end, with its own commutation timer (Theory, "The comparator front end").
+
+The front end (:mod:`bldcsim.model.comparator`) gives each terminal's comparator against the
+virtual neutral; this source reads the floating phase's, as the firmware of the common
+six-step ESC does. It keeps the firmware's *commutation interval* ``c``, one sector's time, and:
+
+- **polling mode** (from the start and at low speed): at every control instant the comparator
+  is read; a crossing is more than ``polling_reads`` reads of the level the EMF takes past
+  zero (``polling_reads_start`` while fewer than 5 crossings have passed since the start),
+  the count starting again after more than ``polling_reject_reads`` reads of the old level.
+  ``c ← (t + 3c)/4`` with ``t`` the time since the last crossing; the commutation follows
+  ``c/2 − advance`` later, at once while fewer than 5 crossings have passed. Polling does not
+  blank.
+- **interrupt mode** (once ``c < polling_until_interval``, or after more than
+  ``polling_crossings`` crossings): the comparator's edge to that level is the crossing,
+  unless it comes within ``blanking·c`` of the last crossing, or the level does not hold over
+  the filter's re-reads (``filter_reads`` of ``filter_read_time`` each, by the mean interval;
+  the crossing's time is the edge's plus the re-reads). A level reached before the blanking's
+  end gives no edge of its own; with ``switching_edges`` the comparator's input rings at every
+  switching of the inverter, as on a real board, and the first switching after the blanking
+  where the comparator shows the level is the edge (a rotor that ran ahead is caught so);
+  without, no crossing. At the commutation after a crossing,
+  ``c ← (c + (t₁ + t₂)/2)/2``, ``t₁``, ``t₂`` the last two crossing intervals. Back to polling
+  once the mean interval exceeds ``polling_from_interval``.
+- the commutation comes ``c/2 − advance`` after the crossing (30° less the advance, at the
+  speed ``c`` says): the source's angle runs from the sector's middle at the crossing at
+  ``60°/c``, and the ESC stage, which adds its advance, commutates where that angle reaches the
+  sector's border, within the PWM period (:func:`bldcsim.control.six_step.commutation_share`).
+  Before the crossing the angle waits short of the middle;
+- no crossing ``timeout`` after the last one (or the last forced commutation): a commutation is
+  forced, the drive returns to polling and counts the crossings from 0 again. A rotor at rest
+  is started so: the stage drives one pair, and each timeout steps it on;
+- **loss of synchronism**: once per electrical turn, with more than ``desync_after_crossings``
+  crossings and a mean interval below ``desync_below_interval``, a mean interval changed by
+  more than ``desync_change`` of itself since the last turn is a desync: counted (the
+  ``desyncs`` signal), the drive back to polling, the crossings counted from 0, and the speed
+  reported unknown (NaN) for that control instant, which the ESC stage takes as a restart.
+
+The mean interval is the mean of the intervals ``c`` held at the last six commutations. The
+sector is the one whose pair the stage drove at the end of the last period, so a commutation
+the stage made within it is seen at the next control instant. The source turns forward only, as
+the ESC does. Left out of the firmware's behaviour: the longer filter during the first 100
+crossings, the stuck-rotor cut-out after repeated timeouts.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.control import floating_phase as fp
+from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.control.timer import (
+    ARMED,
+    CHAINED,
+    COMMUTE_AT,
+    DONE,
+    EDGE_AT,
+    FILTER,
+    FIRED,
+    arm,
+    disarm,
+)
+from bldcsim.params import ComparatorFrontEnd
+from bldcsim.signals import Signal
+
+WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
+START_CROSSINGS = 5  # crossings since the start below which polling commutates at once
+RING = 6  # commutations the mean interval is taken over
+
+# Layout of the source's state array; the last RING slots hold the intervals c at the last
+# commutations.
+(SECTOR, CROSSED, CROSSING_TIME, TIMER_START, INTERVAL, LAST_GAP, THIS_GAP, UPDATE_DUE,
+ CROSSINGS, POLLING, GOOD_READS, BAD_READS, TIMEOUTS, DESYNCS, RESTART, LAST_MEAN,
+ COMMUTE_NOW, COMMUTED_AT, RING_START) = range(19)
+STATE_SLOTS = RING_START + RING
+
+
+class ComparatorParams(NamedTuple):
+    """The firmware's detection and timing (module docstring), SI."""
+
+    pole_pairs: float  # nominal
+    control_period: float  # s
+    blanking: float  # share of the interval
+    filter_reads_low: float
+    filter_reads_high: float
+    filter_interval_low: float  # s
+    filter_interval_high: float  # s
+    filter_read_time: float  # s
+    switching_edges: bool  # the comparator's input rings at every switching
+    polling_reads: int
+    polling_reads_start: int
+    polling_reject_reads: int
+    polling_until_interval: float  # s
+    polling_from_interval: float  # s (inf: never)
+    polling_crossings: int  # (−1: by the interval)
+    timeout: float  # s
+    desync_change: float  # share (inf: not watched)
+    desync_below_interval: float  # s
+    desync_after_crossings: int
+
+
+def build_comparator(settings: Settings, nominal: MotorSettings) -> ComparatorParams:
+    """The firmware's settings from ``[control.comparator]``.
+
+    Raises
+    ------
+    ConfigError
+        If the commutation stage is not ``esc`` (the source's start and restart are the
+        ESC's: it commutates a rotor at rest by its timeout and restarts the duty after a
+        desync).
+    """
+    c = settings.control
+    if c.commutation != "esc":
+        raise ConfigError(
+            f"control.position: the comparator source is the ESC's; set control.commutation = "
+            f"'esc' (got {c.commutation!r})")
+    cmp = c.comparator
+    return ComparatorParams(
+        pole_pairs=nominal.poles // 2, control_period=c.control_period,
+        blanking=cmp.blanking,
+        filter_reads_low=float(cmp.filter_reads[0]),
+        filter_reads_high=float(cmp.filter_reads[1]),
+        filter_interval_low=cmp.filter_intervals[0],
+        filter_interval_high=cmp.filter_intervals[1],
+        filter_read_time=cmp.filter_read_time, switching_edges=cmp.switching_edges,
+        polling_reads=cmp.polling_reads, polling_reads_start=cmp.polling_reads_start,
+        polling_reject_reads=cmp.polling_reject_reads,
+        polling_until_interval=cmp.polling_until_interval,
+        polling_from_interval=(math.inf if cmp.polling_from_interval is None
+                               else cmp.polling_from_interval),
+        polling_crossings=-1 if cmp.polling_crossings is None else cmp.polling_crossings,
+        timeout=cmp.timeout,
+        desync_change=math.inf if cmp.desync_change is None else cmp.desync_change,
+        desync_below_interval=cmp.desync_below_interval,
+        desync_after_crossings=cmp.desync_after_crossings,
+    )
+
+
+def build_front_end(settings: Settings) -> ComparatorFrontEnd:
+    """The front end the engine measures through, from ``[control.comparator]``."""
+    cmp = settings.control.comparator
+    return ComparatorFrontEnd(time_constant=cmp.time_constant, hysteresis=cmp.hysteresis,
+                              noise=cmp.noise,
+                              noise_time_constant=1.0 / (2.0 * math.pi * cmp.noise_bandwidth))
+
+
+def new_comparator_state(params: ComparatorParams, signals: np.ndarray) -> np.ndarray:
+    """At power-up: stopped, in polling mode, the interval at the timeout."""
+    state = np.zeros(STATE_SLOTS)
+    state[SECTOR] = 1.0
+    _restart(params, state, 0.0)
+    state[LAST_MEAN] = params.timeout
+    signals[Signal.DESYNCS] = 0.0
+    return state
+
+
+@njit(cache=True, inline="always")
+def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
+             timer):
+    """The crossing from the floating phase's comparator, then the angle and speed (module
+    docstring)."""
+    s = state
+    t = k * params.control_period
+    s[RESTART] = 0.0
+    s[COMMUTE_NOW] = 0.0
+    commanded = fp.commanded_sector(last_legs, 1.0)
+    if timer[ARMED] > 0.0 and timer[FIRED] > 0.0:
+        # The timer fired on the crossing's edge within the last period (chained: after the
+        # stage's own commutation there); if it commutated there too, that is made.
+        if timer[CHAINED] > 0.0:
+            _commutated(params, s, fp.next_sector(int(s[SECTOR]), 1.0), t)
+        _interrupt_crossing(params, s, timer[EDGE_AT] + timer[FILTER])
+        if timer[DONE] > 0.0:
+            s[COMMUTED_AT] = timer[COMMUTE_AT]
+    if commanded == 0:  # the legs are open (no throttle): the start begins again
+        if last_legs[0] == 0 and last_legs[1] == 0 and last_legs[2] == 0:
+            _restart(params, s, t)
+    else:
+        if commanded != int(s[SECTOR]):
+            _commutated(params, s, commanded, t)
+        if s[CROSSED] == 0.0:
+            _look_for_crossing(params, s, meas.position, t)
+        if s[CROSSED] == 0.0 and t - s[TIMER_START] > params.timeout:
+            _force_commutation(params, s, t)
+    _arm(params, s, timer, commanded)
+    signals[Signal.DESYNCS] = s[DESYNCS]
+    return _estimate(params, s, t)
+
+
+@njit(cache=True, inline="always")
+def _arm(params, s, timer, commanded: int) -> None:
+    """In interrupt mode the timer watches over the period ahead for the edge of the crossing
+    awaited, or, once that is seen, of the next sector's (after the stage's own commutation,
+    at the latest half an interval after the crossing; :mod:`bldcsim.control.timer`);
+    otherwise it is disarmed."""
+    if commanded == 0 or s[POLLING] > 0.0 or s[COMMUTE_NOW] > 0.0:
+        disarm(timer)
+        return
+    chained = s[CROSSED] > 0.0
+    sector = int(s[SECTOR])
+    edge_from = _edge_from(params, s)
+    if chained:
+        sector = fp.next_sector(sector, 1.0)
+        edge_from = s[CROSSING_TIME] + max(params.blanking, 0.5) * s[INTERVAL]
+    arm(timer, fp.FLOATING_PHASE[sector], 1 if fp.CROSSING_SLOPE[sector] > 0.0 else 0,
+        edge_from, _filter_reads(params, _mean_interval(s)) * params.filter_read_time,
+        params.switching_edges, chained)
+
+
+@njit(cache=True, inline="always")
+def _edge_from(params, s) -> float:
+    """The earliest instant an edge counts from: past the blanking, and after the commutation
+    into this sector (where the outgoing phase's terminal jumped to a rail)."""
+    return max(s[CROSSING_TIME] + params.blanking * s[INTERVAL], s[COMMUTED_AT])
+
+
+@njit(cache=True, inline="always")
+def _estimate(params, s, t: float) -> PositionEstimate:
+    """The angle: waiting short of the middle, running on from the crossing at ``60°/c``, or in
+    the next sector for a commutation now; the speed ``60°/c`` (NaN at a restart)."""
+    sector = int(s[SECTOR])
+    middle = _middle(sector)
+    omega_e = fp.SECTOR_WIDTH / s[INTERVAL]
+    if s[COMMUTE_NOW] > 0.0:
+        theta_e = _middle(fp.next_sector(sector, 1.0)) - WAIT_MARGIN
+    elif s[CROSSED] > 0.0:
+        theta_e = middle + min(omega_e * (t - s[CROSSING_TIME]), 0.99 * fp.SECTOR_WIDTH)
+    else:
+        theta_e = middle - WAIT_MARGIN
+    speed = math.nan if s[RESTART] > 0.0 else omega_e / params.pole_pairs
+    return PositionEstimate(theta_e, speed, 1.0, True, math.nan, math.nan, math.nan,
+                            math.nan)
+
+
+@njit(cache=True, inline="always")
+def _middle(sector: int) -> float:
+    """Electrical angle of Θk's middle, rad."""
+    return fp.SECTOR1_MIDDLE + (sector - 1) * fp.SECTOR_WIDTH
+
+
+@njit(cache=True, inline="always")
+def _look_for_crossing(params, s, reading, t: float) -> None:
+    """Polling: count the reads; interrupt: the edge past the blanking and the filter."""
+    sector = int(s[SECTOR])
+    floating = fp.FLOATING_PHASE[sector]
+    expected = 1 if fp.CROSSING_SLOPE[sector] > 0.0 else 0
+    level = reading.levels[floating]
+    if s[POLLING] > 0.0:
+        if level == expected:
+            s[GOOD_READS] += 1.0
+        else:
+            s[BAD_READS] += 1.0
+            if s[BAD_READS] > params.polling_reject_reads:
+                s[GOOD_READS] = 0.0
+        needed = (params.polling_reads_start if s[CROSSINGS] < START_CROSSINGS
+                  else params.polling_reads)
+        if s[GOOD_READS] > needed:
+            _polling_crossing(params, s, t)
+        return
+    held = reading.held[floating]
+    edge = t - held
+    filter_time = _filter_reads(params, _mean_interval(s)) * params.filter_read_time
+    if level == expected and edge > _edge_from(params, s) and held >= filter_time:
+        _interrupt_crossing(params, s, edge + filter_time)
+
+
+@njit(cache=True, inline="always")
+def _filter_reads(params, mean_interval: float) -> float:
+    """The filter's re-reads at the mean interval: linear between its two points, held
+    beyond, whole."""
+    share = (mean_interval - params.filter_interval_low) / (
+        params.filter_interval_high - params.filter_interval_low)
+    share = min(max(share, 0.0), 1.0)
+    return float(round(params.filter_reads_low
+                       + share * (params.filter_reads_high - params.filter_reads_low)))
+
+
+@njit(cache=True, inline="always")
+def _polling_crossing(params, s, t: float) -> None:
+    """A crossing found by polling at ``t``: the interval's running mean, then the wait, or a
+    commutation at once early in the start."""
+    s[THIS_GAP] = t - s[TIMER_START]
+    s[INTERVAL] = (s[THIS_GAP] + 3.0 * s[INTERVAL]) / 4.0
+    s[TIMER_START] = t
+    s[CROSSING_TIME] = t
+    s[CROSSED] = 1.0
+    s[GOOD_READS] = 0.0
+    s[BAD_READS] = 0.0
+    if s[CROSSINGS] < START_CROSSINGS:
+        s[COMMUTE_NOW] = 1.0
+    s[CROSSINGS] += 1.0
+    if params.polling_crossings >= 0:
+        if s[CROSSINGS] > params.polling_crossings:
+            s[POLLING] = 0.0
+    elif s[INTERVAL] < params.polling_until_interval:
+        s[POLLING] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _interrupt_crossing(params, s, t_crossing: float) -> None:
+    """A crossing seen at its edge: the last two crossing intervals, the wait armed."""
+    s[LAST_GAP] = s[THIS_GAP]
+    s[THIS_GAP] = t_crossing - s[TIMER_START]
+    s[TIMER_START] = t_crossing
+    s[CROSSING_TIME] = t_crossing
+    s[CROSSED] = 1.0
+    s[UPDATE_DUE] = 1.0
+    s[CROSSINGS] += 1.0
+
+
+@njit(cache=True, inline="always")
+def _force_commutation(params, s, t: float) -> None:
+    """No crossing within the timeout: commutate now, back to polling, counting afresh (the
+    forced commutation counts as the first crossing)."""
+    s[TIMEOUTS] += 1.0
+    s[POLLING] = 1.0
+    s[THIS_GAP] = t - s[TIMER_START]
+    s[INTERVAL] = (s[THIS_GAP] + 3.0 * s[INTERVAL]) / 4.0
+    s[TIMER_START] = t
+    s[CROSSING_TIME] = t
+    s[CROSSED] = 1.0
+    s[COMMUTE_NOW] = 1.0
+    s[GOOD_READS] = 0.0
+    s[BAD_READS] = 0.0
+    s[CROSSINGS] = 1.0
+
+
+@njit(cache=True, inline="always")
+def _commutated(params, s, sector: int, t: float) -> None:
+    """The stage drove the next pair: the interval's update after an interrupt-mode crossing,
+    the mean interval, the mode, and once per electrical turn the desync watch."""
+    if s[UPDATE_DUE] > 0.0:
+        s[INTERVAL] = (s[INTERVAL] + 0.5 * (s[LAST_GAP] + s[THIS_GAP])) / 2.0
+        s[UPDATE_DUE] = 0.0
+    s[SECTOR] = sector
+    s[CROSSED] = 0.0
+    s[GOOD_READS] = 0.0
+    # Made at an instant or within the last period; the timer's own time where it made it.
+    s[COMMUTED_AT] = max(s[COMMUTED_AT], t - params.control_period)
+    s[RING_START + sector - 1] = s[INTERVAL]
+    mean = _mean_interval(s)
+    if (s[POLLING] == 0.0 and params.polling_crossings < 0
+            and mean > params.polling_from_interval):
+        s[POLLING] = 1.0
+    if sector != 1:
+        return
+    if (s[CROSSINGS] > params.desync_after_crossings
+            and mean < params.desync_below_interval
+            and abs(mean - s[LAST_MEAN]) > params.desync_change * mean):
+        s[DESYNCS] += 1.0
+        s[CROSSINGS] = 0.0
+        s[POLLING] = 1.0
+        s[RESTART] = 1.0
+    s[LAST_MEAN] = mean
+
+
+@njit(cache=True, inline="always")
+def _mean_interval(s) -> float:
+    """The mean of the intervals at the last six commutations, s."""
+    total = 0.0
+    for j in range(RING):
+        total += s[RING_START + j]
+    return total / RING
+
+
+@njit(cache=True, inline="always")
+def _restart(params, s, t: float) -> None:
+    """Stopped: polling, no crossing yet, the interval at the timeout."""
+    s[POLLING] = 1.0
+    s[CROSSINGS] = 0.0
+    s[CROSSED] = 0.0
+    s[GOOD_READS] = 0.0
+    s[BAD_READS] = 0.0
+    s[UPDATE_DUE] = 0.0
+    s[INTERVAL] = params.timeout
+    s[TIMER_START] = t
+    s[CROSSING_TIME] = t
+    for j in range(RING):
+        s[RING_START + j] = params.timeout
+
+
+COMPARATOR = register(Part(
+    kind="position", name="comparator", params_type=ComparatorParams,
+    build=build_comparator, new_state=new_comparator_state,
+    functions={"estimate": estimate}, front_end=build_front_end,
+))
