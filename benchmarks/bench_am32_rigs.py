@@ -64,7 +64,8 @@ def table(name: str, capture: str, real_sim: dict, sitl: dict | None) -> None:
     peak = real_sim["bus_peak_v"]
     sitl_peak = (sitl or {}).get("bus_peak_v", {}).get("real")
     print(f"  bus peak: real {_number(peak['real'], 2)} V, AM32 SITL {_number(sitl_peak, 2)}, "
-          f"bldcsim {_number(peak['sim'], 2)}; desyncs real {real_sim['desyncs']['real']}")
+          f"bldcsim {_number(peak['sim'], 2)}; desyncs real {real_sim['desyncs']['real']}, "
+          f"bldcsim {real_sim['desyncs']['sim']}")
 
 
 def main(fit: bool) -> None:

@@ -32,7 +32,8 @@ def _toy_simulate(settings):
     omega = np.array([_steady_speed_rad_s(u, ke, drag) for u in throttle])
     current = drag * omega**2 / (2.0 * ke)
     frame = pd.DataFrame({"t": t, "speed_rpm": omega * 30.0 / math.pi,
-                          "v_dc": np.full_like(t, V_BUS), "i_dc": current})
+                          "v_dc": np.full_like(t, V_BUS), "i_dc": current,
+                          "desyncs": np.full_like(t, np.nan)})
     return SimpleNamespace(frame=frame)
 
 

@@ -30,7 +30,10 @@ def test_the_1404_square_wave_replay_meets_the_real_down_times_and_bus_peak(tmp_
         assert abs(row["sim_ms"] - row["real_ms"]) <= max(20.0, 0.2 * row["real_ms"]), row
     peak = summary["bus_peak_v"]
     assert peak["sim"] == pytest.approx(peak["real"], rel=0.10)  # measured 17.78 V, 17.97 V
-    assert summary["desyncs"] == {"real": 1, "sim": None}
+    # The ESC's own count over the capture: one desync on the real rig, one simulated (on its
+    # comparator, the firmware's check).
+    assert summary["desyncs"]["real"] == 1
+    assert abs(summary["desyncs"]["sim"] - 1) <= 2  # measured 1
 
 
 def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tmp_path,
@@ -45,6 +48,7 @@ def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tm
         if 0.1 <= level <= 0.8:
             assert abs(error) < 1.6, (level, error)  # measured -1.33 ... +1.52 %
     assert max(abs(errors[level]) for level in (0.85, 0.9, 0.95)) < 3.5  # measured 3.24 %
+    assert summary["desyncs"] == {"real": 0, "sim": 0}  # none on the real rig, none simulated
 
 
 def test_a_throttle_profile_without_speeds_is_replayed_as_a_prediction(tmp_path, capsys):

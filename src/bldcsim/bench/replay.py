@@ -81,7 +81,8 @@ def validated(raw: dict) -> Settings:
 def telemetry(frame: pd.DataFrame, times: np.ndarray, poles: int) -> pd.DataFrame:
     """What the ESC would report of the simulated run at ``times``: the rpm as its telemetry
     quantises it (``floor(e_rpm/100)·100/(P/2)``, whole hundreds of electrical rpm), the bus
-    voltage through its 1 kHz ``7/8`` filter, the bus current as simulated."""
+    voltage through its 1 kHz ``7/8`` filter, the bus current as simulated, and the drive's own
+    count of desyncs (the last logged before each time; NaN for a drive that keeps none)."""
     t = frame["t"].to_numpy()
     grid = np.arange(0.0, t[-1] + VOLTAGE_FILTER_PERIOD_S, VOLTAGE_FILTER_PERIOD_S)
     v_grid = np.interp(grid, t, frame["v_dc"].to_numpy())
@@ -95,6 +96,8 @@ def telemetry(frame: pd.DataFrame, times: np.ndarray, poles: int) -> pd.DataFram
         "rpm": np.floor(erpm / 100.0) * 100.0 / pairs,
         "v_bus": np.interp(times, grid, v_filtered),
         "i_bus": np.interp(times, t, frame["i_dc"].to_numpy()),
+        "desyncs": frame["desyncs"].to_numpy()[
+            np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)],
     })
 
 
@@ -120,8 +123,9 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
         ``steady``: per level ``throttle``, ``real_rpm``, ``sim_rpm``, ``error_pct``;
         ``square``: per delta and direction ``delta``, ``direction``, ``real_ms``, ``sim_ms``;
         ``bus_peak_v``: ``real``, ``sim``; ``desyncs``: ``real`` (the ESC's own count over the
-        capture), ``sim`` (None: the simulated ESC commutates on Hall sensors and has no desync
-        detection). A capture without measurements has None for every ``real``.
+        capture), ``sim`` (the simulated ESC's own count over the same times; None for a drive
+        on Hall sensors, which keeps none). A capture without measurements has None for every
+        ``real``.
     """
     commands, end = capture.commands, capture.end_time_s
     mid = capture.square_mid if capture.square_mid is not None else square_mid(commands)
@@ -138,8 +142,7 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
         real_square = square_medians(square_swings(commands, t, rpm, end, mid))
         volts = capture.status["v_bus"].dropna()
         real_peak = float(volts.max()) if len(volts) else None
-        counts = capture.status["desyncs"].dropna()
-        real_desyncs = int(counts.iloc[-1] - counts.iloc[0]) if len(counts) else None
+        real_desyncs = _count(capture.status["desyncs"])
     steady = []
     for level in sorted(set(real_steady) | set(sim_steady)):
         real, sim = real_steady.get(level), sim_steady.get(level)
@@ -155,4 +158,10 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
     sim_peak = float(simulated["v_bus"].max()) if len(simulated) else math.nan
     return {"steady": steady, "square": square,
             "bus_peak_v": {"real": real_peak, "sim": sim_peak},
-            "desyncs": {"real": real_desyncs, "sim": None}}
+            "desyncs": {"real": real_desyncs, "sim": _count(simulated["desyncs"])}}
+
+
+def _count(cumulative: pd.Series) -> int | None:
+    """The rise of a cumulative count over its known values (None without any)."""
+    known = cumulative.dropna()
+    return int(known.iloc[-1] - known.iloc[0]) if len(known) else None
