@@ -15,6 +15,7 @@ from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
 from bldcsim.control import comparator as cmp
 from bldcsim.control import floating_phase as fp
+from bldcsim.control import six_step
 from bldcsim.control import timer as tm
 from bldcsim.control.dtc import VECTOR_LEGS, switching_vector
 from bldcsim.control.timer import new_timer
@@ -309,3 +310,22 @@ def test_a_level_held_from_before_fires_at_a_switching_only_where_the_input_ring
         assert tm.due(timer) == math.inf
         _watch_timer(timer, _front_state(1, 0.5), 0.0, 1.2, True)
         assert tm.due(timer) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("share, pattern", [
+    (0.1, (True, True, False, True)),  # the stage's commutation before the PWM's off edge
+    (0.5, (True, False, False, True)),  # within the off-time
+    (0.9, (True, False, True, True)),  # after the on edge
+    (1.0, (True, False, True, True)),  # none
+])
+def test_the_timer_rows_follow_the_pwm_around_the_stages_own_commutation(share, pattern):
+    # Duty 0.5: off at 0.25, on again at 0.75 of the period.
+    mode, sector, duty = six_step.COMPLEMENTARY, 3, 0.5
+    on, later = np.zeros(3, np.int64), np.zeros((3, 3), np.int64)
+    six_step.pwm_period(mode, np.zeros(six_step.STATE_SLOTS), sector, 1.0, duty, 1.0, on, later)
+    off = later[0].copy()
+    timer = new_timer()
+    six_step.pwm_rows(mode, timer, sector, 1.0, duty, share)
+    for segment, is_on in enumerate(pattern):
+        row = timer[tm.ROWS + 3 * segment:tm.ROWS + 3 * segment + 3].astype(np.int64)
+        assert list(row) == list(on if is_on else off), segment

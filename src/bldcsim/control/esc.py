@@ -228,12 +228,12 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     _limiter(params, state, duty * 0.5 * (currents[up] - currents[down]))
     omega_e = speed_m * params.pole_pairs
     share = 1.0
+    if not ahead and not (timer[ARMED] > 0.0 and timer[CHAINED] == 0.0):
+        share = commutation_share(theta_e, advance, 1.0, omega_e, params.period)
     if timer[ARMED] > 0.0:
         # The source waits for a crossing: the timer commutates (30° − advance)/ω after it,
         # from this sector or, chained, from the next one the stage commutates into itself.
-        _complete_timer(params, timer, sector, duty, advance, omega_e)
-    if not ahead and not (timer[ARMED] > 0.0 and timer[CHAINED] == 0.0):
-        share = commutation_share(theta_e, advance, 1.0, omega_e, params.period)
+        _complete_timer(params, timer, sector, duty, advance, omega_e, share)
     first, second, third = pwm_period(params.mode, state, sector, 1.0, duty, share, legs_out,
                                       later_legs_out)
     return vector, sector, torque_est, first, second, third
@@ -241,9 +241,10 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
 
 @njit(cache=True, inline="always")
 def _complete_timer(params, timer, sector: int, duty: float, advance: float,
-                    omega_e: float) -> None:
-    """The delay from the crossing to the commutation, and the next sector's legs in each
-    segment of the period (on, off, on: the PWM's own edges); disarmed without a speed."""
+                    omega_e: float, share: float) -> None:
+    """The delay from the crossing to the commutation, and the legs it commutates to in each
+    segment of the period (the PWM's edges and the stage's own commutation at ``share``);
+    disarmed without a speed."""
     if not omega_e > 0.0:
         disarm(timer)
         return
@@ -251,7 +252,7 @@ def _complete_timer(params, timer, sector: int, duty: float, advance: float,
     after = next_sector(sector, 1.0)
     if timer[CHAINED] > 0.0:
         after = next_sector(after, 1.0)
-    pwm_rows(params.mode, timer, after, 1.0, duty)
+    pwm_rows(params.mode, timer, after, 1.0, duty, share)
 
 
 @njit(cache=True, inline="always")

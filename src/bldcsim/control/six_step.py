@@ -239,18 +239,7 @@ def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
     three edges, shares of the period in order (1.0: none). A commutation made is remembered
     for :func:`held_pair`."""
     pwm_on = duty > 0.0
-    chopping = 0.0 < duty < 1.0
-    off_edge = 0.5 * duty if chopping else 1.0
-    on_edge = 1.0 - 0.5 * duty if chopping else 1.0
-    if commutation < off_edge:
-        edges = (commutation, off_edge, on_edge)
-        kinds = (COMMUTATE, CHOP, CHOP)
-    elif commutation < on_edge:
-        edges = (off_edge, commutation, on_edge)
-        kinds = (CHOP, COMMUTATE, CHOP)
-    else:
-        edges = (off_edge, on_edge, commutation)
-        kinds = (CHOP, CHOP, COMMUTATE)
+    edges, kinds = _period_edges(duty, commutation)
     _pair_legs(mode, sector, sense, pwm_on, legs_out)
     for j in range(3):
         if edges[j] >= 1.0:
@@ -266,14 +255,33 @@ def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
 
 
 @njit(cache=True, inline="always")
-def pwm_rows(mode: int, timer, sector: int, sense: float, duty: float) -> None:
+def pwm_rows(mode: int, timer, sector: int, sense: float, duty: float,
+             commutation: float) -> None:
     """Into the commutation timer's rows (:mod:`bldcsim.control.timer`): the legs of
-    ``sector``'s pair in each segment of :func:`pwm_period`'s period of ``duty`` (on, off, on;
-    on throughout at a full or no chopping duty)."""
+    ``sector``'s pair in each segment of :func:`pwm_period`'s period of ``duty`` commutated at
+    the share ``commutation`` (on or off as the PWM is there)."""
+    edges, kinds = _period_edges(duty, commutation)
+    on = duty > 0.0
+    _pair_legs(mode, sector, sense, on, timer[ROWS:ROWS + 3])
+    for j in range(SEGMENTS - 1):
+        if edges[j] < 1.0 and kinds[j] == CHOP:
+            on = not on
+        row = ROWS + 3 * (j + 1)
+        _pair_legs(mode, sector, sense, on, timer[row:row + 3])
+
+
+@njit(cache=True, inline="always")
+def _period_edges(duty: float, commutation: float) -> tuple:
+    """A centre-aligned period's edges of ``duty`` (off, then on again about its middle) and
+    its commutation at the share ``commutation``, in order, with their kinds (1.0: none)."""
     chopping = 0.0 < duty < 1.0
-    for segment in range(SEGMENTS):
-        on = duty > 0.0 and not (chopping and segment == 1)
-        _pair_legs(mode, sector, sense, on, timer[ROWS + 3 * segment:ROWS + 3 * segment + 3])
+    off_edge = 0.5 * duty if chopping else 1.0
+    on_edge = 1.0 - 0.5 * duty if chopping else 1.0
+    if commutation < off_edge:
+        return (commutation, off_edge, on_edge), (COMMUTATE, CHOP, CHOP)
+    if commutation < on_edge:
+        return (off_edge, commutation, on_edge), (CHOP, COMMUTATE, CHOP)
+    return (off_edge, on_edge, commutation), (CHOP, CHOP, COMMUTATE)
 
 
 @njit(cache=True, inline="always")
