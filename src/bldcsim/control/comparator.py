@@ -27,7 +27,10 @@ six-step ESC does. It keeps the firmware's *commutation interval* ``c``, one sec
   speed ``c`` says): the source's angle runs from the sector's middle at the crossing at
   ``60°/c``, and the ESC stage, which adds its advance, commutates where that angle reaches the
   sector's border, within the PWM period (:func:`bldcsim.control.six_step.commutation_share`).
-  Before the crossing the angle waits short of the middle;
+  Before the crossing the angle waits short of the middle; in interrupt mode the source arms
+  the commutation timer for the period ahead (:mod:`bldcsim.control.timer`), which commutates
+  on the edge itself within the period, and, once the crossing is seen, for the next sector's
+  crossing after the stage's own commutation;
 - no crossing ``timeout`` after the last one (or the last forced commutation): a commutation is
   forced, the drive returns to polling and counts the crossings from 0 again. A rotor at rest
   is started so: the stage drives one pair, and each timeout steps it on;
