@@ -52,9 +52,14 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as error:
+    raise ImportError(f'bldcsim.env needs gymnasium, the gym extra ({error}): '
+                      'pip install "bldcsim[gym]"') from error
 
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError, Settings

@@ -24,7 +24,7 @@ from bldcsim.tuning.cases import (
     resolve_cases,
 )
 from bldcsim.tuning.evaluation import DEFAULT_DURATION_S, evaluation_overrides
-from bldcsim.tuning.execution import open_executor
+from bldcsim.tuning.execution import open_executor, require_dask
 from bldcsim.tuning.store import RECORDS_FOLDER, RecordStore
 
 EXIT_INTERRUPTED = 130
@@ -124,6 +124,7 @@ def _tune(args: argparse.Namespace) -> int:
     from bldcsim.tuning.nsga import TuneOptions, tune
     from bldcsim.tuning.tune_outputs import write_tune_outputs
 
+    _check_scheduler(args)
     options = TuneOptions(population=_integer(args.pop, "--pop", 2),
                           generations=_integer(args.gen, "--gen", 1),
                           seed=_integer(args.seed, "--seed", 0),
@@ -174,6 +175,7 @@ def _run_saved_cases(args: argparse.Namespace, command: str, folder: Path, setti
 def _sweep(args: argparse.Namespace) -> int:
     from bldcsim.tuning.sweep_outputs import write_sweep_outputs
 
+    _check_scheduler(args)
     keys, cases, describe = _sweep_cases(args)
     workers = _workers(args)
     settings, typed = resolve_cases(args.scenario, parse_set_options(args.overrides), cases,
@@ -199,6 +201,7 @@ def _robustness(args: argparse.Namespace) -> int:
     from bldcsim.tuning.robustness_report import write_robustness_report
     from bldcsim.tuning.tolerances import draw, parse_tolerances
 
+    _check_scheduler(args)
     n, seed = _integer(args.n, "--n", 1), _integer(args.seed, "--seed", 0)
     directions = parse_directions(args.directions)
     workers = _workers(args)
@@ -245,6 +248,7 @@ def _compare(args: argparse.Namespace) -> int:
     )
     from bldcsim.tuning.compare_outputs import write_compare_outputs
 
+    _check_scheduler(args)
     settings = load_config(args.scenario, parse_set_options(args.overrides))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     if not methods:
@@ -304,6 +308,12 @@ def _folder(args: argparse.Namespace, name: str) -> Path:
     if args.resume:
         raise ConfigError("--resume: name the folder of the run to continue with --out")
     return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def _check_scheduler(args: argparse.Namespace) -> None:
+    """Before any other check: ``--scheduler`` needs the dask extra installed."""
+    if args.scheduler is not None:
+        require_dask(args.scheduler)
 
 
 def _workers(args: argparse.Namespace) -> int | None:

@@ -31,6 +31,7 @@ R = TypeVar("R")
 START_METHOD = "spawn"  # a fresh interpreter per worker: safe with numba and threads
 CONNECT_TIMEOUT_S = 10.0
 REASON_LENGTH = 300  # characters of an exception kept as a case's reason
+DASK_EXTRA = 'pip install "bldcsim[dask]"'
 
 
 class BatchExecutor(Protocol):
@@ -57,6 +58,21 @@ def error_reason(error: BaseException) -> str:
 def numba_cache_base() -> Path:
     """The ``NUMBA_CACHE_DIR`` this process's compiled cache lives under."""
     return Path(numba.config.CACHE_DIR).parent
+
+
+def require_dask(address: str) -> None:
+    """Refuse a scheduler address when dask.distributed is not installed (the ``dask`` extra).
+
+    Raises
+    ------
+    ConfigError
+        If ``distributed`` cannot be imported.
+    """
+    try:
+        import distributed  # noqa: F401
+    except ImportError as error:
+        raise ConfigError(f"--scheduler {address}: running on a dask.distributed cluster needs "
+                          f"the dask extra ({error}): {DASK_EXTRA}") from None
 
 
 @contextmanager
@@ -115,6 +131,7 @@ class _DaskExecutor:
     """A ``distributed.Client`` of an existing cluster."""
 
     def __init__(self, address: str) -> None:
+        require_dask(address)
         from distributed import Client
         from distributed.comm import get_address_host_port
 
