@@ -20,8 +20,11 @@ from bldcsim.analysis.figures import (
     speed_figure,
     torque_figure,
 )
-from bldcsim.analysis.metrics import ScenarioTiming
-from bldcsim.analysis.report import Criterion, format_value, write_report
+from bldcsim.analysis.metric_names import METRIC_TITLES, SUFFIX_UNITS, title_of, unit_of
+from bldcsim.analysis.metrics import METRIC_NAMES, ScenarioTiming
+from bldcsim.analysis.observer_metrics import OBSERVER_METRIC_NAMES
+from bldcsim.analysis.power_metrics import POWER_METRIC_NAMES
+from bldcsim.analysis.report import Criterion, final_speed_reference, format_value, write_report
 
 DT = 2e-5
 RPM = 1500.0
@@ -172,24 +175,75 @@ def report(tmp_path, figure_files):
 def test_figures_are_embedded_as_data_uris(report, figure_files):
     _, _, parser = report
     assert len(parser.images) == len(figure_files)
-    for src, file in zip(parser.images, figure_files.values(), strict=True):
+    # The speed comes first (with the verdict), the others in the order given.
+    order = ["speed"] + [name for name in figure_files if name != "speed"]
+    for src, name in zip(parser.images, order, strict=True):
         header, payload = src.split(",", 1)
         assert header == "data:image/png;base64"
-        assert base64.b64decode(payload) == file.read_bytes()
+        assert base64.b64decode(payload) == figure_files[name].read_bytes()
+
+
+def test_the_report_opens_with_the_verdict_and_the_speed_against_its_reference(tmp_path,
+                                                                                figure_files):
+    path = write_report(
+        tmp_path / "report.html", scenario="paper", settings_toml=SETTINGS, metrics=METRICS,
+        figures=figure_files, criteria=CRITERIA,
+        verdicts={"pi": {"status": "ok", "reason": ""},
+                  "mmras": {"status": "not_tracking", "reason": "at t = 1.2 s it fell"}})
+    text = path.read_text(encoding="utf-8")
+    first_table = text.index("<table")
+    verdict = text.index("<h2>Verdict</h2>")
+    pi = text.index("(ok)</span> did its job")
+    mmras = text.index("(not_tracking)</span> did not hold its speed reference: at t = 1.2 s")
+    # The final speed against the reference, as a number, in the case's own line ...
+    pi_speed = text.index("Final speed 1500.3 rpm against the reference 1500.0 rpm "
+                          "(+0.3 rpm, +0.02 %).")
+    mmras_speed = text.index("Final speed -1499.5 rpm against the reference 1500.0 rpm")
+    # ... and the speed figure, all before the first table.
+    speed_figure = text.index(_data_uri(figure_files["speed"]))
+    torque_figure = text.index(_data_uri(figure_files["torque"]))
+    assert verdict < pi < pi_speed < mmras < mmras_speed < speed_figure < first_table
+    assert torque_figure > first_table
+    assert text.count(_data_uri(figure_files["speed"])) == 1  # not again among the figures
+
+
+def _data_uri(file) -> str:
+    return "data:image/png;base64," + base64.b64encode(file.read_bytes()).decode()
+
+
+@pytest.mark.parametrize(("settings_toml", "expected"), [
+    ('[reference]\nkind = "step"\nspeed_rpm = -1500.0\n', -1500.0),
+    ('[reference]\nkind = "table"\nspeed_rpm = 1500.0\ntable_speed_rpm = [0.0, 800.0, 300.0]\n',
+     300.0),
+    ('[control]\nspeed_controller = "throttle"\n[reference]\nspeed_rpm = 0.0\n', None),
+    ("not = [toml", None),
+    ("", None),
+])
+def test_the_reference_is_the_one_the_run_ends_at(settings_toml, expected):
+    assert final_speed_reference(settings_toml) == expected
+
+
+def test_a_throttle_drive_has_its_speed_without_a_reference(tmp_path):
+    path = write_report(
+        tmp_path / "report.html", scenario="esc", figures={},
+        settings_toml='[control]\nspeed_controller = "throttle"\n[reference]\nspeed_rpm = 0.0\n',
+        metrics={"throttle": {"final_speed_rpm": 20512.0}},
+        verdicts={"throttle": {"status": "ok", "reason": ""}})
+    assert "Final speed 20512.0 rpm (no speed reference)." in path.read_text(encoding="utf-8")
 
 
 def test_report_has_metrics_and_criteria_tables(report):
     _, _, parser = report
     metrics_table, criteria_table = parser.tables
-    assert metrics_table[0] == ["metric", "unit", "pi", "mmras"]
+    assert metrics_table[0] == ["metric", "key", "unit", "pi", "mmras"]
     assert len(metrics_table) == 1 + len(METRICS["pi"])
     assert [row[-1] for row in criteria_table[1:]] == ["PASS", "FAIL"]
 
 
 def test_metric_numbers_round_trip(report):
     _, _, parser = report
-    rows = {row[0]: row for row in parser.tables[0][1:]}
-    for column, case in enumerate(METRICS, start=2):
+    rows = {row[1]: row for row in parser.tables[0][1:]}
+    for column, case in enumerate(METRICS, start=3):
         for name, value in METRICS[case].items():
             text = rows[name][column]
             assert text == format_value(value)
@@ -201,12 +255,37 @@ def test_metric_numbers_round_trip(report):
 
 def test_units_come_from_the_metric_names(report):
     _, _, parser = report
-    units = {row[0]: row[1] for row in parser.tables[0][1:]}
+    units = {row[1]: row[2] for row in parser.tables[0][1:]}
     assert units["overshoot_pct"] == "%"
     assert units["rise_time_s"] == "s"
     assert units["final_speed_rpm"] == "rpm"
     assert units["torque_ripple_pp_nm"] == "N·m"
     assert units["switching_frequency_hz"] == "Hz"
+    assert [unit_of(key) for key in ("emf_q_peak_v", "emf_lag_deg", "copper_loss_w",
+                                     "current_ripple_pp_a")] == ["V", "° electrical", "W", "A"]
+
+
+EVERY_METRIC = METRIC_NAMES + OBSERVER_METRIC_NAMES + POWER_METRIC_NAMES + ("log_period_s",)
+"""Every metric a run computes (``bldcsim.simulation`` adds the log period to the three sets)."""
+
+
+def test_every_metric_in_a_report_has_a_unit_and_a_plain_name(tmp_path):
+    path = write_report(tmp_path / "report.html", scenario="paper", settings_toml="",
+                        metrics={"pi": dict.fromkeys(EVERY_METRIC, 1.0)}, figures={})
+    parser = ReportParser()
+    parser.feed(path.read_text(encoding="utf-8"))
+    rows = parser.tables[0][1:]
+    assert [row[1] for row in rows] == list(EVERY_METRIC)
+    for name, key, unit, _ in rows:
+        assert unit, key
+        assert unit == SUFFIX_UNITS[key.rsplit("_", 1)[-1]]
+        assert name == METRIC_TITLES[key] and name != key.replace("_", " ")
+    assert set(METRIC_TITLES) == set(EVERY_METRIC)  # no title for a metric that is gone
+
+
+def test_a_metric_without_a_title_reads_as_its_words():
+    assert title_of("new_thing_s") == "new thing s" and unit_of("new_thing_s") == "s"
+    assert unit_of("count") == ""
 
 
 def test_report_has_no_external_resources(report):

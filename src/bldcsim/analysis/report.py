@@ -2,6 +2,11 @@
 
 The report is one HTML file: figures are embedded as base64 ``data:`` URIs and the style sheet is
 inline, so it opens anywhere without network access or companion files. All text is HTML-escaped.
+
+It opens with the answer: each case's verdict, its final speed against the speed reference as a
+number, and the speed figure; then what was run, the metrics (each with its plain-language name,
+key and unit, :mod:`bldcsim.analysis.metric_names`), the criteria, the other figures, the
+settings and the departures from the paper.
 """
 
 import base64
@@ -9,10 +14,12 @@ import html
 import math
 import mimetypes
 import os
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from bldcsim.analysis.metric_names import title_of, unit_of
 from bldcsim.files import write_bytes_atomic
 
 SIGNIFICANT_DIGITS = 4
@@ -21,14 +28,9 @@ SIGNIFICANT_DIGITS = 4
 MIN_DECIMALS = 1
 """Fewest decimals of a number in fixed notation (so 1500.27 rpm reads 1500.3)."""
 
-UNITS: Mapping[str, str] = {
-    "pct": "%",
-    "s": "s",
-    "rpm": "rpm",
-    "nm": "N·m",
-    "hz": "Hz",
-}
-"""Unit shown for a metric, by the suffix after the last underscore of its name."""
+HEADLINE_FIGURE = "speed"
+"""File stem of the figure shown with the verdict, before the tables: the speed against its
+reference."""
 
 MISSING = "—"
 """Cell text of a metric that a case does not have."""
@@ -83,11 +85,6 @@ class Criterion:
     window: str = ""
 
 
-def unit_of(metric: str) -> str:
-    """Return the unit of a metric from the suffix of its name ('' when unknown)."""
-    return UNITS.get(metric.rsplit("_", 1)[-1], "")
-
-
 def format_value(value: float) -> str:
     """Format a metric value for the report.
 
@@ -119,6 +116,7 @@ def write_report(
     criteria: Sequence[Criterion] = (),
     departures: Sequence[str] = (),
     verdicts: Mapping[str, Mapping[str, str]] | None = None,
+    speed_reference_rpm: float | None = None,
 ) -> Path:
     """Write the HTML report of a run, atomically.
 
@@ -133,13 +131,17 @@ def write_report(
     metrics
         Metrics per case: ``{case: {metric: value}}``; shown side by side, one column per case.
     figures
-        Figure files to embed, by caption, in the order given.
+        Figure files to embed, by caption, in the order given; the one whose file is named
+        :data:`HEADLINE_FIGURE` (the speed) comes first, with the verdict.
     criteria
         Acceptance criteria to tabulate with pass/fail.
     departures
         Departures of this implementation from the printed paper, one sentence each.
     verdicts
         Each case's verdict, ``{case: {"status": …, "reason": …}}``, said first.
+    speed_reference_rpm
+        The speed reference the run ends at, rpm, which each case's final speed is set
+        against; by default read from the settings (:func:`final_speed_reference`).
 
     Returns
     -------
@@ -147,20 +149,44 @@ def write_report(
         The written report.
     """
     path = Path(path)
+    if speed_reference_rpm is None:
+        speed_reference_rpm = final_speed_reference(settings_toml)
+    headline = {caption: file for caption, file in figures.items()
+                if Path(file).stem == HEADLINE_FIGURE}
+    others = {caption: file for caption, file in figures.items() if caption not in headline}
     body = [
         f"<h1>bldcsim report: {html.escape(scenario)}</h1>",
-        _verdict_section(verdicts or {}),
+        _verdict_section(verdicts or {}, metrics, speed_reference_rpm),
+        "\n".join(_figure(caption, Path(file)) for caption, file in headline.items()),
         _scenario_section(scenario, metrics),
         _metrics_section(metrics),
         _criteria_section(criteria),
-        figures_section(figures),
+        figures_section(others),
         settings_section(settings_toml),
         _departures_section(departures),
     ]
-    document = html_page(f"bldcsim report: {scenario}", "\n".join(body))
+    document = html_page(f"bldcsim report: {scenario}", "\n".join(part for part in body if part))
     path.parent.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(path, document.encode("utf-8"))
     return path
+
+
+def final_speed_reference(settings_toml: str) -> float | None:
+    """The speed reference (rpm) a run of these settings ends at: a table's last speed, else
+    ``reference.speed_rpm``; None for a throttle drive (which has no speed reference) or where
+    the settings do not say."""
+    try:
+        settings = tomllib.loads(settings_toml)
+    except tomllib.TOMLDecodeError:
+        return None
+    if settings.get("control", {}).get("speed_controller") == "throttle":
+        return None
+    reference = settings.get("reference", {})
+    if reference.get("kind") == "table":
+        speeds = reference.get("table_speed_rpm") or []
+        return float(speeds[-1]) if speeds else None
+    speed = reference.get("speed_rpm")
+    return float(speed) if isinstance(speed, int | float) else None
 
 
 def html_page(title: str, body: str) -> str:
@@ -183,22 +209,56 @@ VERDICT_WORDS: Mapping[str, str] = {
 """A verdict's status in plain words."""
 
 
-def _verdict_section(verdicts: Mapping[str, Mapping[str, str]]) -> str:
-    """Whether each case's drive did its job, in plain words, before anything else."""
-    if not verdicts:
+def _verdict_section(verdicts: Mapping[str, Mapping[str, str]],
+                     metrics: Mapping[str, Mapping[str, float]],
+                     reference_rpm: float | None) -> str:
+    """Whether each case's drive did its job, in plain words, and its final speed against the
+    reference, before anything else."""
+    cases = list(dict.fromkeys([*verdicts, *metrics]))
+    if not cases:
         return ""
     items = []
-    for case, verdict in verdicts.items():
-        status = verdict["status"]
-        words = VERDICT_WORDS.get(status, status)
-        reason = f": {verdict['reason']}" if verdict.get("reason") else "."
-        css = "pass" if status == "ok" else "fail"
-        items.append(f'<li><span class="{css}"><code>{html.escape(case)}</code> '
-                     f"({html.escape(status)})</span> {html.escape(words + reason)}</li>")
+    for case in cases:
+        parts = []
+        if case in verdicts:
+            status = verdicts[case]["status"]
+            words = VERDICT_WORDS.get(status, status)
+            reason = f": {verdicts[case]['reason']}" if verdicts[case].get("reason") else "."
+            css = "pass" if status == "ok" else "fail"
+            parts.append(f'<span class="{css}"><code>{html.escape(case)}</code> '
+                         f"({html.escape(status)})</span> {html.escape(words + reason)}")
+        else:
+            parts.append(f"<code>{html.escape(case)}</code>")
+        speed = speed_sentence(metrics.get(case, {}), reference_rpm)
+        if speed:
+            parts.append(html.escape(speed))
+        items.append("<li>" + "<br>".join(parts) + "</li>")
     failed = sum(verdict["status"] != "ok" for verdict in verdicts.values())
-    summary = ("Every case's drive did its job." if not failed
-               else f"{failed} of {len(verdicts)} cases failed.")
+    if not verdicts:
+        summary = "No verdict was given."
+    elif failed:
+        summary = f"{failed} of {len(verdicts)} cases failed."
+    else:
+        summary = "Every case's drive did its job."
     return f"<h2>Verdict</h2>\n<p>{summary}</p>\n<ul>\n" + "\n".join(items) + "\n</ul>"
+
+
+def speed_sentence(metrics: Mapping[str, float], reference_rpm: float | None) -> str:
+    """``Final speed 1499.8 rpm against the reference 1500.0 rpm (-0.2 rpm, -0.01 %).``; ''
+    without a final speed."""
+    speed = metrics.get("final_speed_rpm")
+    if speed is None:
+        return ""
+    text = f"Final speed {format_value(speed)} rpm"
+    if reference_rpm is None:
+        return text + " (no speed reference)."
+    text += f" against the reference {format_value(reference_rpm)} rpm"
+    error = float(speed) - reference_rpm
+    if math.isnan(error):
+        return text + "."
+    if reference_rpm == 0.0:
+        return text + f" ({error:+.1f} rpm)."
+    return text + f" ({error:+.1f} rpm, {100.0 * error / abs(reference_rpm):+.2f} %)."
 
 
 def _scenario_section(scenario: str, metrics: Mapping[str, Mapping[str, float]]) -> str:
@@ -212,19 +272,21 @@ def _scenario_section(scenario: str, metrics: Mapping[str, Mapping[str, float]])
 
 
 def _metrics_section(metrics: Mapping[str, Mapping[str, float]]) -> str:
-    """Metrics table: one row per metric, one column per case."""
+    """Metrics table: one row per metric (its plain-language name, key and unit), one column
+    per case."""
     cases = list(metrics)
     names = list(dict.fromkeys(name for values in metrics.values() for name in values))
     header = "".join(f"<th>{html.escape(case)}</th>" for case in cases)
     rows = [
-        f"<tr><th><code>{html.escape(name)}</code></th><td>{html.escape(unit_of(name))}</td>"
+        f"<tr><th>{html.escape(title_of(name))}</th><td><code>{html.escape(name)}</code></td>"
+        f"<td>{html.escape(unit_of(name))}</td>"
         + "".join(_metric_cell(metrics[case], name) for case in cases)
         + "</tr>"
         for name in names
     ]
     return (
         '<h2>Metrics</h2>\n<table class="metrics">\n'
-        f"<thead><tr><th>metric</th><th>unit</th>{header}</tr></thead>\n"
+        f"<thead><tr><th>metric</th><th>key</th><th>unit</th>{header}</tr></thead>\n"
         f"<tbody>\n{chr(10).join(rows)}\n</tbody>\n</table>"
     )
 
@@ -270,12 +332,14 @@ def _criterion_row(criterion: Criterion) -> str:
 
 def figures_section(figures: Mapping[str, Path]) -> str:
     """Figures, embedded as data URIs, each with its caption."""
-    items = [
-        f'<figure><img src="{_data_uri(Path(file))}" alt="{html.escape(caption)}">'
-        f"<figcaption>{html.escape(caption)}</figcaption></figure>"
-        for caption, file in figures.items()
-    ]
+    items = [_figure(caption, Path(file)) for caption, file in figures.items()]
     return "<h2>Figures</h2>\n" + ("\n".join(items) or "<p>No figures.</p>")
+
+
+def _figure(caption: str, file: Path) -> str:
+    """One figure, embedded, with its caption."""
+    return (f'<figure><img src="{_data_uri(file)}" alt="{html.escape(caption)}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
 def _data_uri(file: Path) -> str:
