@@ -1,0 +1,1 @@
+../../examples/inductance_mismatch.py

@@ -1,0 +1,1 @@
+../../examples/pwm_modes.py

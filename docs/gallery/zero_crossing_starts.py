@@ -1,0 +1,1 @@
+../../examples/zero_crossing_starts.py
