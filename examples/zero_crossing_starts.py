@@ -61,7 +61,7 @@ def main(presets: list[str], position: str, reference: str) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("presets", nargs="*", default=list(MOTORS))
     parser.add_argument("--position", default="zero_crossing",
                         choices=["zero_crossing", "integration"])
