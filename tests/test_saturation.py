@@ -95,28 +95,41 @@ def _unsaturated_energy(i: np.ndarray) -> np.ndarray:
     return 0.5 * L_S * i**2
 
 
-@pytest.mark.parametrize(("extra", "energy", "window"), [
-    ({}, _unsaturated_energy, (0.0, 0.06)),
-    ({}, _unsaturated_energy, (0.12, 0.25)),
-    (SATURATED, _saturated_energy, (0.0, 0.06)),
+@pytest.mark.parametrize(("extra", "energy", "window", "residual", "tolerance"), [
+    # Each R–L branch integrated exactly: the balance closes to 1.4e-5 accelerating ...
+    ({}, _unsaturated_energy, (0.0, 0.06), 1.4e-5, 0.06e-5),
+    # ... and better still under load (1.4e-7).
+    ({}, _unsaturated_energy, (0.12, 0.25), 0.0, 1.45e-5),
+    # L_s held over each (1 µs) interval: 7e-5 (6.6e-5) in the saturated acceleration.
+    (SATURATED, _saturated_energy, (0.0, 0.06), 7e-5, 0.6e-5),
 ], ids=["unsaturated-accelerating", "unsaturated-loaded", "saturated-accelerating"])
-def test_dc_link_power_is_copper_mechanical_and_magnetic(run_sensored, extra, energy, window):
+def test_dc_link_power_is_copper_mechanical_and_magnetic(run_sensored, extra, energy, window,
+                                                         residual, tolerance):
     frame = run_sensored(simulation__duration=0.25, simulation__log_period=1e-6, load__time=0.1,
                          **extra).frame
     energy_in, energy_out = _power_balance(frame, *window, 1e-6, energy)
     assert energy_in > 10.0
-    assert abs(energy_in - energy_out) / energy_in < 0.01
+    assert abs(energy_in - energy_out) / energy_in == pytest.approx(residual, abs=tolerance)
 
 
 def test_on_the_slope_of_the_law_the_power_balance_converges_at_first_order(run_sensored):
     # L_s held at the interval's start current misses ½·i·L_s'(i)·Δi² of stored energy per
-    # interval: 0.9 % of the energy in at 1 µs, half of it at 0.5 µs.
-    residuals = []
+    # interval: 0.9 % of the energy in at 1 µs, 0.46 % at 0.5 µs.
+    residuals, results = [], []
     for step in (1e-6, 0.5e-6):
-        frame = run_sensored(simulation__duration=0.2, simulation__step=step,
-                             simulation__log_period=step, simulation__max_record_mb=150.0,
-                             load__time=0.1, **SATURATED).frame
-        energy_in, energy_out = _power_balance(frame, 0.12, 0.2, step, _saturated_energy)
+        result = run_sensored(simulation__duration=0.2, simulation__step=step,
+                              simulation__log_period=step, simulation__max_record_mb=150.0,
+                              load__time=0.1, **SATURATED)
+        energy_in, energy_out = _power_balance(result.frame, 0.12, 0.2, step, _saturated_energy)
         residuals.append(abs(energy_in - energy_out) / energy_in)
-    assert residuals[1] < 0.01
+        results.append(result)
+    assert residuals[0] == pytest.approx(0.009, abs=0.0006)
+    assert residuals[1] == pytest.approx(0.0046, abs=0.00006)
     assert 0.4 < residuals[1] / residuals[0] < 0.6
+    # Halving the step changes the final speed by < 0.1 % and the RMS current by < 1 %
+    # (measured: 6e-7 and 1.5e-4).
+    coarse, fine = results
+    assert abs(coarse.metrics["final_speed_rpm"] / fine.metrics["final_speed_rpm"] - 1.0) < 1e-3
+    rms = [math.sqrt((r.frame[r.frame.t > 0.15][["i_a", "i_b", "i_c"]] ** 2).to_numpy().mean())
+           for r in results]
+    assert abs(rms[0] / rms[1] - 1.0) < 1e-2
