@@ -30,6 +30,12 @@ def test_braking_charges_the_link_as_the_charge_balance_says(unprotected):
     first, last = int(np.flatnonzero(v <= 300.0)[-1]) + 1, len(v) - 2
     rise = v[last] - v[first]
     assert rise > 100.0  # the link really charges
+    # From 300 V to 421 V: 44 J (43.6) stored of the rotor's 50 J (49.9, at 1508 rpm when the
+    # braking begins; 49.3 J at the 1500 rpm reference), the rest lost in the copper and B·ω.
+    assert v.max() == pytest.approx(421.0, abs=0.6)
+    assert 0.5 * C_F * (v.max() ** 2 - 300.0**2) == pytest.approx(44.0, abs=0.6)
+    braking = frame.speed_rpm[frame.t >= 0.15].iloc[0] * np.pi / 30.0
+    assert 0.5 * 0.004 * braking**2 == pytest.approx(50.0, abs=0.6)
     # C·Δv = −∫ i_dc dt, each logged v at the start of the 1 µs that i_dc is the mean over.
     assert C_F * (v[last + 1] - v[first]) == pytest.approx(-np.sum(i_dc[first:last + 1]) * dt,
                                                             rel=1e-6)
