@@ -94,9 +94,15 @@ def test_a_delta_of_trapezoids_is_its_star_loaded_with_the_circulating_currents_
     star_equivalent = _ec45_flat(flat_top_deg=60.0)
     alone = characteristic(star_equivalent, loads)
     braked = characteristic(star_equivalent, loads + brake)
-    # The current round the delta brakes it by about 1 mN·m (a sixth of its friction): its
-    # star without that load runs 18 rpm faster ...
-    assert np.all(alone.speed_rpm - delta.speed_rpm > 10.0)
+    # At no load (7030 rpm) 0.39 A RMS goes round the delta (L₀ = 3·L_s) and brakes it by
+    # 0.88 mN·m (about a sixth of its friction) ...
+    assert delta.speed_rpm[0] == pytest.approx(7000.0, rel=0.01)
+    assert circulating_current_rms(m.ke, 8, m.resistance, 3.0 * m.inductance,
+                                   SHAPE_DELTA_TRAPEZOIDAL, HALF_RAMP,
+                                   delta.speed_rpm[0] * RPM) == pytest.approx(0.39, abs=0.006)
+    assert 1e3 * brake[0] == pytest.approx(0.88, abs=0.006)
+    # ... so its star without that load runs 17–18 rpm faster ...
+    np.testing.assert_allclose(alone.speed_rpm - delta.speed_rpm, [18.0, 17.0, 17.0], atol=0.6)
     # ... and with it, where the delta runs, within 0.01 % (the brake is computed apart, from
     # the harmonics of the zero-sequence EMF).
     assert np.allclose(braked.speed_rpm, delta.speed_rpm, rtol=1e-4)
@@ -144,8 +150,11 @@ def test_power_balance_of_a_delta_with_its_current_round_it(run_sensored):
                 + 1.5 * l_0 * (i_0[-1] ** 2 - i_0[0] ** 2))
     kinetic = 0.5 * j * (omega[-1] ** 2 - omega[0] ** 2)
     mechanical = step * np.sum(b * omega_mid**2 + window.load_torque.to_numpy()[:-1] * omega_mid)
-    assert circulating > 0.01 * energy_in  # the current round the delta is seen in the balance
-    assert energy_in == pytest.approx(copper + magnetic + kinetic + mechanical, rel=1e-3)
+    # The current round the delta is seen in the balance: 3.7 A RMS, 8 % of the energy in ...
+    assert np.sqrt(np.mean(i_0**2)) == pytest.approx(3.7, abs=0.06)
+    assert circulating / energy_in == pytest.approx(0.08, abs=0.006)
+    # ... which closes within 1e-6 (measured 3.6e-7).
+    assert abs(energy_in - (copper + magnetic + kinetic + mechanical)) / energy_in < 1e-6
 
 
 def test_a_delta_datasheet_gives_its_no_load_point():
@@ -161,8 +170,11 @@ def test_a_delta_datasheet_gives_its_no_load_point():
     assert delta.motor.ke == pytest.approx(star.motor.ke * 2.0 / 1.75)
     assert delta.motor.friction_torque < 0.9 * star.motor.friction_torque
     point = characteristic(delta, np.array([0.0])).iloc[0]
+    # 6221 rpm and 0.2358 A against the datasheet's 6250 rpm and 0.238 A (the speed an
+    # independent check; the current returns the friction calibrated from it).
     assert point.speed_rpm == pytest.approx(6250.0, rel=0.01)
-    assert point.current_a == pytest.approx(0.238, rel=0.05)
+    assert point.speed_rpm == pytest.approx(6221.0, abs=0.6)
+    assert point.current_a == pytest.approx(0.2358, abs=6e-5)
 
 
 def test_a_sinusoidal_datasheet_motor_takes_the_sines_pair_constant():
