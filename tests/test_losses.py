@@ -92,6 +92,9 @@ def test_the_efficiency_is_shaft_power_over_link_power_and_the_losses_lower_it(l
     assert lossy.metrics["inverter_loss_w"] > 20.0
     assert ideal.metrics["inverter_loss_w"] == 0.0
     assert lossy.metrics["efficiency_pct"] < ideal.metrics["efficiency_pct"] - 3.0
+    # At 1500 rpm and 3 N·m: 87.6 % with the ideal inverter, 84.2 % with the lossy one.
+    assert ideal.metrics["efficiency_pct"] == pytest.approx(87.6, abs=0.06)
+    assert lossy.metrics["efficiency_pct"] == pytest.approx(84.2, abs=0.06)
 
 
 def test_a_switch_energy_needs_its_current():
