@@ -1,5 +1,5 @@
 """A delta winding: its equivalent star at the terminals and the current round the delta
-(methods.md §6), against what must hold, not against the plant's own output."""
+(Theory, "A delta winding"), against what must hold, not against the plant's own output."""
 
 import math
 import warnings

@@ -1,4 +1,4 @@
-"""Table I and the hysteresis comparator (paper §III, paper-notes §3)."""
+"""Table I and the hysteresis comparator (paper §III; Theory, "Direct torque control")."""
 
 import math
 

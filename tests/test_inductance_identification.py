@@ -15,13 +15,24 @@ def _run(ratio: float, **extra) -> bldcsim.Result:
         "control.speed_controller": "pi", **extra}))
 
 
-@pytest.mark.parametrize("ratio", [0.7, 1.3])
-@pytest.mark.parametrize("noise", [0.0, 0.05])
-def test_the_inductance_is_identified_from_a_wrong_start(ratio, noise):
-    frame = _run(ratio, **{"sensors.current_noise": noise, "simulation.duration": 0.4}).frame
-    identified = frame.inductance_est.iloc[-1]
+def _identified_error(ratio: float, **extra) -> float:
+    """The identified L̂_s's relative error at the end of a 0.4 s run."""
+    frame = _run(ratio, **{"simulation.duration": 0.4, **extra}).frame
     assert frame.inductance_est.iloc[0] == NOMINAL_L  # the controller starts from its model
-    assert identified == pytest.approx(NOMINAL_L * ratio, rel=0.002 if noise else 1e-4)
+    return frame.inductance_est.iloc[-1] / (NOMINAL_L * ratio) - 1.0
+
+
+@pytest.mark.parametrize("ratio", [0.7, 1.3])
+def test_the_inductance_is_identified_from_a_wrong_start(ratio):
+    assert abs(_identified_error(ratio)) < 1e-4  # within 0.01 % (measured 1e-6)
+
+
+def test_with_current_noise_the_inductance_is_identified_within_0_11_percent():
+    # 0.05 A of current noise, six seeds, the plant's L 30 % below and above the model's: the
+    # worst of the twelve is 0.11 % off.
+    errors = [_identified_error(ratio, **{"sensors.current_noise": 0.05, "sensors.seed": seed})
+              for ratio in (0.7, 1.3) for seed in range(6)]
+    assert max(abs(error) for error in errors) == pytest.approx(0.0011, abs=0.00006)
 
 
 @pytest.mark.parametrize("ratio", np.round(np.arange(0.7, 1.301, 0.05), 2))
@@ -40,11 +51,22 @@ def test_without_the_identification_a_20_percent_mismatch_fails():
 
 def test_a_motor_saturating_above_its_load_current_holds_the_papers_speed_criteria():
     # L falls from 5 A on, by 30 % at 10 A: the alignment identifies the unsaturated L, which
-    # the load's 4 A also sees. (A knee at the rated 3.75 A, 30 % down at 7.5 A, leaves L̂ 8 %
-    # low, identified partly on the slope, and the drive fails: see the README's limitations.)
+    # the load's 4 A also sees.
     result = bldcsim.simulate(bldcsim.load_config("paper", {
         "motor.saturation_current": 5.0,
         "motor.saturated_inductance": 0.7 * NOMINAL_L, "control.speed_controller": "pi"}))
     assert result.status == "ok", result.reason
     assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
     assert result.metrics["load_dip_pct"] <= 5.0
+
+
+def test_a_knee_at_the_rated_current_is_identified_8_percent_low_and_the_start_fails():
+    # L falling from the rated 3.75 A on, by 30 % at the alignment's 7.5 A: the alignment
+    # identifies L̂_s partly on the slope, 8 % low, while the running drive's 4 A sees the
+    # full L. The start-up then never gets the rotor going.
+    result = bldcsim.simulate(bldcsim.load_config("paper", {
+        "motor.saturation_current": 3.75,
+        "motor.saturated_inductance": 0.7 * NOMINAL_L, "control.speed_controller": "pi"}))
+    assert result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0 == pytest.approx(-0.08,
+                                                                                  abs=0.006)
+    assert result.status == "start_failed", result.reason

@@ -1,4 +1,4 @@
-"""The paper's comparison: PI against the MMRAS speed controller (paper §IV, paper-notes §6)."""
+"""The paper's comparison: PI against the MMRAS speed controller (paper §IV; Theory, "The MMRAS speed law")."""
 
 import numpy as np
 import pytest
@@ -56,4 +56,4 @@ def test_reference_model_never_asks_for_more_than_the_torque_limit():
     peak_torque = settings.motor.inertia * acceleration.max()
     assert peak_torque == pytest.approx(MODEL_TORQUE_SHARE * settings.control.torque_limit,
                                         rel=1e-3)
-    assert 20.0 < wn < 30.0  # paper-notes §6: about 25 rad/s for Table 2
+    assert 20.0 < wn < 30.0  # about 24 rad/s for Table 2 (User guide, "Derived defaults")

@@ -71,4 +71,4 @@ def test_report_embeds_the_figures_and_the_numbers_of_metrics_json(paper_run):
                      "inertia_error_pct", "speed_est_rms_error_rpm"):
             assert format_value(case_metrics[name]) in cells, name
     assert cells >= {"PASS"}
-    assert "FAIL" not in cells  # every criterion of paper-notes §9 is met
+    assert "FAIL" not in cells  # every criterion of Validation, "The paper's figures", is met

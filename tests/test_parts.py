@@ -1,4 +1,4 @@
-"""Parts added from outside the package, by the route the README documents, and the registry.
+"""Parts added from outside the package, by the route "Adding a part" documents, and the registry.
 
 The toy parts live in ``tests/toy_parts.py``: registering them is all it takes for a scenario to
 choose them (``control.speed_controller``, ``control.position``, ``control.commutation``). Their

@@ -188,7 +188,7 @@ def test_bad_directions_are_refused():
 def test_the_sensorless_paper_drive_passes_its_tolerances(tmp_path):
     # The study at its default tolerances on the paper preset, the controller's model at the
     # nominal motor: 25 draws of a seed no other test uses, forward and reverse (the full
-    # 200-draw study's figures are in the README). Ĵ within 10 % needs the Ke scale of the
+    # 200-draw study's figures: Validation, "Robustness"). Ĵ within 10 % needs the Ke scale of the
     # RLS (it held in about half the runs without it).
     out = tmp_path / "paper"
     assert main(["robustness", "--n", "25", "--seed", "3", "--workers", "2", "--quiet",

@@ -1,4 +1,4 @@
-"""The sensorless drive: the paper's figures (paper-notes §9), start-up, noise, other motors."""
+"""The sensorless drive: the paper's figures (Validation, "The paper's figures"), start-up, noise, other motors."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,6 @@
 """The zero-crossing position source against a rotor turning at a known speed.
 
-The terminal voltages are built from what must hold for a six-step drive (methods.md §2): the
+The terminal voltages are built from what must hold for a six-step drive (Theory, "The floating phase"): the
 conducting pair's terminals at the rails (the upper one chopped at a duty), the floating one at
 its EMF plus the neutral's voltage, each averaged over the control period as the measurements
 are; after a commutation the outgoing phase's diode clamps its terminal to a rail for a given

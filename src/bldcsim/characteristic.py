@@ -1,5 +1,5 @@
 """``bldcsim motor``: a motor's characteristic at its nominal voltage, simulated, beside the
-datasheet's ideal line (methods.md §6).
+datasheet's ideal line (Theory, "The ideal line and the checks").
 
 Each point is a run at a constant load torque with the speed reference out of reach, so the
 sensored six-step stage (Hall sensors) runs at full duty: the rotor starts at the ideal line's

@@ -1,11 +1,12 @@
-"""Back-EMF shape functions of the phase windings (paper-notes §2), shared by the plant and the
+"""Back-EMF shape functions of the phase windings (Theory, "Back-EMF shapes"), shared by the plant and the
 controller.
 
 The phase EMF is ``e_x = Ke * omega_m * f(theta_e - shift_x)`` with shifts 0, 2π/3, −2π/3 for
 phases a, b, c. ``f`` is either the trapezoid of the paper's Fig. 1 (flat top of adjustable width,
 linear ramps between) or a sine, both of unit amplitude.
 
-A delta winding (methods.md §6) is seen at its terminals through its equivalent star: with
+A delta winding (Theory, "A delta winding") is seen at its terminals through its equivalent
+star: with
 winding EMFs ``w_ab, w_bc, w_ca`` (the shape ``f`` each), the star's phase a has
 ``(w_ab − w_ca)/3``, and the zero-sequence part ``(w_ab + w_bc + w_ca)/3``, which no terminal
 sees, drives a current round the delta. The delta's windings are placed 30° ahead so that the
@@ -49,7 +50,7 @@ def half_ramp_rad(flat_top_deg: float) -> float:
 def pair_constant(shape_kind: int, half_ramp_rad: float) -> float:
     """Mean over a turn of ``max_x f_x − min_x f_x``: the line-to-line EMF of the pair that
     six-step conduction drives, per ``Ke·ω_m``, and so its torque per current, per ``Ke``
-    (methods.md §6).
+    (Theory, "The pair constant").
 
     2 for a trapezoid whose flat top is at least 120° (one phase on each flat in every sector),
     ``3√3/π`` = 1.654 for a sine (star or delta), 7/4 for a delta of 120° trapezoids. Computed

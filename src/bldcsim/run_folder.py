@@ -1,6 +1,6 @@
 """Run a scenario's cases and write the run folder: settings, metrics, time series, figures, report.
 
-Layout (architecture): ``config.toml`` (fully resolved, re-runnable), ``metrics.json``
+Layout (User guide, "The run folder"): ``config.toml`` (fully resolved, re-runnable), ``metrics.json``
 (``{"scenario": …, "cases": {case: {metric: value}}}``), ``timeseries-<case>.parquet``,
 ``figures/*.png`` and ``report.html``; ``metrics.json`` also carries each case's verdict,
 ``"verdicts": {case: {"status": …, "reason": …}}``. Every file is written atomically; an

@@ -70,7 +70,7 @@ class Measurements(NamedTuple):
 
 @njit(cache=True)
 def clarke(x_a: float, x_b: float, x_c: float) -> tuple[float, float]:
-    """Amplitude-invariant Clarke transform (paper-notes §0): ``(x_α, x_β)``.
+    """Amplitude-invariant Clarke transform (Theory, "Units and conventions"): ``(x_α, x_β)``.
 
     ``x_α = (2/3)(x_a − x_b/2 − x_c/2)``, ``x_β = (x_b − x_c)/√3``. The paper's stationary "dq"
     axes are ``x_q = x_α`` and ``x_d = −x_β``.

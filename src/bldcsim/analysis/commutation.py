@@ -1,5 +1,5 @@
 """Where a drive commutates: the true rotor angle at each change of the drive's sector against
-the sector's border (methods.md §5, "position error at commutation")."""
+the sector's border (Theory, "Scoring the methods")."""
 
 import math
 
@@ -8,7 +8,7 @@ import pandas as pd
 
 from bldcsim.signals import COASTING
 
-DESYNC_DEG = 60.0  # a commutation this far from its border is a desync (methods.md §5)
+DESYNC_DEG = 60.0  # a commutation this far from its border is a desync (Theory, "Scoring the methods")
 
 
 def commutation_errors(frame: pd.DataFrame, from_s: float = 0.0) -> np.ndarray:

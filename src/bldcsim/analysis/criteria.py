@@ -1,4 +1,5 @@
-"""Acceptance criteria of the paper's scenario (paper-notes §9), judged on recorded metrics.
+"""Acceptance criteria of the paper's scenario (Validation, "The paper's figures"), judged on
+recorded metrics.
 
 The criteria are chosen by what a scenario is, not by its name: each one holds for the paper's
 drive and depends on some of its settings (:data:`DRIVE_SETTINGS`, the motor, inverter,
@@ -17,7 +18,7 @@ from bldcsim.analysis.report import Criterion
 from bldcsim.config import Settings
 from bldcsim.scenarios import load_config
 
-EMF_Q_PEAK_V = 83.8  # (4/3)·Ke·ω at 1500 rpm, paper-notes §9
+EMF_Q_PEAK_V = 83.8  # (4/3)·Ke·ω at 1500 rpm (Theory, "What the Table 2 motor shows")
 
 STEADY = "steady window: last 30 % of the time after the load step"
 AT_END = "the estimate at the end of the run"
@@ -75,7 +76,7 @@ DRIVE_LIMITS = (
     Limit("Fig. 12: load dip", "load_dip_pct", AFTER_LOAD, high=5.0),
     Limit("torque ripple p-p", "torque_ripple_pp_nm", STEADY, high=1.0),
 )
-# The sensorless estimates (paper-notes §9).
+# The sensorless estimates (Validation, "The paper's figures").
 ESTIMATION_LIMITS = (
     Limit("Figs 8–9: e_q peak 83.8 V ± 3 %", "emf_q_peak_v", STEADY, 0.97 * EMF_Q_PEAK_V,
           1.03 * EMF_Q_PEAK_V, ESTIMATION_SETTINGS),

@@ -1,4 +1,5 @@
-"""Where this implementation departs from the printed paper, and why (paper-notes §1)."""
+"""Where this implementation departs from the printed paper, and why (Theory, "Where the printed
+paper is corrected")."""
 
 DEPARTURES = (
     "Eq. (3): the shaft is J·dω/dt = Te − T_L − B·ω; as printed, load torque and damping aid "

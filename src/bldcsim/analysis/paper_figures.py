@@ -5,8 +5,8 @@ plain :class:`matplotlib.figure.Figure`, drawn with the helpers of
 :mod:`bldcsim.analysis.figures` (thinning of long traces, labels, legends) and saved with
 :func:`~bldcsim.analysis.figures.save_figures`; :func:`paper_figures` builds them all.
 
-The paper's "dq" frame is the stationary frame: ``e_q = e_α`` and ``e_d = −e_β`` (paper-notes
-§0). Event times are read from the frame, never assumed: the load step is the first sample whose
+The paper's "dq" frame is the stationary frame: ``e_q = e_α`` and ``e_d = −e_β`` (Theory, "Units and
+conventions"). Event times are read from the frame, never assumed: the load step is the first sample whose
 load torque differs from the first one (:func:`load_step_time`), the hand-over from the start-up
 to the observer the first sample in the running mode (:func:`handover_time`). Steady-state
 windows and the overshoot and dip quoted in legends are those of

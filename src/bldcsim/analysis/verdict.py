@@ -1,6 +1,6 @@
 """The verdict of a run: did the drive do its job?
 
-Analysis on the record (architecture): judged from the plant's truth logged beside the
+Analysis on the record (Theory, "Analysis on the record"): judged from the plant's truth logged beside the
 controller's view, never from what the controller believes. In order of precedence:
 
 ``diverged``

@@ -1,8 +1,8 @@
 """The drive's controller: one step per control period, composed of its parts.
 
 :func:`controller_step` is a function of the measurements, the controller's own parameters and
-tables and its own state only; it has no access to the plant (architecture: the controller sees
-measurements only). It runs the parts chosen by the settings (:mod:`bldcsim.control.parts`):
+tables and its own state only; it has no access to the plant (Theory, "The controller sees only
+measurements"). It runs the parts chosen by the settings (:mod:`bldcsim.control.parts`):
 the position source, the speed law and the commutation stage. With a sensorless source the
 drive also runs the start-up (:mod:`bldcsim.control.startup`) and watches for a loss of
 synchronism (:mod:`bldcsim.control.loss_of_sync`), and its shaft estimator identifies J and B

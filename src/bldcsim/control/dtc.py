@@ -1,7 +1,8 @@
 """Commutation stage ``"dtc"``: direct torque control, hysteresis comparator and Table I
 (paper §III).
 
-Bit order of the paper's 6-bit codes is ``(Sa+, Sa−, Sb+, Sb−, Sc+, Sc−)`` (paper-notes §3), so
+Bit order of the paper's 6-bit codes is ``(Sa+, Sa−, Sb+, Sb−, Sc+, Sc−)`` (Theory, "Direct torque
+control"), so
 every vector is a two-phase-on state. In sector Θk the torque-increasing vector is V(k+1) and
 the torque-decreasing one V(k+4) = −V(k+1); there is no zero vector.
 """
@@ -44,7 +45,7 @@ VECTOR_LEGS = np.array([legs_from_code(code) for code in VECTOR_CODES], dtype=np
 
 @njit(cache=True)
 def sector_from_angle(theta_e: float) -> int:
-    """Sector Θ1…Θ6 of the electrical rotor angle (paper-notes §3).
+    """Sector Θ1…Θ6 of the electrical rotor angle (Theory, "Direct torque control").
 
     Θ1 is θ_e ∈ [150°, 210°) — where ``e_b = +E`` and ``e_c = −E`` — and each next sector is
     60° further; equivalently Θk is where the EMF vector angle lies in [60°·k, 60°·(k+1)).

@@ -1,4 +1,5 @@
-"""Rotor position and speed from the estimated back-EMF (paper eq. 27 replaced, paper-notes §4).
+"""Rotor position and speed from the estimated back-EMF (paper eq. 27 replaced; Theory,
+"Position and speed from the EMF").
 
 - Angle: the EMF vector's angle ``ψ = atan2(ê_β, ê_α) + π/2`` equals θ_e only for a sine; the
   trapezoid's EMF vector runs along a hexagon, where ψ is off by up to 1.12°, a sixth-harmonic

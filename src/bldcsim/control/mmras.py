@@ -1,7 +1,7 @@
 """Speed law ``"mmras"``: modified model-reference adaptive speed control, MIT rule (paper §IV,
 corrected).
 
-Behind the DTC torque loop the speed loop sees ``ω = (T* − T_L)/(J·s + B)`` (paper-notes §6;
+Behind the DTC torque loop the speed loop sees ``ω = (T* − T_L)/(J·s + B)`` (Theory, "The PI speed law";
 the printed eq. 5 is not that plant). The reference model is
 
     G_m(s) = ω_n² / (s² + 2ζ·ω_n·s + ω_n²),   y_m = G_m[ω*],
@@ -33,14 +33,14 @@ from bldcsim.signals import Signal
 # Layout of the MMRAS state array.
 THETA1, THETA2, MODEL_SPEED, MODEL_ACCELERATION, REFERENCE_FILTERED, ERROR_FILTERED = range(6)
 MMRAS_STATE_SIZE = 6
-# The model never asks for more than this share of the torque limit (paper-notes §6: 5.8 of 8).
+# The model never asks for more than this share of the torque limit (Theory, "The MMRAS speed law").
 MODEL_TORQUE_SHARE = 0.7
 MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the reference model
 MIN_STEP_SHARE = 0.05  # the model is sized for at least this share of rated speed
 
 
 class MMRASParams(NamedTuple):
-    """Model-reference adaptive speed controller (paper §IV, paper-notes §6)."""
+    """Model-reference adaptive speed controller (paper §IV; Theory, "The MMRAS speed law")."""
 
     natural_frequency: float  # rad/s, ω_n of the reference model
     damping: float  # ζ of the reference model

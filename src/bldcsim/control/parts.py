@@ -1,6 +1,6 @@
 """The controller's parts: their kinds, each kind's compiled signature, and the registry.
 
-The controller is composed of parts chosen by settings (architecture, "The controller's parts"):
+The controller is composed of parts chosen by settings (Theory, "The controller's parts"):
 
 - a **commutation stage** (``control.commutation``) turns the angle and the torque reference
   into leg commands;

@@ -1,4 +1,4 @@
-"""The drive's own protections, from measurements only (methods.md §7).
+"""The drive's own protections, from measurements only (Theory, "The drive's protections").
 
 A protection that latches opens every leg for good; the engine records its code in the
 ``protection`` column, where the verdict reads it. The cycle-by-cycle current limit is the

@@ -1,5 +1,5 @@
 """Shaft estimator ``"rls"``: recursive least squares of the shaft parameters (paper eqs. 22–25,
-corrected: paper-notes §5).
+corrected; Theory, "Inertia and damping by RLS").
 
 The shaft ``J·dω/dt = Te − T_L − B·ω`` is written, between two speed-loop periods, as
 ``y = φᵀ·θ`` with ``ω_k`` the mean EMF speed over period k, ``y = (ω_k − ω_{k−1})/Ts``,
@@ -49,7 +49,7 @@ EMF_BIAS_PRIOR_SHARE = 0.25  # prior standard deviation of κ, share of R/Ke² (
 
 
 class RLSParams(NamedTuple):
-    """Inertia / damping / load estimation schedule (paper-notes §5)."""
+    """Inertia / damping / load estimation schedule (Theory, "Inertia and damping by RLS")."""
 
     period: float  # s, the speed-loop period Ts
     forgetting: float

@@ -1,4 +1,5 @@
-"""Sliding-mode observer of the stationary-frame back-EMF (paper eq. 18, paper-notes §4).
+"""Sliding-mode observer of the stationary-frame back-EMF (paper eq. 18; Theory, "The sliding-mode
+observer").
 
 Per axis (α shown, β alike), with the current error ``S = i − î``::
 
@@ -51,7 +52,7 @@ def default_boundary_layer(dc_voltage: float, control_period: float, inductance_
     """Φ from the motor: above one period's current ripple and satisfying the reaching condition.
 
     The current changes by up to ``Vdc·Tc/L_s`` in one control period, so a narrower layer
-    chatters. Sliding needs ``k1 > max|e_αβ|/L_s`` (paper-notes §4); with
+    chatters. Sliding needs ``k1 > max|e_αβ|/L_s`` (Theory, "The sliding-mode observer"); with
     ``k1 = 2ζ·ω_o·Φ`` that is ``Φ > max|e_αβ|/(2ζ·ω_o·L_s)``, taken here with a 1.5 margin.
     """
     ripple = dc_voltage * control_period / inductance_s

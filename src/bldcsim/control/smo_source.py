@@ -1,6 +1,6 @@
 """Position source ``"smo"``: the sliding-mode EMF observer, the EMF angle and the speed observer.
 
-The sensorless source of the paper (paper-notes §4–5). At each control instant the observer
+The sensorless source of the paper (Theory, "The paper's drive"). At each control instant the observer
 (:mod:`bldcsim.control.smo`) estimates the back-EMF vector ê_αβ from the measured currents and
 voltages; its angle, through the inverse table of the EMF shape
 (:mod:`bldcsim.control.emf_position`), and the observer's lag give the rotor angle; after the
@@ -31,7 +31,8 @@ K1_LIMIT = 1.0  # k1·Tc/Φ below this (discrete stability of the boundary layer
 
 
 class SMOParams(NamedTuple):
-    """Sliding-mode observer, EMF position and speed, speed/load observer (paper-notes §4–5)."""
+    """Sliding-mode observer, EMF position and speed, speed/load observer (Theory, "The paper's
+    drive")."""
 
     resistance: float  # Ω, nominal
     inductance_s: float  # H, nominal L − M
@@ -59,7 +60,7 @@ class SMOState(NamedTuple):
 
 
 def build_smo(settings: Settings, nominal: MotorSettings) -> SMOParams:
-    """SMO gains (given, or derived from the motor and Tc: paper-notes §4), load observer.
+    """SMO gains (given, or derived from the motor and Tc: Theory, "The sliding-mode observer"), load observer.
 
     Raises
     ------
@@ -103,13 +104,13 @@ def build_smo(settings: Settings, nominal: MotorSettings) -> SMOParams:
 def discrete_limit_terms(k1: float, k3: float, boundary: float, l_s: float, tc: float
                          ) -> tuple[float, float]:
     """``(k1·Tc/Φ, |k3|·Tc²/(L_s·Φ))``: the forward-Euler observer is stable while the first is
-    below 1 and the second below the first (paper-notes §4)."""
+    below 1 and the second below the first (Theory, "The sliding-mode observer")."""
     return k1 * tc / boundary, abs(k3) * tc**2 / (l_s * boundary)
 
 
 def discrete_limit_violation(k1: float, k3: float, boundary: float, l_s: float, tc: float
                              ) -> str:
-    """What breaks the forward-Euler limits of paper-notes §4, or ``""``."""
+    """What breaks the forward-Euler limits (Theory, "The sliding-mode observer"), or ``""``."""
     k1_term, k3_term = discrete_limit_terms(k1, k3, boundary, l_s, tc)
     if k1_term >= K1_LIMIT:
         return (f"k1·Tc/Φ = {k1_term:.3g} must be < 1 for the observer to be stable at the "

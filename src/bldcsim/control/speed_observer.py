@@ -1,4 +1,4 @@
-"""Closed-loop speed and load-torque observer (the paper's Fig. 6, paper-notes §5).
+"""Closed-loop speed and load-torque observer (Fig. 6; Theory, "The speed and load observer").
 
 Driven by the EMF angle rather than by an EMF speed::
 

@@ -1,5 +1,5 @@
-"""Speed law ``"pi"``: PI with torque limit and conditional-integration anti-windup (paper-notes
-§6).
+"""Speed law ``"pi"``: PI with torque limit and conditional-integration anti-windup (Theory,
+"The PI speed law").
 
 Default gains place both closed-loop poles of ``ω = (T* − T_L)/(J·s + B)`` at ``−ω_n`` for
 ζ = 1: ``Kp = 2ζ·ω_n·J − B``, ``Ki = ω_n²·J``.

@@ -1,4 +1,4 @@
-"""Start-up from standstill for the sensorless drive (paper-notes §4).
+"""Start-up from standstill for the sensorless drive (Theory, "Start-up from standstill").
 
 At standstill the back-EMF is zero, so the observer sees nothing. The rotor is first parked:
 two alignment steps, each pulsing one vector at a low duty with a zero state (both active legs

@@ -1,4 +1,5 @@
-"""Position source ``"zero_crossing"``: back-EMF zero-crossing detection (methods.md §2).
+"""Position source ``"zero_crossing"``: back-EMF zero-crossing detection (Theory, "Zero-crossing
+detection").
 
 The industry's sensorless method for six-step drives. In each sector one phase floats; its
 back-EMF crosses zero at the sector's middle, 30° electrical before the next commutation. The
@@ -39,7 +40,8 @@ detection's mismatch test) is the floating phase's apparent EMF over the shape t
 estimate expects there. With every leg off (coasting) the three terminals show the EMF vector,
 from which :func:`catch` takes the angle.
 
-Position source ``"integration"`` (methods.md §3) is this detector with another commutation:
+Position source ``"integration"`` (Theory, "Back-EMF integration") is this detector with another
+commutation:
 from the crossing on it integrates the floating phase's apparent EMF and commutates when the
 integral reaches the flux that the motor's EMF shape gathers over 30°, ``(Ke/p)·∫ f_app dθ_e``
 (:func:`build_integration`), which does not depend on the speed: a rotor that speeds up or

@@ -1,4 +1,4 @@
-"""Six-switch inverter with freewheeling diodes and the floating phase (paper-notes §2).
+"""Six-switch inverter with freewheeling diodes and the floating phase (Theory, "The inverter").
 
 Each leg is commanded ``+1`` (upper switch on), ``-1`` (lower switch on) or ``0`` (both off).
 A conducting switch drops ``R_on·i``, a conducting diode its forward drop.

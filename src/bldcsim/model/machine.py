@@ -1,4 +1,5 @@
-"""The BLDC machine in the phase domain, advanced exactly from event to event (paper-notes §2).
+"""The BLDC machine in the phase domain, advanced exactly from event to event (Theory, "The
+machine").
 
 Per phase ``L_s·di_x/dt = v_xN − v_nN − R·i_x − e_x`` (eq. 1 with ``L_s = L − M`` and the
 neutral voltage made explicit), torque ``Te = Ke·Σ f_x(θ_e)·i_x`` (eq. 2 in the shape-function

@@ -1,4 +1,4 @@
-"""The shaft and its load (paper eq. 3, signs corrected: paper-notes §1), with Coulomb friction."""
+"""The shaft and its load (paper eq. 3, signs corrected), with Coulomb friction (Theory, "The shaft")."""
 
 import math
 
@@ -56,7 +56,7 @@ def load_torque(t: float, omega_m: float, load: LoadParams) -> float:
 def shaft_acceleration(
     torque_em: float, torque_load: float, omega_m: float, inertia: float, damping: float
 ) -> float:
-    """``dω/dt = (Te − T_L − B·ω) / J``, rad/s² (eq. 3 with the signs of paper-notes §1)."""
+    """``dω/dt = (Te − T_L − B·ω) / J``, rad/s² (eq. 3 with its signs corrected)."""
     return (torque_em - torque_load - damping * omega_m) / inertia
 
 

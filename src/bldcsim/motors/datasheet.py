@@ -1,5 +1,5 @@
 """A motor from its datasheet: the makers' terminal values to the model's star-equivalent phase
-(methods.md §6).
+(Theory, "From a datasheet to the model").
 
 A datasheet gives what is measured at the three terminals, two phases in series as block
 commutation drives them (its constants are those of that drive): the terminal resistance ``R_tt``

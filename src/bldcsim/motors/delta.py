@@ -1,4 +1,4 @@
-"""A delta winding's circulating current at a steady speed (methods.md §6).
+"""A delta winding's circulating current at a steady speed (Theory, "A delta winding").
 
 Round a delta, the windings' zero-sequence EMF ``e₀ = Ke·ω_m·h(θ_e)``
 (:func:`bldcsim.emf_shapes.zero_sequence_shape`; a triangle at three times the electrical

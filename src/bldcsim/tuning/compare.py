@@ -1,5 +1,5 @@
 """``bldcsim compare``: the sensorless methods on one plant, run alike and scored alike
-(methods.md §5).
+(Theory, "Scoring the methods").
 
 Each method is a set of settings over the scenario (:data:`METHODS`): the paper's
 sliding-mode observer with its DTC and with the six-step stage, and the industry's zero-crossing
@@ -15,7 +15,7 @@ Every method gets the same runs (:func:`compare_cases`):
 - ``speed_step``: unloaded, rated speed, half of it from 1.0 s, rated again from 1.5 s;
 - ``lowest``: a constant reference at each of :data:`LOWEST_FRACTIONS` of the rated speed,
   unloaded and at half the load, for the scenario's duration and :data:`HOLD_S` more: held if
-  the true speed stays within :data:`HOLD_BAND` of it over that last second (methods.md §5);
+  the true speed stays within :data:`HOLD_BAND` of it over that last second (Theory, "Scoring the methods");
 - ``robustness``: the robustness study's draws (:mod:`bldcsim.tuning.tolerances`, the
   controller's model pinned at the nominal motor), forward and reverse in turn: passed if the
   verdict is ok and the final speed within 1 % of the reference.

@@ -1,4 +1,4 @@
-"""The observer-gain search space and its constraints (paper-notes §4 and §8).
+"""The observer-gain search space and its constraints (Theory, "Choosing the observer gains").
 
 The sliding-mode observer is tuned by its bandwidth ω_o, damping ζ and boundary layer Φ, with
 ``k1 = 2ζ·ω_o·Φ`` and ``|k3| = ω_o²·L_s·Φ`` (:func:`bldcsim.control.smo.observer_gains`). The
