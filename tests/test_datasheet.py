@@ -23,7 +23,8 @@ from bldcsim.cli import main
 from bldcsim.config import ConfigError, DatasheetWarning
 from bldcsim.scenarios import preset_names, settings_to_toml
 
-# maxon EC 45 flat 50 W, 24 V (Theory, "From a datasheet to the model"): the values as the catalog gives them.
+# maxon EC 45 flat 50 W, 24 V (Theory, "From a datasheet to the model"): the values as the
+# catalog gives them.
 EC45_FLAT = {"terminal_resistance": 0.942, "terminal_inductance": 0.363e-3,
              "speed_constant_rpm_per_v": 265.0, "torque_constant": 0.0360,
              "rotor_inertia": 1.35e-5, "pole_pairs": 8, "nominal_voltage": 24.0,

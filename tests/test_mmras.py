@@ -1,4 +1,7 @@
-"""The paper's comparison: PI against the MMRAS speed controller (paper §IV; Theory, "The MMRAS speed law")."""
+"""The paper's comparison: PI against the MMRAS speed controller (paper §IV).
+
+Theory, "The MMRAS speed law" gives its equations.
+"""
 
 import numpy as np
 import pytest

@@ -87,7 +87,8 @@ def test_steady_state_current_and_torque_constant(run_sensored):
 
 
 def test_no_load_speed_matches_the_voltage_limit(run_sensored):
-    # Six-step at full voltage: 2·Ke·ω + 2·R·I = Vdc with 2·Ke·I = B·ω (Theory, "What the Table 2 motor shows").
+    # Six-step at full voltage: 2·Ke·ω + 2·R·I = Vdc with 2·Ke·I = B·ω (Theory, "What the
+    # Table 2 motor shows").
     result = run_sensored(load__kind="none", reference__speed_rpm=6000.0,
                        control__torque_limit=200.0, simulation__duration=0.4)
     final = result.frame[result.frame.t > 0.35].speed_rpm.mean() * RPM

@@ -1,4 +1,7 @@
-"""The sensorless drive: the paper's figures (Validation, "The paper's figures"), start-up, noise, other motors."""
+"""The sensorless drive: the paper's figures, start-up, noise, other motors.
+
+The paper's figures are judged as Validation, "The paper's figures" lists them.
+"""
 
 import numpy as np
 import pytest

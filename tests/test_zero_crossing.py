@@ -1,10 +1,10 @@
 """The zero-crossing position source against a rotor turning at a known speed.
 
-The terminal voltages are built from what must hold for a six-step drive (Theory, "The floating phase"): the
-conducting pair's terminals at the rails (the upper one chopped at a duty), the floating one at
-its EMF plus the neutral's voltage, each averaged over the control period as the measurements
-are; after a commutation the outgoing phase's diode clamps its terminal to a rail for a given
-time. The source closes the loop itself: the pair each period is the one of its own angle's
+The terminal voltages are built from what must hold for a six-step drive (Theory, "The floating
+phase"): the conducting pair's terminals at the rails (the upper one chopped at a duty), the
+floating one at its EMF plus the neutral's voltage, each averaged over the control period as the
+measurements are; after a commutation the outgoing phase's diode clamps its terminal to a rail for a
+given time. The source closes the loop itself: the pair each period is the one of its own angle's
 sector, as the six-step stage drives it.
 """
 

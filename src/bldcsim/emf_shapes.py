@@ -1,5 +1,5 @@
-"""Back-EMF shape functions of the phase windings (Theory, "Back-EMF shapes"), shared by the plant and the
-controller.
+"""Back-EMF shape functions of the phase windings, shared by the plant and the controller
+(Theory, "Back-EMF shapes").
 
 The phase EMF is ``e_x = Ke * omega_m * f(theta_e - shift_x)`` with shifts 0, 2π/3, −2π/3 for
 phases a, b, c. ``f`` is either the trapezoid of the paper's Fig. 1 (flat top of adjustable width,

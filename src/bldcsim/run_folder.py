@@ -1,10 +1,10 @@
 """Run a scenario's cases and write the run folder: settings, metrics, time series, figures, report.
 
-Layout (User guide, "The run folder"): ``config.toml`` (fully resolved, re-runnable), ``metrics.json``
-(``{"scenario": …, "cases": {case: {metric: value}}}``), ``timeseries-<case>.parquet``,
-``figures/*.png`` and ``report.html``; ``metrics.json`` also carries each case's verdict,
-``"verdicts": {case: {"status": …, "reason": …}}``. Every file is written atomically; an
-existing non-empty folder is never written into, so no earlier run is overwritten.
+Layout (User guide, "The run folder"): ``config.toml`` (fully resolved, re-runnable),
+``metrics.json`` (``{"scenario": …, "cases": {case: {metric: value}}}``),
+``timeseries-<case>.parquet``, ``figures/*.png`` and ``report.html``; ``metrics.json`` also carries
+each case's verdict, ``"verdicts": {case: {"status": …, "reason": …}}``. Every file is written
+atomically; an existing non-empty folder is never written into, so no earlier run is overwritten.
 """
 
 import json

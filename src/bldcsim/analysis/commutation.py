@@ -8,7 +8,8 @@ import pandas as pd
 
 from bldcsim.signals import COASTING
 
-DESYNC_DEG = 60.0  # a commutation this far from its border is a desync (Theory, "Scoring the methods")
+# A commutation this far from its border is a desync (Theory, "Scoring the methods").
+DESYNC_DEG = 60.0
 
 
 def commutation_errors(frame: pd.DataFrame, from_s: float = 0.0) -> np.ndarray:

@@ -6,11 +6,11 @@ plain :class:`matplotlib.figure.Figure`, drawn with the helpers of
 :func:`~bldcsim.analysis.figures.save_figures`; :func:`paper_figures` builds them all.
 
 The paper's "dq" frame is the stationary frame: ``e_q = e_α`` and ``e_d = −e_β`` (Theory, "Units and
-conventions"). Event times are read from the frame, never assumed: the load step is the first sample whose
-load torque differs from the first one (:func:`load_step_time`), the hand-over from the start-up
-to the observer the first sample in the running mode (:func:`handover_time`). Steady-state
-windows and the overshoot and dip quoted in legends are those of
-:mod:`bldcsim.analysis.metrics`, so the figures show what the report's numbers measure.
+conventions"). Event times are read from the frame, never assumed: the load step is the first sample
+whose load torque differs from the first one (:func:`load_step_time`), the hand-over from the
+start-up to the observer the first sample in the running mode (:func:`handover_time`). Steady-state
+windows and the overshoot and dip quoted in legends are those of :mod:`bldcsim.analysis.metrics`, so
+the figures show what the report's numbers measure.
 
 Colours: the true (real) value is C0, the estimate C1, the MMRAS reference model C2, the speed
 or torque reference black.

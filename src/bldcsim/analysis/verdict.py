@@ -1,7 +1,7 @@
 """The verdict of a run: did the drive do its job?
 
-Analysis on the record (Theory, "Analysis on the record"): judged from the plant's truth logged beside the
-controller's view, never from what the controller believes. In order of precedence:
+Analysis on the record (Theory, "Analysis on the record"): judged from the plant's truth logged
+beside the controller's view, never from what the controller believes. In order of precedence:
 
 ``diverged``
     The simulation stopped early: a state became non-finite or the speed estimate ran away.

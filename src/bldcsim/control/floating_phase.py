@@ -1,8 +1,8 @@
 """Where each phase floats under six-step commutation, and what its terminal shows there.
 
-In sector Θk (θ_e ∈ [150° + 60°·(k−1), 210° + 60°·(k−1))) the six-step stage drives the pair
-of Table I's V(k+1) turning forward, V(k+4) backward; the third phase floats, and its EMF
-crosses zero at the sector's middle (Theory, "The floating phase"). The tables below are computed from the EMF
+In sector Θk (θ_e ∈ [150° + 60°·(k−1), 210° + 60°·(k−1))) the six-step stage drives the pair of
+Table I's V(k+1) turning forward, V(k+4) backward; the third phase floats, and its EMF crosses zero
+at the sector's middle (Theory, "The floating phase"). The tables below are computed from the EMF
 shapes and Table I, not written out, so that they cannot disagree with the plant's.
 
 With the floating phase ``x`` carrying no current, and the two conducting phases alike (same R

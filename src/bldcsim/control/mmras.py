@@ -1,8 +1,8 @@
 """Speed law ``"mmras"``: modified model-reference adaptive speed control, MIT rule (paper §IV,
 corrected).
 
-Behind the DTC torque loop the speed loop sees ``ω = (T* − T_L)/(J·s + B)`` (Theory, "The PI speed law";
-the printed eq. 5 is not that plant). The reference model is
+Behind the DTC torque loop the speed loop sees ``ω = (T* − T_L)/(J·s + B)`` (the printed
+eq. 5 is not that plant; Theory, "The PI speed law"). The reference model is
 
     G_m(s) = ω_n² / (s² + 2ζ·ω_n·s + ω_n²),   y_m = G_m[ω*],
 

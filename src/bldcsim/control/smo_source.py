@@ -1,12 +1,12 @@
 """Position source ``"smo"``: the sliding-mode EMF observer, the EMF angle and the speed observer.
 
-The sensorless source of the paper (Theory, "The paper's drive"). At each control instant the observer
-(:mod:`bldcsim.control.smo`) estimates the back-EMF vector ê_αβ from the measured currents and
-voltages; its angle, through the inverse table of the EMF shape
+The sensorless source of the paper (Theory, "The paper's drive"). At each control instant the
+observer (:mod:`bldcsim.control.smo`) estimates the back-EMF vector ê_αβ from the measured currents
+and voltages; its angle, through the inverse table of the EMF shape
 (:mod:`bldcsim.control.emf_position`), and the observer's lag give the rotor angle; after the
-commutation the angle-driven speed and load observer (:mod:`bldcsim.control.speed_observer`)
-takes the torque estimate and the new angle. At standstill there is no EMF: the drive's
-start-up runs the motor up to where this source can take over.
+commutation the angle-driven speed and load observer (:mod:`bldcsim.control.speed_observer`) takes
+the torque estimate and the new angle. At standstill there is no EMF: the drive's start-up runs the
+motor up to where this source can take over.
 
 The design rules (derived gains, the discrete stability limits) are :func:`build_smo`'s.
 """
@@ -60,7 +60,8 @@ class SMOState(NamedTuple):
 
 
 def build_smo(settings: Settings, nominal: MotorSettings) -> SMOParams:
-    """SMO gains (given, or derived from the motor and Tc: Theory, "The sliding-mode observer"), load observer.
+    """SMO gains (given, or derived from the motor and Tc), load observer (Theory, "The
+    sliding-mode observer").
 
     Raises
     ------

@@ -1,4 +1,7 @@
-"""The shaft and its load (paper eq. 3, signs corrected), with Coulomb friction (Theory, "The shaft")."""
+"""The shaft and its load (paper eq. 3, signs corrected), with Coulomb friction.
+
+Theory, "The shaft" gives the equations.
+"""
 
 import math
 

@@ -29,9 +29,9 @@ from bldcsim.tuning.store import RECORDS_FOLDER, RecordStore
 
 EXIT_INTERRUPTED = 130
 DEFAULT_EMF_LIMIT_PCT = 3.6
-"""The knee is chosen among points within this EMF error, %: the paper's 4 % (Validation, "The paper's figures")
-less a margin, as the loaded paper scenario reads about 1 % higher than the short no-load
-evaluation."""
+"""The knee is chosen among points within this EMF error, %: the paper's 4 % (Validation,
+"The paper's figures") less a margin, as the loaded paper scenario reads about 1 % higher than the
+short no-load evaluation."""
 
 
 def add_batch_commands(commands: argparse._SubParsersAction) -> None:

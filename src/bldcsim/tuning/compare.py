@@ -15,7 +15,8 @@ Every method gets the same runs (:func:`compare_cases`):
 - ``speed_step``: unloaded, rated speed, half of it from 1.0 s, rated again from 1.5 s;
 - ``lowest``: a constant reference at each of :data:`LOWEST_FRACTIONS` of the rated speed,
   unloaded and at half the load, for the scenario's duration and :data:`HOLD_S` more: held if
-  the true speed stays within :data:`HOLD_BAND` of it over that last second (Theory, "Scoring the methods");
+  the true speed stays within :data:`HOLD_BAND` of it over that last second (Theory, "Scoring
+  the methods");
 - ``robustness``: the robustness study's draws (:mod:`bldcsim.tuning.tolerances`, the
   controller's model pinned at the nominal motor), forward and reverse in turn: passed if the
   verdict is ok and the final speed within 1 % of the reference.
