@@ -7,10 +7,24 @@ same, so they cannot say otherwise than the code.
 
 from __future__ import annotations
 
+import ast
 import re
 from collections.abc import Callable
+from pathlib import Path
 
 MARKER = re.compile(r"<!-- bldcsim:([a-z_]+) -->")
+DATASHEET_TEST = Path(__file__).resolve().parents[1] / "tests" / "test_datasheet.py"
+"""The test that holds the motor library's figures (its ``LIBRARY_FIGURES``)."""
+MOTORS = {
+    "maxon_ec13_12v": "maxon EC 13, 6 W, 305192",
+    "maxon_ecmax22_12v": "maxon EC-max 22, 25 W, 283856",
+    "faulhaber_3564b_48v": "FAULHABER 3564 K 048 B, ~100 W",
+    "maxon_ec4pole32_48v": "maxon EC-4pole 32 HD, ~200 W",
+    "maxon_ec45_flat_24v": "maxon EC 45 flat, 50 W",
+    "maxon_ec90_flat_48v": "maxon EC 90 flat, 260 W, 500267",
+    "maxon_ec87_flat_uav_24v": "maxon EC 87 flat UAV KV147, ~450 W, 773484",
+}
+"""The library's presets and the motor each is."""
 
 
 def criteria() -> str:
@@ -35,7 +49,52 @@ def departures() -> str:
     return "\n".join(f"- {text}" for text in DEPARTURES)
 
 
-GENERATORS: dict[str, Callable[[], str]] = {"criteria": criteria, "departures": departures}
+def library_figures(path: Path = DATASHEET_TEST) -> dict[str, tuple[float, ...]]:
+    """The figures ``tests/test_datasheet.py`` asserts for each library motor.
+
+    Parameters
+    ----------
+    path : Path
+        The test file.
+
+    Returns
+    -------
+    dict
+        ``{preset: (no-load speed rpm, no-load current A, ω_e·L_s/R, gradient ratio)}``.
+    """
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Assign) and any(
+                isinstance(target, ast.Name) and target.id == "LIBRARY_FIGURES"
+                for target in node.targets):
+            return ast.literal_eval(node.value)
+    raise LookupError(f"no LIBRARY_FIGURES in {path}")
+
+
+def _thousands(value: float) -> str:
+    """``27067`` as ``27 067``."""
+    return f"{value:,.0f}".replace(",", " ")
+
+
+def motor_library() -> str:
+    """The motor library's table: each preset's simulated no-load point beside its datasheet."""
+    import bldcsim
+
+    lines = ["| preset | motor | poles | U (V) | no-load speed, sim / sheet (rpm) | no-load "
+             "current, sim / sheet (A) | `ω_e·L_s/R` at rated speed | gradient / the line's |",
+             "|---|---|---|---|---|---|---|---|"]
+    for preset, (speed, current, ratio, gradient) in library_figures().items():
+        sheet = bldcsim.load_config(preset).motor.datasheet
+        offset = f"{100.0 * (speed / sheet.no_load_speed_rpm - 1.0):+.2f}".replace("-", "−")
+        lines.append(
+            f"| `{preset}` | {MOTORS.get(preset, '')} | {2 * sheet.pole_pairs} | "
+            f"{sheet.nominal_voltage:g} | {_thousands(speed)} / "
+            f"{_thousands(sheet.no_load_speed_rpm)} ({offset} %) | {current:g} / "
+            f"{sheet.no_load_current:g} | {ratio:g} | {gradient:g} |")
+    return "\n".join(lines)
+
+
+GENERATORS: dict[str, Callable[[], str]] = {"criteria": criteria, "departures": departures,
+                                            "motor_library": motor_library}
 
 
 def expand(markdown: str) -> str:
