@@ -46,7 +46,6 @@ docs: $(VENV)/.installed-docs
 	$(BIN)/mkdocs build --strict --site-dir site
 
 docs-check: docs
-	$(BIN)/python -m playwright install chromium
 	$(BIN)/python docs/check_site.py
 
 $(VENV)/.installed-dist: pyproject.toml | $(BIN)/python
