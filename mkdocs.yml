@@ -3,6 +3,8 @@ site_description: A simulator of position-sensorless brushless DC motor drives
 site_dir: site
 docs_dir: docs
 strict: true
+exclude_docs: |
+  generated/gallery/mg_execution_times.md
 
 theme:
   name: material

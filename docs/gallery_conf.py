@@ -39,4 +39,22 @@ def reset_argv(script) -> list[str]:
     return list(ARGUMENTS.get(name, []))
 
 
-conf = {"reset_argv": reset_argv}
+def quiet_numba(gallery_conf: dict, file: Path) -> None:
+    """Before each example: hide numba's pedantic inlining check, as ``import bldcsim`` does.
+
+    The build resets the warning filters the package set when it was first imported, and the
+    check's text would otherwise stand in the examples' output.
+
+    Parameters
+    ----------
+    gallery_conf : dict
+        The gallery's settings.
+    file : Path
+        The example about to run.
+    """
+    from bldcsim.jit_cache import quiet_inlining_check
+
+    quiet_inlining_check()
+
+
+conf = {"reset_argv": reset_argv, "reset_modules": ("matplotlib", quiet_numba)}
