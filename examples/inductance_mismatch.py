@@ -1,4 +1,7 @@
-"""The sensorless drive against a wrong inductance in its model: EMF and angle errors.
+"""Inductance mismatch
+===================
+
+The sensorless drive against a wrong inductance in its model: EMF and angle errors.
 
 The paper preset (sensorless PI) with the plant's L from −30 % to +30 % of the controller's
 13 mH, with the observer's inductance identification on (the default) and off; writes

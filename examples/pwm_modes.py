@@ -1,4 +1,7 @@
-"""The six-step PWM's three modes through two PWM periods: what the floating phase shows.
+"""PWM modes
+=========
+
+The six-step PWM's three modes through two PWM periods: what the floating phase shows.
 
 The paper's motor at 1500 rpm under its 3 N·m, six-step at 20 kHz on Hall sensors, in each of
 ``high_side``, ``low_side`` and ``complementary`` (1 µs dead time); logged every 0.2 µs. Plots

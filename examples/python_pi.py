@@ -1,4 +1,7 @@
-"""The PI speed law written in Python, driving the paper's sensorless drive.
+"""A PI speed law in Python
+========================
+
+The PI speed law written in Python, driving the paper's sensorless drive.
 
 ``bldcsim.simulate(settings, controller=PythonPI(...))`` asks the Python object for the torque
 reference at each speed-loop instant, with the inputs the compiled PI gets

@@ -1,4 +1,7 @@
-"""A random agent as the commutation stage of the paper's motor, in the Gymnasium environment.
+"""A random agent in the Gymnasium environment
+===========================================
+
+A random agent as the commutation stage of the paper's motor, in the Gymnasium environment.
 
 Each control period (20 µs) the agent picks one of the seven voltage vectors at random; the
 environment observes what the drive measures and rewards speed tracking against current. A

@@ -1,4 +1,7 @@
-"""Timing advance on the maxon EC 45 flat: the top speed under rated load against the advance.
+"""Timing advance
+==============
+
+Timing advance on the maxon EC 45 flat: the top speed under rated load against the advance.
 
 The 16-pole EC 45 flat (24 V) at full duty — six-step PWM at 20 kHz on Hall sensors, a speed
 reference beyond its reach — under its rated 91.1 mN·m, for ``control.pwm.advance_deg`` from 0°

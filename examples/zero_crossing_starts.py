@@ -1,4 +1,7 @@
-"""Starts from standstill on zero-crossing detection: 12 rotor angles × 2 senses × 2 loads.
+"""Zero-crossing starts
+====================
+
+Starts from standstill on zero-crossing detection: 12 rotor angles × 2 senses × 2 loads.
 
 The six-step drive with ``control.position = "zero_crossing"`` (or ``"integration"``, with
 ``--position integration``; ``--reference half_dc`` compares the on-time sample with half the
