@@ -62,6 +62,9 @@ def test_the_chopped_switch_runs_at_the_pwm_frequency(steady):
     assert len(intervals) > 700  # 0.04 s at 20 kHz
     assert 1.0 / np.median(intervals) == pytest.approx(PWM_HZ, rel=0.02)
     assert np.mean(intervals < 1.5 / PWM_HZ) > 0.9
+    periods = (t[-1] - t[0]) * PWM_HZ
+    edges = len(intervals) + 3  # each switch's first edge has no interval before it
+    assert 1.0 - edges / periods == pytest.approx(0.02, abs=0.006)  # periods at full duty
 
 
 def _pair_ripples(settings, frame):
@@ -95,11 +98,14 @@ def test_the_metrics_give_the_pwm_frequency_and_the_ripple(steady_run, steady):
     _, expected = _pair_ripples(*steady)
     assert metrics["current_ripple_pp_a"] == pytest.approx(np.median(expected), rel=0.10)
     # On the flat tops the torque is 2·Ke·i of the pair: the PWM's torque ripple is the
-    # current's times 2·Ke (measured 0.111 against 0.107 N·m). The commutations' dips are
-    # most of the rest (measured 0.45 of 0.55 N·m p-p).
+    # current's times 2·Ke (0.11 against 0.107 N·m). The commutations' dips are most of the
+    # rest: 0.42 of 0.54 N·m p-p.
     ke = steady_run.settings.motor.ke
     assert metrics["pwm_torque_ripple_pp_nm"] == pytest.approx(
         2.0 * ke * metrics["current_ripple_pp_a"], rel=0.10)
+    assert metrics["pwm_torque_ripple_pp_nm"] == pytest.approx(0.11, abs=0.006)
+    assert metrics["commutation_ripple_pp_nm"] == pytest.approx(0.42, abs=0.006)
+    assert metrics["torque_ripple_pp_nm"] == pytest.approx(0.54, abs=0.006)
     total = metrics["torque_ripple_pp_nm"]
     assert 0.5 * total < metrics["commutation_ripple_pp_nm"] < total
     assert metrics["commutation_ripple_pp_nm"] + metrics["pwm_torque_ripple_pp_nm"] > 0.95 * total
@@ -138,15 +144,15 @@ def _steady_rms_current(overrides: dict) -> float:
 
 def test_misplaced_halls_cost_current_and_the_same_advance_gives_it_back():
     # Sensors 20° late (or early) commutate 20° off the EMF's flat tops: the same torque needs
-    # more current (measured +10 % and +8 %). An advance of the same 20° puts the commutation
-    # back (measured within 0.7 %).
+    # 10 % (8.5 %) more RMS current. An advance of the same 20° puts the commutation back,
+    # within 0.7 % (measured 0.02 %).
     nominal = _steady_rms_current({})
-    for offset in (20.0, -20.0):
+    for offset, cost, tolerance in ((20.0, 0.10, 0.006), (-20.0, 0.085, 0.0006)):
         misplaced = _steady_rms_current({"sensors.hall_offset_deg": offset})
         compensated = _steady_rms_current({"sensors.hall_offset_deg": offset,
                                            "control.pwm.advance_deg": offset})
-        assert misplaced > 1.05 * nominal
-        assert compensated == pytest.approx(nominal, rel=0.01)
+        assert misplaced / nominal - 1.0 == pytest.approx(cost, abs=tolerance)
+        assert compensated == pytest.approx(nominal, rel=0.007)
 
 
 def test_a_hall_offset_shifts_the_code_by_that_angle():
@@ -190,9 +196,9 @@ def test_the_papers_sensorless_drive_runs_on_the_six_step_stage(mode):
         "control.commutation": "six_step", "control.control_period": 1.0 / PWM_HZ,
         "control.pwm.mode": mode}))
     assert result.status == "ok", result.reason
-    assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
+    assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=0.06)
     assert result.metrics["pwm_frequency_hz"] == pytest.approx(PWM_HZ, rel=0.02)
-    assert result.metrics["emf_rms_error_pct"] < 10.0  # measured 7.3 %
+    assert result.metrics["emf_rms_error_pct"] == pytest.approx(7.3, abs=0.06)
 
 
 def test_the_six_step_stage_runs_once_per_pwm_period_unless_told_otherwise():
