@@ -56,25 +56,46 @@ def _entries(frame, mode: int) -> np.ndarray:
     return frame.t.to_numpy()[starts]
 
 
-@pytest.mark.parametrize("controller", ["pi", "mmras"])
-def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(controller):
+@pytest.mark.parametrize(("controller", "hand_back_s", "start_up_s", "in_band_s"), [
+    ("pi", 0.070, 0.35, 0.54),
+    # The MMRAS's reference model brakes at its own pace (ω_n = 12 rad/s).
+    ("mmras", 0.126, 0.36, 1.02),
+])
+def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(
+        controller, hand_back_s, start_up_s, in_band_s):
     frame = _reversal(controller).frame
-    # Measured: 0.54 s with the PI, 1.02 s with the MMRAS.
     assert _time_to_band(frame, 1.0, -RATED) <= DEADLINE_S
-    # It braked, handed back to the start-up once and started again, in reverse.
+    assert _time_to_band(frame, 1.0, -RATED) == pytest.approx(in_band_s, abs=0.006)
+    # It braked, handed back to the start-up once and started again, in reverse: alignment,
+    # go and hand-over in about 0.35 s.
     assert len(_entries(frame, su.ALIGN_FIRST)) == 1
     assert 1.0 < _entries(frame, su.ALIGN_FIRST)[0] < 1.2
+    hand_back = _entries(frame, su.ALIGN_FIRST)[0]
+    assert hand_back - 1.0 == pytest.approx(hand_back_s, abs=0.6e-3)
+    running = _entries(frame, su.RUNNING)
+    assert running[running > hand_back][0] - hand_back == pytest.approx(start_up_s, abs=0.006)
     assert frame["mode"].iloc[-1] == su.RUNNING
     assert not frame.protection.any()
 
 
-@pytest.mark.parametrize("controller", ["pi", "mmras"])
-def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(controller):
+@pytest.mark.parametrize(("controller", "waiting_s", "coasting_rpm", "in_band_s"), [
+    ("pi", 1.07, 91.0, 0.48),
+    ("mmras", 1.16, 99.0, 0.62),
+])
+def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(
+        controller, waiting_s, coasting_rpm, in_band_s):
     frame = _through_zero(controller).frame
-    # Measured: 0.48 s with the PI, 0.61 s with the MMRAS.
     assert _time_to_band(frame, 2.0, RATED) <= DEADLINE_S
+    assert _time_to_band(frame, 2.0, RATED) == pytest.approx(in_band_s, abs=0.006)
     waiting = frame[frame["mode"] == su.WAITING]
     assert waiting.t.min() < 1.2 and waiting.t.max() == pytest.approx(2.0, abs=1e-3)
+    # Handed back and waiting with the legs off from 1.07 s (PI) or 1.16 s (MMRAS), the rotor
+    # coasting down from 150 rpm with J/B = 2 s: at 91 or 99 rpm when the speed is asked again.
+    assert waiting.t.min() == pytest.approx(waiting_s, abs=0.006)
+    assert waiting.speed_rpm.iloc[0] == pytest.approx(150.0, abs=1.0)
+    assert frame.speed_rpm[frame.t >= 2.0].iloc[0] == pytest.approx(coasting_rpm, abs=0.6)
+    if controller == "pi":  # the alignment catches it, swinging it back first
+        assert frame.speed_rpm[frame.t >= 2.0].min() == pytest.approx(-158.0, abs=0.6)
     assert (waiting.vector == 0).all()
     coasting = waiting[waiting.t > waiting.t.min() + 0.05]  # the currents have died out
     assert np.abs(coasting[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
@@ -108,9 +129,15 @@ def test_a_start_up_that_cannot_hand_over_trips_after_the_retries(retries):
                                              "startup.retries": retries,
                                              "simulation.duration": 0.5})
     timeout = startup_params(settings, settings.motor).timeout_steps * TC
+    assert timeout == pytest.approx(0.10, abs=0.006)
     frame = bldcsim.simulate(settings).frame
     tripped = frame[frame.protection == PROTECTION_STARTUP]
     assert tripped.t.iloc[0] == pytest.approx((retries + 1) * timeout, abs=2 * TC)
+    if retries == 2:
+        assert tripped.t.iloc[0] == pytest.approx(0.30, abs=0.006)
+        # The legs open: the currents freewheel to zero 0.9 ms after the trip.
+        flowing = tripped.t[tripped[["i_a", "i_b", "i_c"]].abs().max(axis=1) > 0.0]
+        assert flowing.iloc[-1] + TC - tripped.t.iloc[0] == pytest.approx(0.9e-3, abs=0.06e-3)
     assert tripped.t.iloc[-1] == frame.t.iloc[-1]  # for good
     assert (tripped["mode"] == su.TRIPPED).all() and (tripped.vector == 0).all()
     assert len(_entries(frame, su.ALIGN_FIRST)) == retries  # begun again after each timeout
@@ -125,6 +152,7 @@ def test_derived_timeout_is_three_alignment_and_go_times():
     align = (params.first_steps + params.second_steps) * TC
     go = settings.motor.inertia * params.handover_speed / params.go_torque + 1e-3
     assert params.timeout_steps * TC == pytest.approx(3.0 * (align + go), abs=TC)
+    assert params.timeout_steps * TC == pytest.approx(1.04, abs=0.006)  # for Table 2
     assert params.retries == 2
 
 

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 
 import bldcsim
-from bldcsim.analysis.verdict import HeldStretch, held_stretches
-from bldcsim.build import check_buildable, simulation_params
+from bldcsim.analysis.verdict import (
+    SETTLE_MARGIN_S,
+    HeldStretch,
+    _law_settling_time,
+    held_stretches,
+)
+from bldcsim.build import check_buildable, controller_params, simulation_params
 from bldcsim.config import ConfigError
 from bldcsim.signals import COLUMNS
 
@@ -17,6 +22,25 @@ def test_the_paper_drive_is_ok(run_paper, run_sensored, controller):
     for run in (run_paper, run_sensored):
         result = run(control__speed_controller=controller)
         assert (result.status, result.reason) == ("ok", "")
+
+
+@pytest.mark.parametrize(("controller", "after_handover_s", "after_load_step_s"),
+                         [("pi", 0.22, 0.15), ("mmras", 0.36, 0.29)])
+def test_the_paper_scenarios_settling_allowances(run_paper, controller, after_handover_s,
+                                                 after_load_step_s):
+    # J·|Δω|/T_max + t_law + 0.02 s: from the hand-over at 0.35 s (Δω from the speed there to
+    # 1500 rpm), and from the load step (no Δω).
+    result = run_paper(control__speed_controller=controller)
+    settings, frame = result.settings, result.frame
+    handover = result.metrics["startup_time_s"]
+    assert handover == pytest.approx(0.35, abs=0.006)
+    control = controller_params(settings)
+    law = _law_settling_time(control, settings.motor.inertia, settings.motor.damping, 1.0)
+    speed = frame.speed_rpm[frame.t >= handover].iloc[0] * math.pi / 30.0
+    change = 1500.0 * math.pi / 30.0 - speed
+    allowance = settings.motor.inertia * change / control.torque_limit + law + SETTLE_MARGIN_S
+    assert allowance == pytest.approx(after_handover_s, abs=0.006)
+    assert law + SETTLE_MARGIN_S == pytest.approx(after_load_step_s, abs=0.006)
 
 
 @pytest.mark.parametrize("preset", ["maxon_ec45_flat_24v", "maxon_ec4pole32_48v"])
@@ -46,6 +70,13 @@ def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller
     assert result.status == "not_tracking"
     assert "against the reference 1500 rpm ± 1 %" in result.reason
     assert "the controller's estimate was" in result.reason
+    # Judged from the hand-over's allowance on: from 0.5833 s to the load step. Which sample
+    # is worst, and its speeds, move with the run's smallest details (at 0.66–0.99 s, 1747–1807
+    # rpm, the estimate 2013–2097 rpm, with the initial angle 0.001° or B 1e-6 off).
+    assert "(judged from 0.5833 s to 1 s)" in result.reason
+    worst = float(result.reason.split(" rpm against")[0].rsplit(" ", 1)[1])
+    estimate = float(result.reason.split("estimate was ")[1].split(" rpm")[0])
+    assert 1700.0 < worst < 1850.0 and 1950.0 < estimate < 2150.0
 
 
 def test_a_motor_that_never_starts_is_start_failed(run_paper):
@@ -126,7 +157,7 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
 
 
 def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):
-    # Three attempts of 1.08 s each (startup.timeout derived, two retries), then the trip.
+    # Three attempts of 1.04 s each (startup.timeout derived, two retries), then the trip.
     result = run_paper(load__kind="locked", inverter__current_limit=20.0,
                        simulation__duration=4.0)
     frame = result.frame
