@@ -32,6 +32,15 @@ def test_paper_preset_sensorless_meets_the_papers_figures(paper_sensorless):
     assert m["load_dip_pct"] <= 5.0
 
 
+@pytest.mark.parametrize(("controller", "damping_error_pct"), [("pi", 1.2), ("mmras", -1.6)])
+def test_the_identified_damping_ends_within_two_percent(run_paper, controller,
+                                                        damping_error_pct):
+    # B·ω is 0.31 N·m at the rated speed, a tenth of the load: weakly identifiable, yet B̂
+    # ends 1.2 % high (PI) and 1.6 % low (MMRAS) on the paper scenario.
+    m = run_paper(**SENSORLESS, control__speed_controller=controller).metrics
+    assert m["damping_error_pct"] == pytest.approx(damping_error_pct, abs=0.06)
+
+
 def test_inertia_estimate_does_not_drift_after_the_load_step(paper_sensorless):
     frame = paper_sensorless.frame
     after = frame[frame.t > 1.0].inertia_est
@@ -111,11 +120,13 @@ def test_the_inertia_estimate_does_not_take_a_wrong_ke_for_a_wrong_j(run_paper, 
     told = run_paper(**SENSORLESS, motor__ke=ke_factor * ke, control__motor__ke=ke)
     assert bldcsim.load_config("paper").motor.ke == ke  # Table 2
     assert told.status == "ok", told.reason
-    assert abs(told.metrics["inertia_error_pct"]) <= 3.0
+    assert abs(told.metrics["inertia_error_pct"]) <= 1.0  # measured 0.01 % and 0.03 %
 
 
-@pytest.mark.parametrize("r_factor", [0.7, 1.3], ids=["R-30", "R+30"])
-def test_the_inertia_estimate_does_not_take_a_wrong_resistance_for_a_wrong_j(r_factor):
+@pytest.mark.parametrize(("r_factor", "error_pct"), [(0.7, 4.1), (1.3, 0.9)],
+                         ids=["R-30", "R+30"])
+def test_the_inertia_estimate_does_not_take_a_wrong_resistance_for_a_wrong_j(r_factor,
+                                                                              error_pct):
     # On the EC 45 flat the observer's EMF takes up 30 % of R times the current, 11 % of the
     # rated EMF at three times the rated current: an RLS blind to that bias found Ĵ 50 % low
     # at R -30 % and 15 % high at +30 % (now 4.1 % and 0.9 % high).
@@ -124,7 +135,17 @@ def test_the_inertia_estimate_does_not_take_a_wrong_resistance_for_a_wrong_j(r_f
         "motor.resistance": r_factor * base.resistance,
         "control.motor.resistance": base.resistance}))
     assert result.status == "ok", result.reason
-    assert abs(result.metrics["inertia_error_pct"]) <= 8.0
+    assert result.metrics["inertia_error_pct"] == pytest.approx(error_pct, abs=0.06)
+
+
+def test_a_light_rotors_inertia_is_found_from_its_first_transient():
+    # The EC-4pole 32 at half its inertia: the filters warm up for one time constant, so the
+    # fit sees the transient after the hand-over (+5.7 % with three, +0.6 % now).
+    base = bldcsim.load_config("maxon_ec4pole32_48v").motor
+    result = bldcsim.simulate(bldcsim.load_config("maxon_ec4pole32_48v", {
+        "motor.inertia": 0.5 * base.inertia, "control.motor.inertia": base.inertia}))
+    assert result.status == "ok", result.reason
+    assert result.metrics["inertia_error_pct"] == pytest.approx(0.6, abs=0.06)
 
 
 MOTORS = ["maxon_ec45_flat_24v", "maxon_ec4pole32_48v"]
