@@ -24,7 +24,13 @@ from bldcsim.analysis.metric_names import METRIC_TITLES, SUFFIX_UNITS, title_of,
 from bldcsim.analysis.metrics import METRIC_NAMES, ScenarioTiming
 from bldcsim.analysis.observer_metrics import OBSERVER_METRIC_NAMES
 from bldcsim.analysis.power_metrics import POWER_METRIC_NAMES
-from bldcsim.analysis.report import Criterion, final_speed_reference, format_value, write_report
+from bldcsim.analysis.report import (
+    Criterion,
+    final_speed_reference,
+    format_value,
+    speed_sentence,
+    write_report,
+)
 
 DT = 2e-5
 RPM = 1500.0
@@ -197,7 +203,7 @@ def test_the_report_opens_with_the_verdict_and_the_speed_against_its_reference(t
     mmras = text.index("(not_tracking)</span> did not hold its speed reference: at t = 1.2 s")
     # The final speed against the reference, as a number, in the case's own line ...
     pi_speed = text.index("Final speed 1500.3 rpm against the reference 1500.0 rpm "
-                          "(+0.3 rpm, +0.02 %).")
+                          "(+0.2700 rpm, +0.02 %).")
     mmras_speed = text.index("Final speed -1499.5 rpm against the reference 1500.0 rpm")
     # ... and the speed figure, all before the first table.
     speed_figure = text.index(_data_uri(figure_files["speed"]))
@@ -221,6 +227,19 @@ def _data_uri(file) -> str:
 ])
 def test_the_reference_is_the_one_the_run_ends_at(settings_toml, expected):
     assert final_speed_reference(settings_toml) == expected
+
+
+@pytest.mark.parametrize(("speed", "reference", "expected"), [
+    (1499.9893, 1500.0, "Final speed 1500.0 rpm against the reference 1500.0 rpm "
+                        "(-0.01070 rpm, within 0.01 %)."),
+    (-1450.0, -1500.0, "Final speed -1450.0 rpm against the reference -1500.0 rpm "
+                       "(+50.00 rpm, +3.33 %)."),
+    (12.5, 0.0, "Final speed 12.50 rpm against the reference 0 rpm (+12.50 rpm)."),
+    (math.nan, 1500.0, "Final speed n/a rpm against the reference 1500.0 rpm."),
+])
+def test_the_speed_against_its_reference_reads_as_a_sentence(speed, reference, expected):
+    assert speed_sentence({"final_speed_rpm": speed}, reference) == expected
+    assert speed_sentence({}, reference) == ""
 
 
 def test_a_throttle_drive_has_its_speed_without_a_reference(tmp_path):

@@ -244,8 +244,8 @@ def _verdict_section(verdicts: Mapping[str, Mapping[str, str]],
 
 
 def speed_sentence(metrics: Mapping[str, float], reference_rpm: float | None) -> str:
-    """``Final speed 1499.8 rpm against the reference 1500.0 rpm (-0.2 rpm, -0.01 %).``; ''
-    without a final speed."""
+    """``Final speed 1499.8 rpm against the reference 1500.0 rpm (-0.2000 rpm, -0.01 %).``;
+    '' without a final speed."""
     speed = metrics.get("final_speed_rpm")
     if speed is None:
         return ""
@@ -256,9 +256,12 @@ def speed_sentence(metrics: Mapping[str, float], reference_rpm: float | None) ->
     error = float(speed) - reference_rpm
     if math.isnan(error):
         return text + "."
+    offset = f"{'-' if error < 0.0 else '+'}{format_value(abs(error))} rpm"
     if reference_rpm == 0.0:
-        return text + f" ({error:+.1f} rpm)."
-    return text + f" ({error:+.1f} rpm, {100.0 * error / abs(reference_rpm):+.2f} %)."
+        return text + f" ({offset})."
+    share = 100.0 * error / abs(reference_rpm)
+    share_text = f"{share:+.2f} %" if abs(share) >= 0.005 else "within 0.01 %"
+    return text + f" ({offset}, {share_text})."
 
 
 def _scenario_section(scenario: str, metrics: Mapping[str, Mapping[str, float]]) -> str:
