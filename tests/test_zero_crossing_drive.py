@@ -42,10 +42,12 @@ def test_starts_and_holds_rated_speed_through_the_load_step(preset, sense, posit
     assert result.metrics["final_speed_rpm"] == pytest.approx(sense * rated_rpm, rel=1e-3)
 
 
-@pytest.mark.parametrize(("position", "reference"), [
-    ("zero_crossing", "virtual_neutral"), ("integration", "virtual_neutral"),
-    ("zero_crossing", "half_dc")])
-def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive(position, reference):
+@pytest.mark.parametrize(("position", "reference", "rms_deg", "peak_deg"), [
+    ("zero_crossing", "virtual_neutral", 0.20, 0.32),
+    ("integration", "virtual_neutral", 0.27, 0.46),
+    ("zero_crossing", "half_dc", 0.20, 0.32)])
+def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive(position, reference,
+                                                                    rms_deg, peak_deg):
     """Paper motor at 1500 rpm under the 3 N·m load: the true rotor angle at each commutation
     (a change of the drive's sector, logged at every control instant) against the sector's
     start."""
@@ -60,8 +62,9 @@ def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive(position, re
     error = np.degrees((frame.theta_e.to_numpy()[changed] - boundary + math.pi) % (2 * math.pi)
                        - math.pi)
     assert len(error) > 30
-    assert math.sqrt(np.mean(error**2)) <= 3.0
     assert np.abs(error).max() < 1.0  # 0.45° is one control period at 1500 rpm
+    assert math.sqrt(np.mean(error**2)) == pytest.approx(rms_deg, abs=0.006)
+    assert np.abs(error).max() == pytest.approx(peak_deg, abs=0.006)
 
 
 @pytest.mark.parametrize("position", ["zero_crossing", "integration"])
