@@ -72,6 +72,7 @@ def test_a_fixed_voltage_vector_ends_the_episode_by_the_over_current_trip():
     assert terminated and not truncated
     assert info["protection"].startswith("over-current")
     assert steps * 20e-6 < 0.01  # 300 V on 26 mH: 20 A within a few milliseconds
+    assert steps * 20e-6 == pytest.approx(1.8e-3, abs=0.06e-3)  # 2·L_s·20 A / 300 V = 1.7 ms
     assert reward < 0.0
 
 
