@@ -73,7 +73,7 @@ def test_a_python_pi_reproduces_the_compiled_pi_of_the_paper_preset():
     python = bldcsim.simulate(settings, controller=pi)
     assert compiled.status == python.status == "ok"
     assert events[0] == "power_up" and "restart" in events
-    assert pi.calls > 1000
+    assert pi.calls == 1148  # the speed law asked once a 1 ms period from the hand-over on
     np.testing.assert_allclose(python.frame.speed_rpm, compiled.frame.speed_rpm, rtol=1e-6,
                                atol=1e-9)
     np.testing.assert_allclose(python.frame.torque_ref, compiled.frame.torque_ref, rtol=1e-6,
