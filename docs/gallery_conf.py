@@ -15,10 +15,9 @@ SCRATCH = Path(tempfile.gettempdir()) / "bldcsim-gallery"
 FIGURE_EXAMPLES = {"inductance_mismatch", "pwm_modes", "timing_advance"}
 """Examples whose one argument is the PNG they write."""
 
-ARGUMENTS: dict[str, list[str]] = {"random_agent": ["1"], "zero_crossing_starts": ["paper"]}
+ARGUMENTS: dict[str, list[str]] = {"random_agent": ["1"]}
 """Examples run with other arguments than their defaults, to keep the build short: one episode
-of the random agent, and the starts of the paper's motor alone (the three motors' 144 starts
-take many minutes)."""
+of the random agent."""
 
 
 def reset_argv(script) -> list[str]:
