@@ -106,10 +106,11 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     in time, so this is their exact mean, and the R–L response to it is exact to second
     order in the piece (error ``≈ ė·R·τ³/(12·L_s²)``). A conducting switch's drop
     ``R_on·i`` is held at the piece's start current: first order in the piece
-    (``≈ R_on·(di/dt)·τ²/(2·L_s)`` of current). The shaft takes the mean of the
-    torque at the middle angle over the piece's start and end currents. A diode's zero time
-    is found with the drives of the piece up to it, evaluated again at that shorter piece's
-    middle.
+    (``≈ R_on·(di/dt)·τ²/(2·L_s)`` of current). The shaft takes the torque at the
+    middle angle of the piece's exact mean R–L currents (the mean of the ends misses it by
+    ``≈ (R·τ/L)²/12`` of the current's swing, about 3 % over a piece of ``0.74·L/R``, the
+    off-time of a fast motor's PWM period). A diode's zero time is found with the drives of
+    the piece up to it, evaluated again at that shorter piece's middle.
 
     Parameters
     ----------
@@ -187,9 +188,9 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
             conduction_loss(legs[0], i_a, e_a, plant.diode_drop, plant.on_resistance)
             + conduction_loss(legs[1], i_b, e_b, plant.diode_drop, plant.on_resistance)
             + conduction_loss(legs[2], i_c, e_c, plant.diode_drop, plant.on_resistance))
-        torque = electromagnetic_torque(plant.motor.ke, shapes, (0.5 * (i_a + e_a),
-                                                                 0.5 * (i_b + e_b),
-                                                                 0.5 * (i_c + e_c)))
+        torque = electromagnetic_torque(plant.motor.ke, shapes, (
+            _rl_mean(i_a, e_a, u_a, r, d_a, tau, l_a), _rl_mean(i_b, e_b, u_b, r, d_b, tau, l_b),
+            _rl_mean(i_c, e_c, u_c, r, d_c, tau, l_c)))
         i_0, ring = ring_step(plant.winding, plant.motor, i_0, theta + 0.5 * tau * omega,
                               omega, tau)
         torque += ring
@@ -290,8 +291,18 @@ def _upper_rail_mean(leg: int, current: float, drive: float, r: float, decay: fl
     """
     if not (leg == LEG_UPPER or (leg == LEG_OFF and current < 0.0)):
         return 0.0
-    if r * tau < 1e-9 * l_s:  # an interval too short for the formula's division: i is held
-        return current
+    return _rl_mean(current, current, drive, r, decay, tau, l_s)
+
+
+@njit(cache=True)
+def _rl_mean(current: float, end: float, drive: float, r: float, decay: float, tau: float,
+             l_s: float) -> float:
+    """A phase's exact mean current over an interval under a held branch voltage ``drive``,
+    ``u/R + (i − u/R)·(1 − decay)·L_s/(R·τ)``, A (a floating phase's: 0); the mean of
+    ``current`` and ``end`` (the interval's end) where the interval is too short for the
+    formula's division."""
+    if r * tau < 1e-9 * l_s:
+        return 0.5 * (current + end)
     settled = drive / r
     return settled + (current - settled) * (1.0 - decay) * l_s / (r * tau)
 
