@@ -235,6 +235,23 @@ def test_the_comparator_source_belongs_to_the_esc():
                                   "control.comparator.filter_intervals": [3e-4, 1e-4]})
 
 
+def test_the_return_to_polling_follows_the_end_of_polling_unless_set():
+    def returns_above(overrides: dict) -> float:
+        return cmp.build_comparator(bldcsim.load_config(RIG, overrides), _nominal()
+                                    ).polling_from_interval
+
+    assert returns_above({}) == pytest.approx(1.25e-3)  # AM32: 2500 ticks after 2000
+    assert returns_above({"control.comparator.polling_until_interval": 2e-3}) == \
+        pytest.approx(2.5e-3)
+    assert returns_above({"control.comparator.polling_from_interval": 3e-3}) == 3e-3
+    with pytest.raises(ConfigError, match="polling_from_interval"):
+        returns_above({"control.comparator.polling_from_interval": 0.5e-3})
+
+
+def _nominal():
+    return bldcsim.load_config(RIG).motor
+
+
 # --- the whole drive -----------------------------------------------------------------------
 
 def _steady_rpm(overrides: dict, throttle: float) -> float:

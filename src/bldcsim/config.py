@@ -712,8 +712,9 @@ class ComparatorSettings(_Section):
         "this [s]"
     )
     polling_from_interval: float | None = Field(
-        1.25e-3, gt=0, description="the drive returns to polling once the mean commutation "
-        "interval is above this [s]; None: never"
+        None, gt=0, description="the drive returns to polling once the mean commutation "
+        "interval is above this [s] (with polling_crossings set, never); None: 1.25 times "
+        "polling_until_interval"
     )
     polling_crossings: int | None = Field(
         None, ge=0, description="polling mode ends after more than this many crossings, "

@@ -73,6 +73,7 @@ from bldcsim.signals import Signal
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
 START_CROSSINGS = 5  # crossings since the start below which polling commutates at once
 RING = 6  # commutations the mean interval is taken over
+POLLING_RETURN = 1.25  # the default polling_from_interval per polling_until_interval
 
 # Layout of the source's state array; the last RING slots hold the intervals c at the last
 # commutations.
@@ -98,7 +99,7 @@ class ComparatorParams(NamedTuple):
     polling_reads_start: int
     polling_reject_reads: int
     polling_until_interval: float  # s
-    polling_from_interval: float  # s (inf: never)
+    polling_from_interval: float  # s
     polling_crossings: int  # (−1: by the interval)
     timeout: float  # s
     desync_change: float  # share (inf: not watched)
@@ -133,7 +134,8 @@ def build_comparator(settings: Settings, nominal: MotorSettings) -> ComparatorPa
         polling_reads=cmp.polling_reads, polling_reads_start=cmp.polling_reads_start,
         polling_reject_reads=cmp.polling_reject_reads,
         polling_until_interval=cmp.polling_until_interval,
-        polling_from_interval=(math.inf if cmp.polling_from_interval is None
+        polling_from_interval=(POLLING_RETURN * cmp.polling_until_interval
+                               if cmp.polling_from_interval is None
                                else cmp.polling_from_interval),
         polling_crossings=-1 if cmp.polling_crossings is None else cmp.polling_crossings,
         timeout=cmp.timeout,
@@ -286,13 +288,7 @@ def _filter_reads(params, mean_interval: float) -> float:
 def _polling_crossing(params, s, t: float) -> None:
     """A crossing found by polling at ``t``: the interval's running mean, then the wait, or a
     commutation at once early in the start."""
-    s[THIS_GAP] = t - s[TIMER_START]
-    s[INTERVAL] = (s[THIS_GAP] + 3.0 * s[INTERVAL]) / 4.0
-    s[TIMER_START] = t
-    s[CROSSING_TIME] = t
-    s[CROSSED] = 1.0
-    s[GOOD_READS] = 0.0
-    s[BAD_READS] = 0.0
+    _crossed_at(s, t)
     if s[CROSSINGS] < START_CROSSINGS:
         s[COMMUTE_NOW] = 1.0
     s[CROSSINGS] += 1.0
@@ -321,15 +317,22 @@ def _force_commutation(params, s, t: float) -> None:
     forced commutation counts as the first crossing)."""
     s[TIMEOUTS] += 1.0
     s[POLLING] = 1.0
+    _crossed_at(s, t)
+    s[COMMUTE_NOW] = 1.0
+    s[CROSSINGS] = 1.0
+
+
+@njit(cache=True, inline="always")
+def _crossed_at(s, t: float) -> None:
+    """A crossing taken at ``t`` without an edge (polling, or a timeout): the interval's running
+    mean ``c ← (t + 3c)/4``, the timer started there, the read counts reset."""
     s[THIS_GAP] = t - s[TIMER_START]
     s[INTERVAL] = (s[THIS_GAP] + 3.0 * s[INTERVAL]) / 4.0
     s[TIMER_START] = t
     s[CROSSING_TIME] = t
     s[CROSSED] = 1.0
-    s[COMMUTE_NOW] = 1.0
     s[GOOD_READS] = 0.0
     s[BAD_READS] = 0.0
-    s[CROSSINGS] = 1.0
 
 
 @njit(cache=True, inline="always")
