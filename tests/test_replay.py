@@ -7,12 +7,15 @@ from pathlib import Path
 import pytest
 
 from bldcsim.cli import main
+from bldcsim.scenarios import load_config
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "am32"
 
 
-def _replay(capture: Path, scenario: str, out: Path, capsys) -> dict:
-    assert main(["replay", str(capture), "--scenario", scenario, "--out", str(out)]) == 0
+def _replay(capture: Path, scenario: str, out: Path, capsys, *overrides: str) -> dict:
+    options = [option for value in overrides for option in ("--set", value)]
+    assert main(["replay", str(capture), "--scenario", scenario, "--out", str(out),
+                 *options]) == 0
     printed = capsys.readouterr().out
     assert f"replay: {out / 'replay.json'}" in printed and "bus peak [V]" in printed
     assert (out / "figures" / "replay.png").stat().st_size > 10_000
@@ -61,3 +64,13 @@ def test_a_throttle_profile_without_speeds_is_replayed_as_a_prediction(tmp_path,
     low, high = (row["sim_rpm"] for row in summary["steady"])
     assert 1.8 < high / low < 2.2  # the speed about in proportion to the duty
     assert summary["bus_peak_v"]["real"] is None
+
+
+def test_a_replay_keeps_the_settings_it_simulated(tmp_path, capsys):
+    profile = tmp_path / "profile.csv"
+    profile.write_text("t,throttle\n0.05,0.2\n0.3,0.0\n")
+    out = tmp_path / "out"
+    _replay(profile, "am32_vimdrones_1404", out, capsys, "motor.damping=1.5e-7")
+    saved = load_config(str(out / "config.toml"))
+    assert saved.motor.damping == 1.5e-7  # the override
+    assert saved.throttle.time == [0.05, 0.3] and saved.throttle.value == [0.2, 0.0]

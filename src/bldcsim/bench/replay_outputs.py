@@ -1,4 +1,6 @@
-"""What ``bldcsim replay`` writes: ``replay.json``, ``figures/replay.png`` and a table."""
+"""What ``bldcsim replay`` writes: ``replay.json``, ``config.toml`` (the settings simulated,
+fully resolved: the scenario with the overrides and the capture's throttle profile, re-runnable
+with ``bldcsim run``), ``figures/replay.png`` and a table."""
 
 from __future__ import annotations
 
@@ -13,11 +15,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 from bldcsim.bench.capture import throttle_at  # noqa: E402
 from bldcsim.bench.replay import Replay  # noqa: E402
 from bldcsim.files import atomic_path, json_safe, write_text_atomic  # noqa: E402
+from bldcsim.scenarios import settings_to_toml  # noqa: E402
 
 
 def write_replay(replay: Replay, folder: Path) -> Path:
-    """Write ``replay.json`` and ``figures/replay.png`` into ``folder``; return the json's path."""
+    """Write ``replay.json``, ``config.toml`` and ``figures/replay.png`` into ``folder``;
+    return the json's path."""
     (folder / "figures").mkdir(parents=True, exist_ok=True)
+    write_text_atomic(folder / "config.toml", settings_to_toml(replay.result.settings))
     summary = {"capture": replay.capture.source, "scenario": replay.result.settings.name,
                "measured": replay.capture.measured} | replay.summary
     path = folder / "replay.json"
