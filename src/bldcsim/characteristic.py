@@ -18,6 +18,7 @@ current of the pair that takes over needs ``L/R`` to rise while a sector lasts `
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +27,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from bldcsim.analysis.figures import save_figures
+from bldcsim.analysis.reach import ReachWarning
 from bldcsim.config import ConfigError, Settings
 from bldcsim.control.motor_model import shape_kind
 from bldcsim.emf_shapes import half_ramp_rad, pair_constant
@@ -118,7 +120,9 @@ def characteristic(settings: Settings, torques_nm: np.ndarray) -> pd.DataFrame:
             "simulation.initial_speed_rpm": start_rpm, "simulation.duration": duration,
             "verdict.settling_time": duration, "protection.trip_current": None,
             "faults": []})
-        result = simulate(case)
+        with warnings.catch_warnings():  # (the reference lies beyond reach on purpose)
+            warnings.simplefilter("ignore", ReachWarning)
+            result = simulate(case)
         steady = result.frame[result.frame.t >= (1.0 - STEADY_SHARE) * duration]
         speed = float(steady.speed_rpm.mean())
         current = float(steady.i_dc.mean())

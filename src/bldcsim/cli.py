@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from bldcsim.config import ConfigError, DatasheetWarning
+from bldcsim.config import ConfigError, SettingsWarning
 from bldcsim.scenarios import load_config, parse_set_options
 from bldcsim.tuning.commands import add_batch_commands
 
@@ -152,7 +152,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A settings warning as one line, ``bldcsim: warning: …``; others as Python shows them."""
-    if issubclass(category, DatasheetWarning):
+    if issubclass(category, SettingsWarning):
         print(f"bldcsim: warning: {message}", file=sys.stderr)
     else:
         _python_show_warning(message, category, filename, lineno, file, line)

@@ -62,7 +62,12 @@ class _Section(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
-class DatasheetWarning(UserWarning):
+class SettingsWarning(UserWarning):
+    """Settings that run, but not as their user may expect (the command line shows each as
+    one line)."""
+
+
+class DatasheetWarning(SettingsWarning):
     """Datasheet values that disagree more than rounding explains (they name the fields)."""
 
 

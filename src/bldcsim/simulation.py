@@ -9,7 +9,8 @@ import pandas as pd
 from bldcsim.analysis.metrics import ScenarioTiming, compute_metrics
 from bldcsim.analysis.observer_metrics import observer_metrics
 from bldcsim.analysis.power_metrics import power_metrics
-from bldcsim.analysis.verdict import judge
+from bldcsim.analysis.reach import warn_of_unreachable_references
+from bldcsim.analysis.verdict import held_stretches, judge
 from bldcsim.build import (
     controller_params,
     controller_tables,
@@ -163,7 +164,15 @@ def simulate(settings: Settings, progress: ProgressCallback | None = None,
     ------
     ConfigError
         If a part refuses the settings, or the controller is not one.
+
+    Warns
+    -----
+    ReachWarning
+        For a held speed reference plainly beyond the motor's reach at its DC link
+        (:mod:`bldcsim.analysis.reach`).
     """
+    warn_of_unreachable_references(settings, held_stretches(settings,
+                                                            settings.simulation.duration))
     if controller is None:
         return _run(CompiledRun(settings), progress)
     settings = with_external_part(settings, controller)

@@ -8,12 +8,15 @@ beside the controller's view, never from what the controller believes. In order 
 ``tripped``
     One of the drive's own protections latched (``protection`` column), named with its time.
 ``start_failed``
-    The rotor never reached half of the first non-zero held reference in its sense, or a
-    sensorless start-up never handed over to the observer, or the start-up supervision gave up.
+    The rotor never reached half of the first non-zero held reference in its sense (half of the
+    speed the motor can reach there, where the reference is beyond it:
+    :mod:`bldcsim.analysis.reach`), or a sensorless start-up never handed over to the observer,
+    or the start-up supervision gave up.
 ``not_tracking``
     In some held stretch of the reference (below), after its settling allowance, the real speed
-    left the band ``±verdict.speed_tolerance_pct`` % of the reference; or the run ends before
-    the allowance of its last stretch is over, so that nothing says the drive got there.
+    left the band ``±verdict.speed_tolerance_pct`` % of the reference (the reason names the
+    reachable speed where the reference lies beyond it); or the run ends before the allowance
+    of its last stretch is over, so that nothing says the drive got there.
 ``ok``
     None of the above. With injected faults the reason says the drive rode through them.
 
@@ -42,6 +45,7 @@ from itertools import pairwise
 import numpy as np
 import pandas as pd
 
+from bldcsim.analysis.reach import reachable_speed_rpm
 from bldcsim.build import controller_params
 from bldcsim.config import FAULT_FIELDS, Settings
 from bldcsim.control.parts import part_of
@@ -133,7 +137,7 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
     speed = frame["speed_rpm"].to_numpy(dtype=float)
     end_s = settings.simulation.duration
     stretches = held_stretches(settings, end_s)
-    failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches)
+    failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches, settings)
     if failed_start:
         return Verdict(START_FAILED, failed_start)
     return _tracking(t, speed, frame, settings, stretches)
@@ -194,7 +198,7 @@ def _sloped_segments(times: list[float], values: list[float]) -> list[tuple[floa
     return [(t0, t1) for (t0, v0), (t1, v1) in pairwise(points) if v0 != v1]
 
 
-def _start_failure(t, speed, mode, stretches: list[HeldStretch]) -> str:
+def _start_failure(t, speed, mode, stretches: list[HeldStretch], settings: Settings) -> str:
     """Why the drive failed to start, or an empty string."""
     first = next((s for s in stretches if s.speed_rpm != 0.0), None)
     if first is None:
@@ -206,10 +210,20 @@ def _start_failure(t, speed, mode, stretches: list[HeldStretch]) -> str:
                 f"{t[-1]:.4g} s (reference {first.speed_rpm:+.0f} rpm from "
                 f"t = {first.start_s:.4g} s)")
     peak = float(np.max(sense * speed[after])) if np.any(after) else 0.0
-    if peak < START_SHARE * abs(first.speed_rpm):
+    reach = _reach(settings, first)
+    if peak < START_SHARE * min(abs(first.speed_rpm), reach):
+        beyond = (f"; the motor can reach about {sense * reach:+.0f} rpm there"
+                  if reach < abs(first.speed_rpm) else "")
         return (f"the rotor never started: it reached {sense * peak:+.1f} rpm at most against "
-                f"the reference {first.speed_rpm:+.0f} rpm from t = {first.start_s:.4g} s")
+                f"the reference {first.speed_rpm:+.0f} rpm from t = {first.start_s:.4g} s"
+                f"{beyond}")
     return ""
+
+
+def _reach(settings: Settings, stretch: HeldStretch) -> float:
+    """The speed the motor can reach in the stretch's sense under its load, rpm."""
+    return reachable_speed_rpm(settings, math.copysign(1.0, stretch.speed_rpm),
+                               0.5 * (stretch.start_s + stretch.stop_s))
 
 
 def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch]) -> Verdict:
@@ -242,6 +256,15 @@ def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch])
         worst = int(np.argmax(np.abs(error)))
         if abs(error[worst]) > band:
             at = t[window][worst]
+            reach = _reach(settings, stretch)
+            if reach < abs(stretch.speed_rpm) - band:
+                sense = math.copysign(1.0, stretch.speed_rpm)
+                return Verdict(NOT_TRACKING, (
+                    f"the reference {stretch.speed_rpm:+.0f} rpm from t = "
+                    f"{stretch.start_s:.4g} s is beyond the motor's reach: about "
+                    f"{sense * reach:+.0f} rpm at {settings.inverter.dc_voltage:g} V under this "
+                    f"load (the voltage limit); the rotor turned at {speed[window][-1]:.1f} rpm "
+                    f"at the end of the stretch"))
             return Verdict(NOT_TRACKING, (
                 f"at t = {at:.4g} s the rotor turned at {speed[window][worst]:.1f} rpm against "
                 f"the reference {stretch.speed_rpm:.0f} rpm ± {tolerance:g} % (judged from "
