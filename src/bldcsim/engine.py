@@ -252,7 +252,7 @@ def _run_chunk(
                     step = plant_interval(state, legs, plant, torque_load, tau, v_dc,
                                           active.phase_open, stops)
             front_end_step(sensors.position, front, state, step.state, legs, plant, v_dc,
-                           active.phase_open, t_k + t, tau, switched or t == 0.0)
+                           active.phase_open, t_k + t, tau)
             _watch_timer(timer, front, t_k, t_k + t, switched)
             state = step.state
             # The link also supplies the energy the switchings at the interval's start lost.

@@ -11,8 +11,7 @@ its apparent EMF whatever the PWM does (:mod:`bldcsim.control.floating_phase`); 
 diode conducts, the terminal sits at a rail and the comparator shows that.
 
 The engine advances the front end over every plant interval (:func:`front_end_interval`), with
-``u`` at both ends of the interval under the interval's legs (at its start, the last interval's
-end unless the inverter switched there) and linear between them, the RC
+``u`` at both ends of the interval under the interval's legs and linear between them, the RC
 filter integrated exactly for that ramp and the noise drawn at the interval's end; a toggle is
 located within the interval by linear interpolation. So the front end resolves what happens
 within the PWM period, as the comparator does, down to the plant's interval; noise is resolved
@@ -29,17 +28,14 @@ from numba import njit
 
 from bldcsim.params import ComparatorFrontEnd
 
-# Rows of the front end's state, one column per phase: the filtered input, the noise, the
-# comparator's level, the time it took that level, and the input at the last interval's end.
-FILTERED, NOISE, LEVEL, HELD_SINCE, INPUT = range(5)
-FRONT_END_ROWS = 5
+# Rows of the front end's state, one column per phase.
+FILTERED, NOISE, LEVEL, HELD_SINCE = range(4)
+FRONT_END_ROWS = 4
 
 
 def new_front_end_state() -> np.ndarray:
-    """At power-up: no input yet (``INPUT`` unknown), every comparator low since time 0."""
-    state = np.zeros((FRONT_END_ROWS, 3))
-    state[INPUT] = np.nan
-    return state
+    """At power-up: no input, every comparator low since time 0."""
+    return np.zeros((FRONT_END_ROWS, 3))
 
 
 @njit(cache=True, inline="always")

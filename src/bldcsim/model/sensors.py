@@ -21,7 +21,6 @@ from numba.extending import overload
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.model.comparator import (
     HELD_SINCE,
-    INPUT,
     LEVEL,
     front_end_interval,
     neutral_differences,
@@ -182,44 +181,36 @@ def edge_age_over(sensor, theta_from: float, theta_to: float, pole_pairs: float,
 
 
 def front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc: float,
-                   open_phases, t_from: float, tau: float, switched: bool) -> None:
+                   open_phases, t_from: float, tau: float) -> None:
     """Advance the comparator front end's state ``front`` over a plant interval of ``tau`` s
     from ``t_from`` (s), in which the plant went from ``state_from`` to ``state_to`` under the
     inverter's ``legs`` (:func:`bldcsim.model.comparator.front_end_interval`); nothing for any
-    other sensor. The input at the interval's start is the last interval's end unless the legs
-    ``switched`` there (the terminals are continuous between switchings). Compiled, chosen by
-    the type of ``sensor``."""
+    other sensor. Compiled, chosen by the type of ``sensor``."""
     if isinstance(sensor, ComparatorFrontEnd):
         _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
-                        t_from, tau, switched)
+                        t_from, tau)
 
 
 @njit(cache=True, inline="always")
 def _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
-                    t_from, tau, switched) -> None:
-    if switched or math.isnan(front[INPUT, 0]):
-        u_start = neutral_differences(
-            plant_outputs(state_from, legs, plant, v_dc, open_phases)[1])
-    else:
-        u_start = (front[INPUT, 0], front[INPUT, 1], front[INPUT, 2])
+                    t_from, tau) -> None:
+    u_start = neutral_differences(plant_outputs(state_from, legs, plant, v_dc, open_phases)[1])
     u_end = neutral_differences(plant_outputs(state_to, legs, plant, v_dc, open_phases)[1])
-    for x in range(3):
-        front[INPUT, x] = u_end[x]
     front_end_interval(sensor, front, u_start, u_end, t_from, tau)
 
 
 @overload(front_end_step)
 def _front_end_step_compiled(sensor, front, state_from, state_to, legs, plant, v_dc,
-                             open_phases, t_from, tau, switched):
+                             open_phases, t_from, tau):
     if getattr(sensor, "instance_class", None) is ComparatorFrontEnd:
         def step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
-                 tau, switched):
+                 tau):
             _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc,
-                            open_phases, t_from, tau, switched)
+                            open_phases, t_from, tau)
         return step
 
     def nothing(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
-                tau, switched):
+                tau):
         return None
     return nothing
 
