@@ -3,9 +3,9 @@ through the same metric code; the replay's wall time beside the calibration.
 
     python benchmarks/bench_am32_rigs.py [--fit]
 
-``--fit`` first fits ke, damping and the drag (``bldcsim.bench.fit``, on each rig's steady
-sweep alone) and prints them; the replays then use the presets as they are (the Nano's holds
-its fit, the 1404's keeps AM32's values: see the presets).
+``--fit`` first fits ke, damping and the drag, and on the 1404 its effective dead time
+(``bldcsim.bench.fit``, on each rig's steady sweep alone), and prints them; the replays then use
+the presets as they are, each holding its fit (see the presets).
 """
 
 import subprocess
@@ -29,7 +29,8 @@ RIGS = {
 }
 # The settings fitted per rig, and whether its sweep's bus current is a valid reading (the
 # 1404's sweep1 ran stock firmware, whose current sense read +3.27 A at standstill).
-FITTED = {"am32_vimdrones_1404": (("motor.ke", "motor.damping", "load.torque"), False),
+FITTED = {"am32_vimdrones_1404": (("motor.ke", "motor.damping", "load.torque",
+                                   "inverter.dead_time"), False),
           "am32_vimdrones_nano_2216": (("motor.ke", "motor.damping", "load.torque"), True)}
 
 

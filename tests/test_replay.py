@@ -29,14 +29,24 @@ def test_the_1404_square_wave_replay_meets_the_real_down_times_and_bus_peak(tmp_
     assert summary["measured"] and summary["steady"] == []
     down = [row for row in summary["square"] if row["direction"] == "down"]
     assert [row["delta"] for row in down] == pytest.approx([0.03 * k for k in range(1, 9)])
-    for row in down:  # measured: 59/45 ms at 0.03, within 6 ms of the real from 0.06 on
+    for row in down:  # measured: 60/45 ms at 0.03, within 11 ms of the real from 0.06 on
         assert abs(row["sim_ms"] - row["real_ms"]) <= max(20.0, 0.2 * row["real_ms"]), row
     peak = summary["bus_peak_v"]
-    assert peak["sim"] == pytest.approx(peak["real"], rel=0.10)  # measured 17.78 V, 17.97 V
+    assert peak["sim"] == pytest.approx(peak["real"], rel=0.10)  # measured 18.30 V, 17.97 V
     # The ESC's own count over the capture: one desync on the real rig, one simulated (on its
     # comparator, the firmware's check).
     assert summary["desyncs"]["real"] == 1
     assert abs(summary["desyncs"]["sim"] - 1) <= 2  # measured 1
+
+
+def test_the_1404_sweep_replay_meets_the_real_steady_speeds(tmp_path, capsys):
+    # The preset's ke, damping, drag and dead time are fitted on this sweep's speeds.
+    summary = _replay(DATA / "VIMDRONES_L431" / "sweep1.jsonl.gz", "am32_vimdrones_1404",
+                      tmp_path / "out", capsys)
+    errors = {row["throttle"]: row["error_pct"] for row in summary["steady"]}
+    assert sorted(errors) == pytest.approx([0.05 * k for k in range(1, 11)])
+    assert max(abs(error) for error in errors.values()) < 2.1, errors  # measured 1.97 %
+    assert summary["desyncs"] == {"real": 0, "sim": 0}
 
 
 def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tmp_path,
