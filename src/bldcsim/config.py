@@ -309,7 +309,8 @@ class PISettings(_Section):
 
 
 class MMRASSettings(_Section):
-    """MMRAS speed controller, MIT rule (paper §IV; adaptation laws corrected, paper-notes §6)."""
+    """MMRAS speed controller, MIT rule (paper §IV; its adaptation laws corrected: (Theory,
+    "The MMRAS speed law"))."""
 
     natural_frequency: float | None = Field(
         None, gt=0, description="reference-model natural frequency w_n [rad/s]; None: the "
@@ -375,7 +376,8 @@ ControllerMotorSettings = create_model(
 
 
 class RLSSettings(_Section):
-    """Recursive least squares of B/J, 1/J and T_L/J (paper eqs. 22-25, paper-notes §5)."""
+    """Recursive least squares of B/J, 1/J and T_L/J (paper eqs. 22-25, and (Theory,
+    "Inertia and damping by RLS"))."""
 
     enabled: bool = Field(True, description="estimate inertia, damping and load by RLS")
     forgetting: float = Field(1.0, gt=0.9, le=1.0, description="forgetting factor lambda [-]")
@@ -435,7 +437,8 @@ class ObserverSettings(_Section):
 
     Gains follow from ``bandwidth`` (w_o), ``damping`` (zeta) and ``boundary_layer`` (Phi):
     k1 = 2*zeta*w_o*Phi, k3 = -w_o^2*L_s*Phi; or are given directly as ``k1`` and ``k3``.
-    Left out, w_o and Phi are derived from the motor and the control period (paper-notes §4).
+    Left out, w_o and Phi are derived from the motor and the control period (Theory,
+    "Choosing the observer gains").
     """
 
     voltage_source: Literal["terminal", "switch_states"] = Field(

@@ -1,6 +1,7 @@
 """The compiled time loop: plant intervals, control instants, speed-loop instants, recorder.
 
-This is the only place that knows the order of the calls and the three rates (architecture):
+This is the only place that knows the order of the calls and the three rates (Theory,
+"The loop and its three rates"):
 at each control instant the sensors are read (the analogue channels sampled at the end of the
 period before it, so that a loop paused between two periods holds what the controller will
 read next), the controller computes leg commands from those measurements alone, and the

@@ -1,8 +1,9 @@
 """Numeric parameter records handed to the compiled loop.
 
 These are plain ``NamedTuple`` s of floats, ints and arrays, all SI, so that numba compiles them
-and the loop reads like the equations of paper-notes §2–3. :mod:`bldcsim.build` turns validated
-:class:`~bldcsim.config.Settings` into them; nothing else in the package builds them.
+and the loop reads like the equations of (Theory, "The machine") and of the drive (Theory,
+"Direct torque control"). :mod:`bldcsim.build` turns validated :class:`~bldcsim.config.Settings`
+into them; nothing else in the package builds them.
 
 The controller's records hold scalars only and its arrays are kept apart in
 :class:`ControllerTables`: compiled code reference-counts every array in a record each time the
@@ -15,8 +16,8 @@ import numpy as np
 
 
 class MotorParams(NamedTuple):
-    """A motor as the equations read it (paper Table 2, paper-notes §2): the plant's true one,
-    or the controller's nominal model of it."""
+    """A motor as the equations read it (paper Table 2, and (Theory, "The machine")): the
+    plant's true one, or the controller's nominal model of it."""
 
     pole_pairs: float  # P/2
     resistance: float  # Ω per phase
@@ -99,7 +100,8 @@ class ReferenceParams(NamedTuple):
 
 
 class StartupParams(NamedTuple):
-    """Two-step alignment, go or a start from rest, hand-over (paper-notes §4), supervision."""
+    """Two-step alignment, go or a start from rest, hand-over, supervision (Theory,
+    "Start-up from standstill")."""
 
     first_steps: int  # control periods of the first alignment step
     second_steps: int  # control periods of the second alignment step

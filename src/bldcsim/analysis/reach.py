@@ -6,7 +6,7 @@ state the pair's EMF and its drops then meet the link voltage,
     k_M·|ω| + (R + (3/π)·ω_e·L_s)·T_e·sgn(ω)/k_M = V_dc,
 
 with ``k_M`` the pair's torque constant (the pair constant times ``ke``: 2·ke for a trapezoid
-with a flat top of 120° or more, Theory, "The machine"), ``R = 2·(R_phase + R_on)`` plus the
+with a flat top of 120° or more; (Theory, "The pair constant")), ``R = 2·(R_phase + R_on)`` plus the
 supply's resistance where the link has a capacitance (at full duty the phase current is the
 supply current), and ``T_e = T_load(ω) + B·ω + T_c·sgn(ω)`` the torque the motor must give:
 its drops add while the motor drives the load and subtract while the load drives it. The

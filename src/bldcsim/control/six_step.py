@@ -1,4 +1,5 @@
-"""Commutation stage ``"six_step"``: 120° conduction with a fixed-frequency PWM (methods.md).
+"""Commutation stage ``"six_step"``: 120° conduction with a fixed-frequency PWM (Theory,
+"Six-step commutation with PWM").
 
 In each sector Θk of the (advanced) angle the stage drives the pair that motors in the sense
 of rotation: Table I's V(k+1) turning forward, V(k+4) backward (the third phase floats; the

@@ -1,6 +1,7 @@
 """The DC link: a capacitor fed by the supply, drained by the inverter and a brake chopper.
 
-``C·dv/dt = i_supply − i_dc − i_brake`` (methods.md §7), with ``i_supply = (V_s − v)/R_s``, or
+``C·dv/dt = i_supply − i_dc − i_brake`` (Theory, "The DC link"), with
+``i_supply = (V_s − v)/R_s``, or
 only its positive part when the supply cannot sink current (a diode rectifier, a battery's
 protection), ``i_dc`` the current the inverter draws from the positive rail and
 ``i_brake = v/R_brake`` while the chopper conducts: it switches on above ``brake_voltage`` and

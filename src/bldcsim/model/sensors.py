@@ -1,4 +1,4 @@
-"""What a real drive measures (architecture: the controller sees only this).
+"""What a real drive measures (Theory, "The controller sees only measurements").
 
 Phase currents are sampled at the control instant, terminal voltages are averaged over the
 control period that just ended (as a filtered voltage-sensing channel does), the DC link is
@@ -60,7 +60,7 @@ def hall_state(theta_e: float) -> int:
     """Three Hall sensors, each high over 180° electrical, toggling at the sector borders.
 
     ``H_a`` is high on [330°, 150°), ``H_b`` on [90°, 270°), ``H_c`` on [210°, 30°), so each of
-    the six 60° sectors of paper-notes §3 has its own code.
+    the six 60° sectors (Theory, "Direct torque control") has its own code.
     """
     h_a = wrap_angle(theta_e + math.pi / 6.0) < math.pi
     h_b = wrap_angle(theta_e - math.pi / 2.0) < math.pi
