@@ -30,11 +30,6 @@ OUTSIDE_DOCUMENTS = re.compile(
 
 CITATION = re.compile(r"\((Theory|User guide|Validation|Performance|Reference),\s*\"([^\"]+)\"\)")
 """A citation of the documentation: ``(Theory, "The DC link")``."""
-PENDING = {"src/bldcsim/config.py", "src/bldcsim/params.py", "src/bldcsim/engine.py",
-           "src/bldcsim/model/sensors.py", "src/bldcsim/model/dc_link.py",
-           "src/bldcsim/control/six_step.py"}
-"""Files whose citations are still to be replaced, each by the change that next edits it; the
-check holds for every other file meanwhile, and for these once they are out of this set."""
 SECTION_PAGES = {"Theory": ["theory/*.md"], "User guide": ["guide/*.md"],
                  "Validation": ["validation.md"], "Performance": ["performance.md"],
                  "Reference": ["reference/*.md"]}
@@ -119,7 +114,7 @@ def test_the_outside_documents_pattern_catches_their_citations():
 
 def test_no_source_cites_a_document_outside_the_repository():
     found = [f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
-             for path in _sources() if path.relative_to(ROOT).as_posix() not in PENDING
+             for path in _sources()
              for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
              if OUTSIDE_DOCUMENTS.search(line)]
     assert not found, "\n".join(found)
