@@ -30,7 +30,7 @@ def test_the_sensored_drive_levels_off_at_the_reachable_speed(run_sensored):
         plateau = frame.speed_rpm[(frame.t >= start) & (frame.t < stop)].mean()
         reach = reachable_speed_rpm(result.settings, 1.0, 0.5 * (start + stop))
         assert plateau == pytest.approx(reach, rel=0.05), (start, plateau, reach)
-    assert result.status == NOT_TRACKING  # (the first stretch's: 3572 rpm without load)
+    assert result.status == NOT_TRACKING  # (the first stretch's: 3522 rpm without load)
     first = reachable_speed_rpm(result.settings, 1.0, 0.25)
     assert f"beyond the motor's reach: about +{first:.0f} rpm at 300 V" in result.reason
 
@@ -88,6 +88,6 @@ def test_only_a_reference_beyond_reach_is_warned_of():
         return [w for w in caught if issubclass(w.category, ReachWarning)]
 
     assert warned({}) == []
-    assert warned({"reference.speed_rpm": 3400.0}) == []  # within 10 % of the 3536 rpm reach
+    assert warned({"reference.speed_rpm": 3400.0}) == []  # within 10 % of the 3522 rpm reach
     [beyond] = warned({"reference.speed_rpm": BEYOND})
     assert "+4500 rpm from t = 0 s is beyond the motor's reach" in str(beyond.message)
