@@ -254,6 +254,20 @@ def _nominal():
 
 # --- the whole drive -----------------------------------------------------------------------
 
+def test_the_rig_s_steady_speed_converges_as_the_plant_s_step_shrinks():
+    # At throttle 0.1 the 1404's current swings by amperes each PWM period about a mean of a
+    # few tens of mA, and an off-time lasts 0.74 L/R: the shaft must take each interval's exact
+    # mean current. Measured 4424.0 rpm at the default step (the control period, 41.7 us),
+    # 4438.3 at 5 us, 4439.9 at 2.5 us and 4440.8 at 1.25 us.
+    def at(step):
+        return _steady_rpm({**ON_COMPARATOR, "simulation.log_period": 1e-4,
+                            "simulation.step": step}, 0.1)
+
+    finest = at(1.25e-6)
+    assert at(None) == pytest.approx(finest, rel=0.005)  # measured 0.38 %
+    assert at(2.5e-6) == pytest.approx(finest, rel=0.0005)  # measured 0.021 %
+
+
 def _steady_rpm(overrides: dict, throttle: float) -> float:
     settings = bldcsim.load_config(RIG, {
         **overrides, "throttle.time": [0.0], "throttle.value": [throttle],
