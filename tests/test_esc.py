@@ -211,9 +211,11 @@ def test_the_bench_supply_absorbs_through_its_sink_resistance_then_at_its_most()
 def test_the_esc_commutates_at_its_instant_on_the_1404_at_20000_rpm():
     # Logged every 0.5 us (0.43 electrical degrees at 20 000 rpm on 7 pole pairs): a sector
     # lasts 1.7 PWM periods, so a commutation at the next control instant would come up to
-    # 36 degrees late.
+    # 36 degrees late. With the firmware's own dead time (the preset's fitted 0.92 us delays
+    # every leg's turn-on 0.79 degrees at this speed).
     settings = bldcsim.load_config(RIG, {
-        **ON_HALLS, "throttle.time": [0.0], "throttle.value": [0.5], "simulation.duration": 0.12,
+        **ON_HALLS, "inverter.dead_time": 0.56e-6,
+        "throttle.time": [0.0], "throttle.value": [0.5], "simulation.duration": 0.12,
         "simulation.initial_speed_rpm": 20500.0, "simulation.log_period": 5e-7,
         "simulation.max_record_mb": 120.0})
     frame = bldcsim.simulate(settings).frame
@@ -222,5 +224,5 @@ def test_the_esc_commutates_at_its_instant_on_the_1404_at_20000_rpm():
     assert speed.min() > 19500.0
     expected = 0.03 * speed.mean() / 60.0 * 7 * 6  # commutations in the window
     assert late.size == pytest.approx(expected, rel=0.02)
-    assert np.sqrt(np.mean(late**2)) < 0.3  # measured 0.26°
-    assert np.abs(late).max() < 0.9  # measured 0.86°
+    assert np.sqrt(np.mean(late**2)) < 0.3  # measured 0.27°
+    assert np.abs(late).max() < 0.9  # measured 0.87°
