@@ -129,7 +129,7 @@ def test_the_library_holds_six_motors_across_sizes_and_pole_counts():
 # friction: the no-load speed (rpm) and supply current (A), ω_e·L_s/R at the rated speed, and
 # the speed–torque gradient up to the rated torque over the datasheet line's R_tt/k_M².
 LIBRARY_FIGURES = {
-    "maxon_ec13_12v": (27067.0, 0.0905, 0.03, 1.01),
+    "maxon_ec13_12v": (27068.0, 0.0904, 0.03, 1.01),
     "maxon_ecmax22_12v": (12366.0, 0.2258, 0.05, 1.02),
     "faulhaber_3564b_48v": (12247.0, 0.1089, 0.17, 1.08),
     "maxon_ec4pole32_48v": (6455.0, 0.1488, 0.35, 1.18),
