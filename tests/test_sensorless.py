@@ -123,13 +123,13 @@ def test_the_inertia_estimate_does_not_take_a_wrong_ke_for_a_wrong_j(run_paper, 
     assert abs(told.metrics["inertia_error_pct"]) <= 1.0  # measured 0.01 % and 0.03 %
 
 
-@pytest.mark.parametrize(("r_factor", "error_pct"), [(0.7, 4.1), (1.3, 0.9)],
+@pytest.mark.parametrize(("r_factor", "error_pct"), [(0.7, 4.0), (1.3, 0.9)],
                          ids=["R-30", "R+30"])
 def test_the_inertia_estimate_does_not_take_a_wrong_resistance_for_a_wrong_j(r_factor,
                                                                               error_pct):
     # On the EC 45 flat the observer's EMF takes up 30 % of R times the current, 11 % of the
     # rated EMF at three times the rated current: an RLS blind to that bias found Ĵ 50 % low
-    # at R -30 % and 15 % high at +30 % (now 4.1 % and 0.9 % high).
+    # at R -30 % and 15 % high at +30 % (now 4.0 % and 0.9 % high).
     base = bldcsim.load_config("maxon_ec45_flat_24v").motor
     result = bldcsim.simulate(bldcsim.load_config("maxon_ec45_flat_24v", {
         "motor.resistance": r_factor * base.resistance,
