@@ -108,8 +108,8 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     ``R_on·i`` is held at the piece's start current: first order in the piece
     (``≈ R_on·(di/dt)·τ²/(2·L_s)`` of current). The shaft takes the torque at the
     middle angle of the piece's exact mean R–L currents (the mean of the ends misses it by
-    ``≈ (R·τ/L)²/12`` of ``|i − u/R|``, 3 % over a piece of ``0.74·L/R``, the off-time of a
-    fast motor's PWM period). A diode's zero time is found with the drives of
+    ``≈ (R·τ/L)²/12`` of the current's swing, about 3 % over a piece of ``0.74·L/R``, the
+    off-time of a fast motor's PWM period). A diode's zero time is found with the drives of
     the piece up to it, evaluated again at that shorter piece's middle.
 
     Parameters
