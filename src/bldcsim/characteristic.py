@@ -27,10 +27,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from bldcsim.analysis.figures import save_figures
-from bldcsim.analysis.reach import ReachWarning
+from bldcsim.analysis.reach import ReachWarning, pair_torque_constant
 from bldcsim.config import ConfigError, Settings
-from bldcsim.control.motor_model import shape_kind
-from bldcsim.emf_shapes import half_ramp_rad, pair_constant
 from bldcsim.files import write_text_atomic
 from bldcsim.simulation import simulate
 from bldcsim.tuning.values import with_values
@@ -85,7 +83,7 @@ class IdealMotor:
 def ideal_motor(settings: Settings) -> IdealMotor:
     """The ideal line of the scenario's motor at its DC-link voltage."""
     m = settings.motor
-    k_m = pair_constant(shape_kind(m), half_ramp_rad(m.flat_top_deg)) * m.ke
+    k_m = pair_torque_constant(m)
     omega_0 = settings.inverter.dc_voltage / k_m  # (the damping's share, taken at no load)
     return IdealMotor(voltage=settings.inverter.dc_voltage, r_tt=2.0 * m.resistance, k_m=k_m,
                       friction_nm=m.friction_torque + m.damping * omega_0, inertia=m.inertia)

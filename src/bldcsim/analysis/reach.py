@@ -28,18 +28,23 @@ import warnings
 from scipy.optimize import brentq
 
 from bldcsim.build import load_params
-from bldcsim.config import Settings, SettingsWarning
-from bldcsim.control.motor_model import shape_kind
+from bldcsim.config import MotorSettings, Settings, SettingsWarning
+from bldcsim.control.motor_model import RPM_TO_RAD_S, shape_kind
 from bldcsim.emf_shapes import half_ramp_rad, pair_constant
 from bldcsim.model.mechanics import load_torque
 
-RPM_TO_RAD_S = math.pi / 30.0
 WARN_BEYOND = 1.1
 """A reference this many times the reachable speed is warned of before the run."""
 
 
 class ReachWarning(SettingsWarning):
     """A speed reference beyond what the motor can reach at its DC-link voltage."""
+
+
+def pair_torque_constant(motor: MotorSettings) -> float:
+    """``k_M``, the torque per current of the pair six-step conduction drives (the pair
+    constant times ``ke``), N·m/A."""
+    return pair_constant(shape_kind(motor), half_ramp_rad(motor.flat_top_deg)) * motor.ke
 
 
 def reachable_speed_rpm(settings: Settings, sense: float, t: float) -> float:
@@ -49,7 +54,7 @@ def reachable_speed_rpm(settings: Settings, sense: float, t: float) -> float:
     m, inv = settings.motor, settings.inverter
     if settings.load.kind == "locked":
         return 0.0
-    k_m = pair_constant(shape_kind(m), half_ramp_rad(m.flat_top_deg)) * m.ke
+    k_m = pair_torque_constant(m)
     loop = 2.0 * (m.resistance + inv.on_resistance) + (
         inv.supply_resistance if inv.dc_capacitance is not None else 0.0)
     load = load_params(settings)
