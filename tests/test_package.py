@@ -12,12 +12,12 @@ from packaging.requirements import Requirement
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "bldcsim"
-OPTIONAL = ("dask", "distributed", "gymnasium")
+OPTIONAL = ("dask", "distributed", "gymnasium", "cffi", "pythonfmu", "fmpy")
 HIDE_OPTIONAL = "import sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in OPTIONAL)
 
 
 def _python(code: str, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """Run ``code`` in a fresh interpreter, with dask and gymnasium made unimportable."""
+    """Run ``code`` in a fresh interpreter, with the extras' packages made unimportable."""
     return subprocess.run([sys.executable, "-c", HIDE_OPTIONAL + code, *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
@@ -26,7 +26,7 @@ def _project() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 
 
-def test_every_module_but_the_env_imports_without_dask_or_gymnasium():
+def test_every_module_but_the_env_imports_without_the_extras():
     # Importing, not running: the CLI and the batch commands must not need the extras to load.
     done = _python(
         "import importlib, pkgutil\n"
@@ -66,12 +66,27 @@ def test_the_env_without_gymnasium_names_the_extra():
     assert 'pip install "bldcsim[gym]"' in done.stdout
 
 
+def test_a_c_speed_law_without_cffi_names_the_extra():
+    done = _python(
+        "import bldcsim\n"
+        "from bldcsim.build import controller_params\n"
+        "settings = bldcsim.load_config('paper', {'control.speed_controller': 'c',\n"
+        "                               'control.c.library': sys.argv[1]})\n"
+        "try:\n"
+        "    controller_params(settings)\n"
+        "except bldcsim.ConfigError as error:\n"
+        "    print(error)\n", sys.executable)
+    assert done.returncode == 0, done.stderr
+    assert "control.speed_controller: 'c' needs cffi" in done.stdout
+    assert "bldcsim[c]" in done.stdout
+
+
 def test_the_optional_packages_are_extras_and_the_test_extra_has_them():
     project = _project()
     extras = project["optional-dependencies"]
     core = {Requirement(text).name for text in project["dependencies"]}
     assert not core & set(OPTIONAL)
-    for extra in ("dask", "gym"):
+    for extra in ("dask", "gym", "c", "fmu"):
         assert {str(Requirement(text)) for text in extras[extra]} <= {
             str(Requirement(text)) for text in extras["test"]}
         assert {str(Requirement(text)) for text in extras[extra]} <= {

@@ -786,6 +786,27 @@ class ThrottleSettings(_Section):
         return self
 
 
+class CSettings(_Section):
+    """A speed law written in C (control.speed_controller = 'c'), against the header
+    bldcsim/include/bldcsim_controller.h: a C file that bldcsim compiles, or a prebuilt
+    shared library. A relative path in a scenario file is taken from that file's folder."""
+
+    source: str | None = Field(
+        None, description="the controller's C file, compiled with the system C compiler and "
+        "cached by content; give this or library"
+    )
+    library: str | None = Field(
+        None, description="a prebuilt shared library of the controller instead of source"
+    )
+    parameters: list[float] = Field(
+        [], description="numbers handed to the controller's bldcsim_init, in this order [-]"
+    )
+    compiler: str | None = Field(
+        None, description="the C compiler's command (it may carry flags); None: $CC, else cc"
+    )
+    flags: list[str] = Field(["-O2"], description="flags the source is compiled with")
+
+
 PWM_PERIOD_STAGES = ("six_step", "external_duty", "esc")
 """Commutation stages that run once per PWM period: their control period defaults to it."""
 
@@ -830,7 +851,8 @@ class ControlSettings(_Section):
     speed_controller: str = Field(
         "pi", description="speed law: 'pi', 'mmras', 'throttle' (no speed loop: the ESC stage "
         "follows [throttle]), 'external' (a Python controller: "
-        "bldcsim.simulate(controller=) or bldcsim.env) or a registered one"
+        "bldcsim.simulate(controller=) or bldcsim.env), 'c' (a C controller, control.c) or a "
+        "registered one"
     )
     shaft_estimator: str | None = Field(
         None, description="shaft estimator of a sensorless drive: 'rls', 'none' (the nominal J "
@@ -858,6 +880,8 @@ class ControlSettings(_Section):
         ComparatorSettings(), description="the comparator front end and its firmware "
         "(control.position = 'comparator')"
     )
+    c: CSettings = Field(CSettings(), description="a speed law written in C "
+                         "(control.speed_controller = 'c')")
 
 
 class SimulationSettings(_Section):

@@ -26,11 +26,12 @@ from numba.core.errors import NumbaIRAssumptionWarning
 
 def source_digest(package_root: Path) -> str:
     """Short digest of the package's Python sources that use numba (paths and contents): those
-    with compiled functions or the overloads that compose the controller's parts."""
+    with compiled functions, the overloads that compose the controller's parts, or intrinsics
+    (the calls into C)."""
     digest = hashlib.sha256()
     for path in sorted(package_root.rglob("*.py")):
         source = path.read_bytes()
-        if b"njit" not in source and b"overload" not in source:
+        if not any(word in source for word in (b"njit", b"overload", b"intrinsic")):
             continue
         digest.update(path.relative_to(package_root).as_posix().encode())
         digest.update(source)

@@ -117,7 +117,25 @@ def _read_scenario(name_or_path: str | os.PathLike[str]) -> dict[str, Any]:
         raise ConfigError(f"file {text!r}: not found") from None
     except OSError as exc:
         raise ConfigError(f"file {text!r}: cannot read ({exc.strerror})") from None
-    return _parse_toml(data, text)
+    return _anchor_paths(_parse_toml(data, text), Path(text).resolve().parent)
+
+
+FILE_SETTINGS = (("control", "c", "source"), ("control", "c", "library"))
+"""Settings that name a file: relative to the scenario file that gives them."""
+
+
+def _anchor_paths(raw: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """Make the relative paths of :data:`FILE_SETTINGS` in a scenario file's ``raw`` settings
+    relative to the file's ``folder`` (an override on the command line stays relative to the
+    working folder)."""
+    for keys in FILE_SETTINGS:
+        node = raw
+        for key in keys[:-1]:
+            node = node.get(key) if isinstance(node, dict) else None
+        value = node.get(keys[-1]) if isinstance(node, dict) else None
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            node[keys[-1]] = str(folder / value)
+    return raw
 
 
 def _parse_toml(data: bytes, label: str) -> dict[str, Any]:
