@@ -27,6 +27,8 @@ from bldcsim.model.comparator import (
     front_end_interval,
     new_front_end_state,
 )
+from bldcsim.model.noise import SIZE as NOISE_SIZE
+from bldcsim.model.noise import new_noise_state, seed_noise
 from bldcsim.params import ComparatorFrontEnd
 from bldcsim.signals import ComparatorReading, Measurements, new_signal_array
 
@@ -48,7 +50,8 @@ def test_the_divider_rc_follows_a_ramp_exactly_whatever_the_intervals():
         state, t = new_front_end_state(), 0.0
         for step in steps:
             u0, u1 = slope * t, slope * (t + step)
-            front_end_interval(_front(tau), state, (u0, u0, u0), (u1, u1, u1), t, step)
+            front_end_interval(_front(tau), state, (u0, u0, u0), (u1, u1, u1), t, step,
+                               new_noise_state())
             t += step
         assert state[FILTERED, 0] == pytest.approx(exact, rel=1e-12)
 
@@ -57,13 +60,13 @@ def test_the_comparator_toggles_where_its_input_passes_the_hysteresis_band():
     state = new_front_end_state()
     # Up from -1 V to +1 V over 1 s: high where u = +h/2 = 0.1 V, at 0.55 s.
     front_end_interval(_front(hysteresis=0.2), state, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
-                       0.0, 1.0)
+                       0.0, 1.0, new_noise_state())
     assert state[LEVEL, 0] == 1.0
     assert state[HELD_SINCE, 0] == pytest.approx(0.55, abs=1e-12)
     # Down again over the next second: low where u = −0.1 V, at 1.55 s; inside the band no
     # toggle at all.
     front_end_interval(_front(hysteresis=0.2), state, (1.0, 0.05, 1.0), (-1.0, -0.05, 0.0),
-                       1.0, 1.0)
+                       1.0, 1.0, new_noise_state())
     assert (state[LEVEL, 0], state[LEVEL, 1], state[LEVEL, 2]) == (0.0, 1.0, 1.0)
     assert state[HELD_SINCE, 0] == pytest.approx(1.55, abs=1e-12)
     assert state[HELD_SINCE, 1] == pytest.approx(0.55, abs=1e-12)
@@ -71,12 +74,13 @@ def test_the_comparator_toggles_where_its_input_passes_the_hysteresis_band():
 
 @njit
 def _noise_samples(front, steps: int, step: float, seed: int) -> np.ndarray:
-    np.random.seed(seed)
+    noise = np.zeros(NOISE_SIZE)
+    seed_noise(noise, seed)
     state = np.zeros((4, 3))
     zero = (0.0, 0.0, 0.0)
     out = np.empty(steps)
     for j in range(steps):
-        front_end_interval(front, state, zero, zero, j * step, step)
+        front_end_interval(front, state, zero, zero, j * step, step, noise)
         out[j] = state[1, 0]
     return out
 

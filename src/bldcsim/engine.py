@@ -36,7 +36,7 @@ from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open
 from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.fast_call import bound
-from bldcsim.jit_cache import stop_disk_cache
+from bldcsim.jit_cache import quiet_inlining, stop_disk_cache
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
 from bldcsim.model.dc_link import dc_link_step
@@ -44,6 +44,7 @@ from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply
 from bldcsim.model.inverter import current_limit_reached, limit_crossing_share, switchings
 from bldcsim.model.machine import open_phase_currents, plant_interval, plant_outputs
 from bldcsim.model.mechanics import load_torque
+from bldcsim.model.noise import new_noise_state, seed_noise
 from bldcsim.model.sensors import (
     edge_age_over,
     front_end_reading,
@@ -102,6 +103,7 @@ class LoopState(NamedTuple):
     # (:func:`bldcsim.model.sensors.edge_age_over`); then the comparator front end's reading
     # there (:func:`bldcsim.model.sensors.front_end_reading`)
     front_end: np.ndarray  # the comparator front end's state (bldcsim.model.comparator)
+    noise: np.ndarray  # the sensors' noise generator (bldcsim.model.noise)
 
 
 def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltage: float
@@ -115,7 +117,7 @@ def new_loop_state(sim: SimulationParams, controller: ControllerState, dc_voltag
                      np.full(3, NO_DEAD_TIME), np.zeros(3), np.array([dc_voltage, 0.0]),
                      np.zeros(3), np.zeros(3, np.int64), np.full(7, np.nan),
                      np.zeros((len(Signal), ROW_BLOCK)), np.zeros(5, np.int64),
-                     np.zeros(SAMPLED_SLOTS), new_front_end_state())
+                     np.zeros(SAMPLED_SLOTS), new_front_end_state(), new_noise_state())
 
 
 def _run_chunk(
@@ -133,7 +135,7 @@ def _run_chunk(
     would be reference-counted.
     """
     counters, since_log, inverter_legs = loop.counters, loop.since_log, loop.inverter_legs
-    turn_ons, rows, front = loop.turn_ons, loop.rows, loop.front_end
+    turn_ons, rows, front, noise = loop.turn_ons, loop.rows, loop.front_end, loop.noise
     controller = loop.controller
     signals, later_legs = controller.signals, controller.later_legs
     timer, last_legs = controller.timer, controller.last_legs
@@ -147,9 +149,9 @@ def _run_chunk(
     v_sum = (loop.v_integral[0], loop.v_integral[1], loop.v_integral[2])
     v_dc, brake_on = loop.dc_link[0], loop.dc_link[1] > 0.5
     if counters[NEXT_CONTROL_STEP] == 0:
-        np.random.seed(sensors.seed)
+        seed_noise(noise, sensors.seed)
         currents, voltages, samples = _sample(state, legs_applied, v_sum, period, v_dc, plant,
-                                              sensors, active_faults(0.0, faults))
+                                              sensors, active_faults(0.0, faults), noise)
         edge_age = 0.0
         front_reading = front_end_reading(sensors.position, front, 0.0)
     else:
@@ -253,7 +255,7 @@ def _run_chunk(
                     step = plant_interval(state, legs, plant, torque_load, tau, v_dc,
                                           active.phase_open, stops)
             front_end_step(sensors.position, front, state, step.state, legs, plant, v_dc,
-                           active.phase_open, t_k + t, tau)
+                           active.phase_open, t_k + t, tau, noise)
             _watch_timer(timer, front, t_k, t_k + t, switched)
             state = step.state
             # The link also supplies the energy the switchings at the interval's start lost.
@@ -270,7 +272,7 @@ def _run_chunk(
                 last_legs[x] = legs_command[x]
         at_end = active_faults((k + 1) * period, faults)
         currents, voltages, samples = _sample(state, legs_applied, v_sum, period, v_dc, plant,
-                                              sensors, at_end)
+                                              sensors, at_end, noise)
         edge_age = edge_age_over(sensors.position, angle_at_instant, state[4],
                                  plant.motor.pole_pairs, at_end, period)
         front_reading = front_end_reading(sensors.position, front, (k + 1) * period)
@@ -332,7 +334,8 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
         stop_disk_cache()
     counting = any(part.counts_references for part in parts)
     args = (plant, load, sensors, control, tables, sim, loop, record, faults)
-    run = bound(_COUNTING_LOOP if counting else _LEAN_LOOP, 0, *args)
+    with quiet_inlining():
+        run = bound(_COUNTING_LOOP if counting else _LEAN_LOOP, 0, *args)
 
     def run_to(stop_step: int) -> int:
         return run(stop_step, *args)
@@ -341,15 +344,15 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
 
 @njit(cache=True, inline="always")
 def _sample(state, legs, v_sum, period: float, v_dc: float, plant: PlantParams, sensors,
-            active) -> tuple[tuple, tuple, tuple]:
-    """The analogue channels at the end of a period (:func:`sample_analog`), the terminals
-    at that instant under the legs the inverter applies (the injected faults included) where
-    the sensors sample them (NaN where not)."""
+            active, noise) -> tuple[tuple, tuple, tuple]:
+    """The analogue channels at the end of a period (:func:`sample_analog`, their noise from
+    the generator ``noise``), the terminals at that instant under the legs the inverter applies
+    (the injected faults included) where the sensors sample them (NaN where not)."""
     v_terminals = (math.nan, math.nan, math.nan)
     if sensors.terminal_samples:
         v_terminals = plant_outputs(state, faulty_legs(legs, active), plant, v_dc,
                                     active.phase_open)[1]
-    return sample_analog(state, v_sum, period, sensors, active, v_terminals)
+    return sample_analog(state, v_sum, period, sensors, active, v_terminals, noise)
 
 
 @njit(cache=True, inline="always")

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bldcsim.model.noise import normal
 from bldcsim.params import ComparatorFrontEnd
 
 # Rows of the front end's state, one column per phase.
@@ -47,9 +48,10 @@ def neutral_differences(v_terminals) -> tuple[float, float, float]:
 
 @njit(cache=True, inline="always")
 def front_end_interval(front: ComparatorFrontEnd, s, u_start, u_end, t_start: float,
-                       tau: float) -> None:
+                       tau: float, noise) -> None:
     """Advance the front end's state ``s`` over a plant interval of ``tau`` s from
-    ``t_start`` (s), its inputs ``u`` going linearly from ``u_start`` to ``u_end`` (V)."""
+    ``t_start`` (s), its inputs ``u`` going linearly from ``u_start`` to ``u_end`` (V), the
+    input noise drawn from the generator ``noise`` (:mod:`bldcsim.model.noise`)."""
     if tau <= 0.0:
         return
     decay = math.exp(-tau / front.time_constant) if front.time_constant > 0.0 else 0.0
@@ -65,7 +67,7 @@ def front_end_interval(front: ComparatorFrontEnd, s, u_start, u_end, t_start: fl
         else:
             y0, y1 = u0, u1
         n0 = s[NOISE, x]
-        n1 = n0 * keep + spread * np.random.normal() if front.noise > 0.0 else 0.0
+        n1 = n0 * keep + spread * normal(noise, 0.0, 1.0) if front.noise > 0.0 else 0.0
         s[FILTERED, x] = y1
         s[NOISE, x] = n1
         w0, w1 = y0 + n0, y1 + n1

@@ -14,7 +14,6 @@ transform and show nothing). Which position sensor there is is the type of
 import math
 from typing import NamedTuple
 
-import numpy as np
 from numba import njit
 from numba.extending import overload
 
@@ -27,6 +26,7 @@ from bldcsim.model.comparator import (
 )
 from bldcsim.model.faults import ActiveFaults
 from bldcsim.model.machine import plant_outputs
+from bldcsim.model.noise import normal
 from bldcsim.params import ComparatorFrontEnd, SensorParams
 from bldcsim.signals import (
     ComparatorReading,
@@ -70,7 +70,7 @@ def hall_state(theta_e: float) -> int:
 
 @njit(cache=True)
 def sample_analog(state, v_integral, period: float, sensors: SensorParams,
-                  faults: ActiveFaults, v_terminals) -> tuple[tuple, tuple, tuple]:
+                  faults: ActiveFaults, v_terminals, noise) -> tuple[tuple, tuple, tuple]:
     """Sample the analogue channels at a control instant: ``(currents, terminal_voltages,
     terminal_samples)``; the terminal channels' noise is the same in their period means and in
     their samples at the instant.
@@ -88,18 +88,21 @@ def sample_analog(state, v_integral, period: float, sensors: SensorParams,
         The injected sensor faults acting now: current gains and offsets.
     v_terminals : 3-tuple of float
         The terminal voltages at the instant, V.
+    noise : numpy.ndarray
+        The run's noise generator (:mod:`bldcsim.model.noise`).
     """
     gain, offset = faults.current_gain, faults.current_offset
     currents = (
-        _noisy(gain[0] * state[0] + sensors.current_offset + offset[0], sensors.current_noise),
-        _noisy(gain[1] * state[1] + offset[1], sensors.current_noise),
-        _noisy(gain[2] * state[2] + offset[2], sensors.current_noise),
+        _noisy(gain[0] * state[0] + sensors.current_offset + offset[0], sensors.current_noise,
+               noise),
+        _noisy(gain[1] * state[1] + offset[1], sensors.current_noise, noise),
+        _noisy(gain[2] * state[2] + offset[2], sensors.current_noise, noise),
     )
     means = (v_integral[0] / period, v_integral[1] / period, v_integral[2] / period)
     voltages = (
-        _noisy(means[0], sensors.voltage_noise),
-        _noisy(means[1], sensors.voltage_noise),
-        _noisy(means[2], sensors.voltage_noise),
+        _noisy(means[0], sensors.voltage_noise, noise),
+        _noisy(means[1], sensors.voltage_noise, noise),
+        _noisy(means[2], sensors.voltage_noise, noise),
     )
     samples = (v_terminals[0] + voltages[0] - means[0], v_terminals[1] + voltages[1] - means[1],
                v_terminals[2] + voltages[2] - means[2])
@@ -181,36 +184,37 @@ def edge_age_over(sensor, theta_from: float, theta_to: float, pole_pairs: float,
 
 
 def front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc: float,
-                   open_phases, t_from: float, tau: float) -> None:
+                   open_phases, t_from: float, tau: float, noise) -> None:
     """Advance the comparator front end's state ``front`` over a plant interval of ``tau`` s
     from ``t_from`` (s), in which the plant went from ``state_from`` to ``state_to`` under the
-    inverter's ``legs`` (:func:`bldcsim.model.comparator.front_end_interval`); nothing for any
-    other sensor. Compiled, chosen by the type of ``sensor``."""
+    inverter's ``legs`` (:func:`bldcsim.model.comparator.front_end_interval`, its noise from
+    the generator ``noise``); nothing for any other sensor. Compiled, chosen by the type of
+    ``sensor``."""
     if isinstance(sensor, ComparatorFrontEnd):
         _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
-                        t_from, tau)
+                        t_from, tau, noise)
 
 
 @njit(cache=True, inline="always")
 def _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
-                    t_from, tau) -> None:
+                    t_from, tau, noise) -> None:
     u_start = neutral_differences(plant_outputs(state_from, legs, plant, v_dc, open_phases)[1])
     u_end = neutral_differences(plant_outputs(state_to, legs, plant, v_dc, open_phases)[1])
-    front_end_interval(sensor, front, u_start, u_end, t_from, tau)
+    front_end_interval(sensor, front, u_start, u_end, t_from, tau, noise)
 
 
 @overload(front_end_step)
 def _front_end_step_compiled(sensor, front, state_from, state_to, legs, plant, v_dc,
-                             open_phases, t_from, tau):
+                             open_phases, t_from, tau, noise):
     if getattr(sensor, "instance_class", None) is ComparatorFrontEnd:
         def step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
-                 tau):
+                 tau, noise):
             _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc,
-                            open_phases, t_from, tau)
+                            open_phases, t_from, tau, noise)
         return step
 
     def nothing(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases, t_from,
-                tau):
+                tau, noise):
         return None
     return nothing
 
@@ -309,10 +313,11 @@ def _hall_code(theta_m: float, pole_pairs: float, offset_rad: float, faults) -> 
 
 
 @njit(cache=True)
-def _noisy(value: float, sigma: float) -> float:
-    """``value`` plus Gaussian noise of standard deviation ``sigma`` (none if zero)."""
+def _noisy(value: float, sigma: float, noise) -> float:
+    """``value`` plus Gaussian noise of standard deviation ``sigma`` (none if zero) from the
+    generator ``noise``."""
     if sigma > 0.0:
-        return value + np.random.normal(0.0, sigma)
+        return value + normal(noise, 0.0, sigma)
     return value
 
 
