@@ -8,8 +8,6 @@ matplotlib, so the file they write goes to a scratch folder instead.
 import tempfile
 from pathlib import Path
 
-from bldcsim.jit_cache import quiet_inlining_check
-
 SCRATCH = Path(tempfile.gettempdir()) / "bldcsim-gallery"
 
 FIGURE_EXAMPLES = {"inductance_mismatch", "pwm_modes", "timing_advance"}
@@ -33,15 +31,7 @@ def reset_argv(script) -> list[str]:
     list of str
         ``sys.argv[1:]`` for it.
 
-    Notes
-    -----
-    This is also the one hook the gallery calls just before each example runs (its
-    ``reset_modules`` cannot be set from here: the plugin's own setting replaces it), so it
-    hides numba's pedantic inlining check as ``import bldcsim`` does. The build loses the
-    filter the package set when it was first imported, and the check's text would otherwise
-    stand in the examples' output.
     """
-    quiet_inlining_check()
     name = Path(script.src_py_file).stem
     if name in FIGURE_EXAMPLES:
         SCRATCH.mkdir(parents=True, exist_ok=True)

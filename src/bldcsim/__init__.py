@@ -5,10 +5,9 @@
 >>> result.metrics["final_speed_rpm"]  # doctest: +SKIP
 """
 
-from bldcsim.jit_cache import configure_cache, quiet_inlining_check
+from bldcsim.jit_cache import import_compiled_modules
 
-configure_cache()  # before any compiled module is imported
-quiet_inlining_check()
+import_compiled_modules()  # before anything else: their functions' cache folder is fixed then
 
 from bldcsim.config import ConfigError, Settings  # noqa: E402
 from bldcsim.results import Result  # noqa: E402

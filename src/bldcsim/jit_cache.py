@@ -4,7 +4,10 @@ numba invalidates a cached function only when its own file changes, not when a f
 calls (and inlined) changes in another file. The cache folder is therefore keyed by a digest of
 every source file of the package that holds compiled code: any edit of one starts a fresh cache,
 an unchanged set reuses it.
-The base folder is ``NUMBA_CACHE_DIR`` if set, else ``~/.cache/bldcsim``.
+The base folder is ``NUMBA_CACHE_DIR`` if set, else ``~/.cache/bldcsim``. ``import bldcsim``
+points numba at that folder only while it defines its own compiled functions
+(:func:`import_compiled_modules`), which keep it; numba's setting for the rest of the process is
+left as it was.
 
 A process that runs a controller part from outside the package stops using the disk cache
 (:func:`stop_disk_cache`): every compiled function the part's record type passes through would
@@ -12,16 +15,22 @@ save its specialisation there, keyed by that type, and a later process that cann
 part's module could then not read the cache's index at all.
 """
 
+import contextlib
 import hashlib
+import importlib
 import os
 import sys
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numba
 from numba.core.caching import NullCache
 from numba.core.dispatcher import Dispatcher
 from numba.core.errors import NumbaIRAssumptionWarning
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+_COMPILED_WORDS = (b"njit", b"overload", b"intrinsic")
 
 
 def source_digest(package_root: Path) -> str:
@@ -31,27 +40,74 @@ def source_digest(package_root: Path) -> str:
     digest = hashlib.sha256()
     for path in sorted(package_root.rglob("*.py")):
         source = path.read_bytes()
-        if not any(word in source for word in (b"njit", b"overload", b"intrinsic")):
+        if not any(word in source for word in _COMPILED_WORDS):
             continue
         digest.update(path.relative_to(package_root).as_posix().encode())
         digest.update(source)
     return digest.hexdigest()[:16]
 
 
-def quiet_inlining_check() -> None:
-    """Hide numba's pedantic SSA check that fires on the parts' nested ``inline="always"``
-    functions ("variable ... is not in scope"): an internal consistency warning of numba's
-    inliner, not a fault of the compiled code (the recorded runs are bit-identical to those of
-    the same functions called without inlining)."""
-    warnings.filterwarnings("ignore", message=r"variable '.*' is not in scope",
-                            category=NumbaIRAssumptionWarning)
+INLINING_CHECK = r".*variable '.*' is not in scope"
+"""The text of numba's pedantic SSA check that fires on the parts' nested ``inline="always"``
+functions: an internal consistency warning of numba's inliner, not a fault of the compiled code
+(the recorded runs are bit-identical to those of the same functions called without inlining).
+It may open with terminal colour codes."""
 
 
-def configure_cache() -> Path:
-    """Point numba's cache at a folder keyed by the current source; return that folder."""
+@contextlib.contextmanager
+def quiet_inlining() -> Iterator[None]:
+    """Within the block, hide :data:`INLINING_CHECK` (the filters outside it are left as they
+    were)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=INLINING_CHECK,
+                                category=NumbaIRAssumptionWarning)
+        yield
+
+
+def cache_folder() -> Path:
+    """The folder of bldcsim's compiled functions: under ``NUMBA_CACHE_DIR`` if set, else
+    ``~/.cache/bldcsim``, keyed by the current source (:func:`source_digest`)."""
     base = Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "bldcsim")
-    folder = base / f"bldcsim-{source_digest(Path(__file__).parent)}"
+    return base / f"bldcsim-{source_digest(PACKAGE_ROOT)}"
+
+
+_IN_USE: Path | None = None
+
+
+def folder_in_use() -> Path:
+    """The cache folder bldcsim's compiled functions were defined with
+    (:func:`import_compiled_modules`, run by ``import bldcsim``)."""
+    return _IN_USE if _IN_USE is not None else cache_folder()
+
+
+def compiled_modules() -> list[str]:
+    """The names of the package's modules whose source holds compiled code (those
+    :func:`source_digest` covers)."""
+    names = []
+    for path in sorted(PACKAGE_ROOT.rglob("*.py")):
+        source = path.read_bytes()
+        if any(word in source for word in _COMPILED_WORDS) and path.name != "jit_cache.py":
+            parts = path.relative_to(PACKAGE_ROOT.parent).with_suffix("").parts
+            names.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+    return names
+
+
+def import_compiled_modules() -> Path:
+    """Import every module of :func:`compiled_modules` with numba's cache folder pointed at
+    :func:`cache_folder`, then put numba's setting back; return the folder.
+
+    numba fixes where a function's cache lives when the function is defined, so bldcsim's
+    compiled functions keep their folder while the rest of the process keeps its own.
+    """
+    global _IN_USE
+    folder = _IN_USE = cache_folder()
+    before = numba.config.CACHE_DIR
     numba.config.CACHE_DIR = str(folder)
+    try:
+        for name in compiled_modules():
+            importlib.import_module(name)
+    finally:
+        numba.config.CACHE_DIR = before
     return folder
 
 

@@ -21,9 +21,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-import numba
-
 from bldcsim.config import ConfigError
+from bldcsim.jit_cache import folder_in_use
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -57,7 +56,7 @@ def error_reason(error: BaseException) -> str:
 
 def numba_cache_base() -> Path:
     """The ``NUMBA_CACHE_DIR`` this process's compiled cache lives under."""
-    return Path(numba.config.CACHE_DIR).parent
+    return folder_in_use().parent
 
 
 def require_dask(address: str) -> None:
@@ -170,8 +169,9 @@ class _DaskExecutor:
 
 
 def worker_cache_folder() -> str:
-    """The numba cache folder of the process this runs in (called on the cluster's workers)."""
-    return str(numba.config.CACHE_DIR)
+    """bldcsim's numba cache folder in the process this runs in (called on the cluster's
+    workers)."""
+    return str(folder_in_use())
 
 
 def _share_numba_cache(client: Any, address: str) -> None:
@@ -185,7 +185,7 @@ def _share_numba_cache(client: Any, address: str) -> None:
     """
     from distributed.diagnostics.plugin import Environ
 
-    wanted = Path(numba.config.CACHE_DIR)
+    wanted = folder_in_use()
     reported = client.run(worker_cache_folder)
     folders = {Path(folder) for folder in reported.values()}
     if any(folder.name != wanted.name for folder in folders):
