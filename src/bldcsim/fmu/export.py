@@ -1,0 +1,133 @@
+"""``export_fmu``: write a scenario's drive, or its plant alone, as an FMI 2 co-simulation FMU.
+
+The FMU is built with pythonfmu: its resources hold the scenario (``scenario.toml``, every
+setting resolved, so that the FMU no longer needs the scenario's file), a two-line model script
+that subclasses :class:`bldcsim.fmu.drive_slave.DriveSlave` or
+:class:`bldcsim.fmu.plant_slave.PlantSlave`, and pythonfmu's own Python files. The model runs
+in the Python that loads the FMU, which must have bldcsim installed (with numba's cache
+writable: the first run of a drive compiles it).
+
+The FMU is built into a temporary file beside ``out`` and renamed onto it: a failed export
+leaves no file behind, and an existing ``out`` is replaced only by a complete FMU.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from bldcsim.build import check_buildable
+from bldcsim.config import ConfigError, Settings
+from bldcsim.scenarios import settings_to_toml
+
+SCENARIO_RESOURCE = "scenario.toml"
+"""The file in the FMU's resources that holds its scenario."""
+
+MODELS = {
+    False: ("BldcsimDrive", "bldcsim.fmu.drive_slave", "DriveSlave"),
+    True: ("BldcsimPlant", "bldcsim.fmu.plant_slave", "PlantSlave"),
+}
+"""By ``plant_only``: the FMU's model name, and the module and class of its slave."""
+
+SCRIPT = '''"""{model} FMU of the bldcsim scenario '{scenario}' (bldcsim {version}).
+
+The model is bldcsim's own; it runs in the Python that loads the FMU, which needs bldcsim.
+"""
+
+from {module} import {base}
+
+
+class {model}({base}):
+    """{model}: see {module}."""
+'''
+
+
+def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
+    """Write the drive of ``settings`` (or with ``plant_only`` its plant alone) as an FMU.
+
+    Parameters
+    ----------
+    settings : Settings
+        Validated settings; they travel inside the FMU.
+    out : Path
+        The FMU file to write (``.fmu``); an existing file is replaced.
+    plant_only : bool
+        The plant alone (gate signals in) instead of the whole drive.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    ConfigError
+        If the settings cannot make the FMU, ``out`` cannot be written, or pythonfmu is
+        missing.
+    """
+    try:
+        from pythonfmu import FmuBuilder
+    except ImportError as error:
+        raise ConfigError(f"bldcsim fmu needs pythonfmu, the fmu extra ({error}): "
+                          'pip install "bldcsim[fmu]"') from None
+    check_buildable(settings)
+    if settings.load.kind == "locked":
+        raise ConfigError("load.kind: 'locked' holds the shaft with a brake; an FMU with a "
+                          "load torque input needs another kind")
+    out = Path(out)
+    partial = _partial_file(out)
+    model, module, base = MODELS[plant_only]
+    try:
+        with tempfile.TemporaryDirectory(prefix="bldcsim-fmu-") as folder:
+            script = Path(folder) / f"{model.lower()}.py"
+            script.write_text(SCRIPT.format(
+                model=model, scenario=settings.name, module=module, base=base,
+                version=importlib.metadata.version("bldcsim")), encoding="utf-8")
+            scenario = Path(folder) / SCENARIO_RESOURCE
+            scenario.write_text(settings_to_toml(settings), encoding="utf-8")
+            try:
+                FmuBuilder.build_FMU(script, dest=partial, project_files=[scenario])
+            finally:  # pythonfmu leaves the script's folder on the path and its module loaded
+                while folder in sys.path:
+                    sys.path.remove(folder)
+                sys.modules.pop(script.stem, None)
+        os.chmod(partial, 0o666 & ~_umask())
+        os.replace(partial, out)
+    except OSError as error:
+        raise ConfigError(f"--out {str(out)!r}: cannot write the FMU ({error.strerror or error})"
+                          ) from None
+    finally:
+        partial.unlink(missing_ok=True)
+    return out
+
+
+def _partial_file(out: Path) -> Path:
+    """A new empty file beside ``out`` to build the FMU in.
+
+    Raises
+    ------
+    ConfigError
+        If ``out`` is no ``.fmu`` file name, is a folder, or its folder cannot be written.
+    """
+    if out.suffix != ".fmu":
+        raise ConfigError(f"--out {str(out)!r}: an FMU's file name ends in .fmu")
+    if out.is_dir():
+        raise ConfigError(f"--out {str(out)!r}: is a folder; give the FMU's file name")
+    try:
+        handle, name = tempfile.mkstemp(prefix=f".{out.stem}-", suffix=".part.fmu",
+                                        dir=out.parent)
+    except OSError as error:
+        raise ConfigError(f"--out {str(out)!r}: cannot write there ({error.strerror})"
+                          ) from None
+    os.close(handle)
+    return Path(name)
+
+
+def _umask() -> int:
+    """The process's file-creation mask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
