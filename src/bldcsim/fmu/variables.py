@@ -26,11 +26,13 @@ UNITS: dict[str, dict[str, str]] = {
 
 
 class Variable(NamedTuple):
-    """One variable of an FMU: its name, unit (``""``: an integer code) and meaning."""
+    """One variable of an FMU: its name, unit (``""``: an integer code), meaning, and whether
+    it changes only at communication points (an input's variability)."""
 
     name: str
     unit: str
     description: str
+    discrete: bool = False
 
 
 class UnitReal(Real):
@@ -53,7 +55,8 @@ def declare(slave: Any, variables: tuple[Variable, ...], causality: Fmi2Causalit
     for variable in variables:
         kwargs = {"causality": causality, "description": variable.description}
         if causality == Fmi2Causality.input:
-            kwargs["variability"] = Fmi2Variability.continuous
+            kwargs["variability"] = (Fmi2Variability.discrete if variable.discrete
+                                     else Fmi2Variability.continuous)
         if variable.unit:
             slave.register_variable(UnitReal(variable.name, variable.unit, **kwargs))
         else:
