@@ -1,7 +1,8 @@
 """Command line: ``bldcsim run [SCENARIO] [--out DIR] [--set key=value …] [--controller pi,mmras]``,
 ``bldcsim motor [SCENARIO] [--out DIR] [--points N] [--max-torque NM]``
 (:mod:`bldcsim.characteristic`), ``bldcsim replay CAPTURE --scenario PRESET [--out DIR]``
-(:mod:`bldcsim.bench.replay`), ``bldcsim tune …``, ``bldcsim sweep …`` and
+(:mod:`bldcsim.bench.replay`), ``bldcsim fmu [SCENARIO] --out FILE.fmu [--plant-only]``
+(:mod:`bldcsim.fmu`), ``bldcsim tune …``, ``bldcsim sweep …`` and
 ``bldcsim robustness …`` (see :mod:`bldcsim.tuning.commands`).
 
 Exit code 0 when every case's verdict is ok, 2 on bad input with one line on stderr that names
@@ -59,6 +60,19 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a setting by its dotted path")
     replay.set_defaults(handler=_replay)
+    fmu = commands.add_parser(
+        "fmu", help="write the scenario's drive, or its plant alone, as an FMI 2 "
+        "co-simulation FMU")
+    fmu.add_argument("scenario", nargs="?", default="paper",
+                     help="preset name (default: paper) or path to a TOML file")
+    fmu.add_argument("--out", type=Path, required=True, metavar="FILE.fmu",
+                     help="the FMU file to write (an existing one is replaced)")
+    fmu.add_argument("--plant-only", action="store_true",
+                     help="the plant alone: gate signals and load torque in, currents, "
+                     "terminal voltages, speed, angle and torque out")
+    fmu.add_argument("--set", dest="overrides", action="append", default=[],
+                     metavar="KEY=VALUE", help="override a setting by its dotted path")
+    fmu.set_defaults(handler=_fmu)
     add_batch_commands(commands)
     return parser
 
@@ -147,6 +161,15 @@ def _replay(args: argparse.Namespace) -> int:
     path = write_replay(replay, folder)
     print(replay_table(replay.summary))
     print(f"replay: {path}")
+    return 0
+
+
+def _fmu(args: argparse.Namespace) -> int:
+    from bldcsim.fmu import export_fmu
+
+    settings = load_config(args.scenario, parse_set_options(args.overrides))
+    path = export_fmu(settings, args.out, plant_only=args.plant_only)
+    print(f"fmu: {path}")
     return 0
 
 
