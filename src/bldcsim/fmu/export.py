@@ -37,7 +37,10 @@ SCRIPT = '''"""{model} FMU of the bldcsim scenario '{scenario}' (bldcsim {versio
 The model is bldcsim's own; it runs in the Python that loads the FMU, which needs bldcsim.
 """
 
+from bldcsim.fmu.loader import hold_namespace
 from {module} import {base}
+
+hold_namespace(globals())  # pythonfmu's loader releases a reference to it: bldcsim.fmu.loader
 
 
 class {model}({base}):
