@@ -18,7 +18,8 @@ LAYERS = (
     ("bldcsim.results",),
     ("bldcsim.analysis",),
     ("bldcsim.simulation",),
-    ("bldcsim.run_folder", "bldcsim.tuning", "bldcsim.env", "bldcsim.characteristic"),
+    ("bldcsim.run_folder", "bldcsim.tuning", "bldcsim.env", "bldcsim.characteristic",
+     "bldcsim.fmu"),
     ("bldcsim.cli", "bldcsim"),
 )
 

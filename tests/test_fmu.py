@@ -1,0 +1,175 @@
+"""The FMUs against bldcsim's own runs.
+
+The drive FMU of the paper scenario, simulated by FMPy with the scenario's own speed reference
+and load profile as input signals, reproduces the paper run; the plant FMU, driven with the
+gate signals and the load of that recorded run, reproduces its phase currents. Both model
+descriptions pass FMPy's validation. Bad input is one line and exit code 2, and a failed
+export leaves no file.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pythonfmu")
+fmpy = pytest.importorskip("fmpy")
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from bldcsim.analysis.verdict import STATUSES  # noqa: E402
+from bldcsim.cli import main  # noqa: E402
+from bldcsim.fmu.drive_slave import DRIVE_INPUTS, DRIVE_OUTPUTS  # noqa: E402
+from bldcsim.fmu.plant_slave import PLANT_INPUTS, PLANT_OUTPUTS  # noqa: E402
+from bldcsim.scenarios import load_config  # noqa: E402
+
+COMMUNICATION_STEP_S = 1e-3
+PLANT_WINDOW_S = 0.4  # the alignment, the go and the first 50 ms on the observer
+FINAL_SPEED_TOLERANCE_PCT = 0.1
+RMS_TOLERANCE_PCT = 1.0
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    """The paper scenario's drive FMU and plant FMU, written by ``bldcsim fmu``."""
+    folder = tmp_path_factory.mktemp("fmu")
+    paths = {"drive": folder / "drive.fmu", "plant": folder / "plant.fmu"}
+    assert main(["fmu", "paper", "--out", str(paths["drive"])]) == 0
+    assert main(["fmu", "paper", "--plant-only", "--out", str(paths["plant"])]) == 0
+    return paths
+
+
+def _rms_pct(error: np.ndarray, reference: np.ndarray) -> float:
+    return 100.0 * float(np.sqrt(np.mean(error**2)) / np.sqrt(np.mean(reference**2)))
+
+
+def _drive_inputs(duration_s: float) -> np.ndarray:
+    """The paper scenario's speed reference (a step at t = 0) and load step as input signals."""
+    settings = load_config("paper")
+    ref, load = settings.reference, settings.load
+    assert ref.kind == "step" and ref.time == 0.0 and load.kind == "step"
+    signals = np.zeros(4, dtype=[("time", float), ("speed_ref_rpm", float),
+                                 ("load_torque_nm", float)])
+    signals["time"] = [0.0, load.time, load.time, duration_s]
+    signals["speed_ref_rpm"] = ref.speed_rpm
+    signals["load_torque_nm"] = [load.initial_torque, load.initial_torque, load.torque,
+                                 load.torque]
+    return signals
+
+
+@pytest.mark.parametrize("kind", ["drive", "plant"])
+def test_the_model_descriptions_validate_with_units(fmus, kind):
+    description = fmpy.read_model_description(str(fmus[kind]), validate=True)
+    assert validate_fmu(str(fmus[kind])) == []
+    inputs, outputs = {"drive": (DRIVE_INPUTS, DRIVE_OUTPUTS),
+                       "plant": (PLANT_INPUTS, PLANT_OUTPUTS)}[kind]
+    declared = {v.name: (v.causality, v.unit) for v in description.modelVariables}
+    expected = {v.name: ("input", v.unit or None) for v in inputs}
+    expected.update({v.name: ("output", v.unit or None) for v in outputs})
+    assert declared == expected
+    assert description.coSimulation is not None
+
+
+def test_the_drive_fmu_reproduces_the_paper_run(fmus, run_paper):
+    native = run_paper()
+    duration_s = native.settings.simulation.duration
+    result = fmpy.simulate_fmu(str(fmus["drive"]), start_time=0.0, stop_time=duration_s,
+                               output_interval=COMMUNICATION_STEP_S,
+                               input=_drive_inputs(duration_s))
+    assert result["time"][-1] == pytest.approx(duration_s)
+    t, speed = native.frame["t"].to_numpy(), native.frame["speed_rpm"].to_numpy()
+    final_error_pct = 100.0 * abs(result["speed_rpm"][-1] - speed[-1]) / abs(speed[-1])
+    assert final_error_pct < FINAL_SPEED_TOLERANCE_PCT
+    trace = np.interp(result["time"], t, speed)
+    assert _rms_pct(result["speed_rpm"] - trace, trace) < RMS_TOLERANCE_PCT
+    currents = np.interp(result["time"], t, native.frame["i_a"].to_numpy())
+    assert _rms_pct(result["i_a"] - currents, currents) < 5.0  # sampled 1 ms apart, not held
+    assert result["v_dc"][-1] == pytest.approx(native.frame["v_dc"].to_numpy()[-1])
+    assert STATUSES[result["verdict"][-1]] == native.status == "ok"
+    assert np.all(result["protection"] == 0)
+
+
+def test_the_plant_fmu_reproduces_a_recorded_runs_currents(fmus, run_paper):
+    native = run_paper()
+    settings = native.settings
+    step_s = settings.control.control_period
+    assert settings.simulation.log_period == step_s  # one logged row per control period
+    steps = int(round(PLANT_WINDOW_S / step_s))
+    frame = native.frame.iloc[:steps + 1]
+    legs = frame["legs"].to_numpy()
+    digits = np.stack([legs // 100 - 1, legs // 10 % 10 - 1, legs % 10 - 1], axis=1)
+    signals = np.zeros(steps + 1, dtype=[("time", float)] + [(v.name, float)
+                                                              for v in PLANT_INPUTS])
+    signals["time"] = np.arange(steps + 1) * step_s
+    for j, phase in enumerate("abc"):
+        signals[f"gate_upper_{phase}"] = digits[:, j] == 1
+        signals[f"gate_lower_{phase}"] = digits[:, j] == -1
+    signals["load_torque_nm"] = frame["load_torque"].to_numpy()
+    result = fmpy.simulate_fmu(str(fmus["plant"]), start_time=0.0, stop_time=steps * step_s,
+                               output_interval=step_s, input=signals)
+    assert len(result) == steps + 1
+    np.testing.assert_allclose(result["time"], frame["t"].to_numpy(), atol=1e-12)
+    for phase in "abc":
+        recorded = frame[f"i_{phase}"].to_numpy()
+        assert _rms_pct(result[f"i_{phase}"] - recorded, recorded) < RMS_TOLERANCE_PCT
+    speed = frame["speed_rpm"].to_numpy()
+    assert _rms_pct(result["speed_rpm"] - speed, speed) < RMS_TOLERANCE_PCT
+    assert result["v_dc"][-1] == pytest.approx(settings.inverter.dc_voltage)
+
+
+def test_a_shoot_through_is_refused(fmus):
+    signals = np.zeros(2, dtype=[("time", float)] + [(v.name, float) for v in PLANT_INPUTS])
+    signals["time"] = [0.0, 1e-3]
+    signals["gate_upper_b"] = signals["gate_lower_b"] = 1.0
+    messages = []
+    result = fmpy.simulate_fmu(str(fmus["plant"]), stop_time=1e-4, output_interval=2e-5,
+                               input=signals, debug_logging=True,
+                               logger=lambda *args: messages.append(args[-1].decode()))
+    assert result["time"][-1] == 0.0  # the first step is refused: the master stops there
+    assert any("shoot-through" in message for message in messages)
+
+
+def test_an_fmu_loads_many_times_in_one_process(fmus):
+    signals = np.zeros(2, dtype=[("time", float)] + [(v.name, float) for v in PLANT_INPUTS])
+    signals["time"] = [0.0, 1e-3]
+    for _ in range(4):
+        result = fmpy.simulate_fmu(str(fmus["plant"]), stop_time=1e-4, output_interval=2e-5,
+                                   input=signals)
+        assert result["time"][-1] == pytest.approx(1e-4)
+
+
+def _fails(capsys, argv: list[str], what: str) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("bldcsim: error: ") and what in err
+    assert "Traceback" not in err
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
+    _fails(capsys, ["fmu", "no_such_preset", "--out", str(tmp_path / "x.fmu")], "unknown preset")
+    _fails(capsys, ["fmu", "paper", "--out", str(tmp_path / "missing" / "x.fmu")], "--out")
+    (tmp_path / "a_file").write_text("")
+    _fails(capsys, ["fmu", "paper", "--out", str(tmp_path / "a_file" / "x.fmu")], "--out")
+    _fails(capsys, ["fmu", "paper", "--out", str(tmp_path / "drive.zip")], ".fmu")
+    (tmp_path / "folder.fmu").mkdir()
+    _fails(capsys, ["fmu", "paper", "--out", str(tmp_path / "folder.fmu")], "folder")
+    _fails(capsys, ["fmu", "paper", "--set", "load.kind=locked", "--out",
+                    str(tmp_path / "x.fmu")], "load.kind")
+    _fails(capsys, ["fmu", "paper", "--set", "motor.inertia=-1", "--out",
+                    str(tmp_path / "x.fmu")], "motor.inertia")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "folder.fmu"]
+
+
+def test_a_failed_export_leaves_no_half_written_fmu(tmp_path, capsys, monkeypatch):
+    from pythonfmu import FmuBuilder
+
+    def build_half(script, dest, **kwargs):
+        Path(dest).write_bytes(b"PK half an FMU")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(FmuBuilder, "build_FMU", staticmethod(build_half))
+    out = tmp_path / "drive.fmu"
+    out.write_bytes(b"the FMU of before")
+    _fails(capsys, ["fmu", "paper", "--out", str(out)], "No space left on device")
+    assert [p.name for p in tmp_path.iterdir()] == ["drive.fmu"]
+    assert out.read_bytes() == b"the FMU of before"
