@@ -69,6 +69,12 @@ def test_the_model_descriptions_validate_with_units(fmus, kind):
     assert description.coSimulation is not None
 
 
+def test_the_guide_documents_every_variable():
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "fmu.md").read_text()
+    for variable in DRIVE_INPUTS + DRIVE_OUTPUTS + PLANT_INPUTS + PLANT_OUTPUTS:
+        assert f"`{variable.name}`" in guide, variable.name
+
+
 def test_the_drive_fmu_reproduces_the_paper_run(fmus, run_paper):
     native = run_paper()
     duration_s = native.settings.simulation.duration
