@@ -80,8 +80,8 @@ class DriveSlave(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None):
         return completed(super().to_xml(model_options or {}), DRIVE_INPUTS + DRIVE_OUTPUTS)
 
-    def setup_experiment(self, start_time: float, stop_time: float | None,
-                         tolerance: float | None) -> None:
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
         self._start_s, self._stop_s = start_time, stop_time
 
     def exit_initialization_mode(self) -> None:

@@ -94,8 +94,8 @@ class PlantSlave(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None):
         return completed(super().to_xml(model_options or {}), PLANT_INPUTS + PLANT_OUTPUTS)
 
-    def setup_experiment(self, start_time: float, stop_time: float | None,
-                         tolerance: float | None) -> None:
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
         self._start_s = start_time
 
     def exit_initialization_mode(self) -> None:
