@@ -7,6 +7,8 @@ descriptions pass FMPy's validation. Bad input is one line and exit code 2, and 
 export leaves no file.
 """
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -179,3 +181,15 @@ def test_a_failed_export_leaves_no_half_written_fmu(tmp_path, capsys, monkeypatc
     _fails(capsys, ["fmu", "paper", "--out", str(out)], "No space left on device")
     assert [p.name for p in tmp_path.iterdir()] == ["drive.fmu"]
     assert out.read_bytes() == b"the FMU of before"
+
+
+def test_without_pythonfmu_the_export_names_the_extra(tmp_path):
+    code = ("import sys\nsys.modules['pythonfmu'] = None\n"
+            "from bldcsim.cli import main\nsys.exit(main(sys.argv[1:]))\n")
+    done = subprocess.run([sys.executable, "-c", code, "fmu", "paper", "--out",
+                           str(tmp_path / "drive.fmu")], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == [done.stderr.strip()]
+    assert done.stderr.startswith("bldcsim: error: ") and 'bldcsim[fmu]' in done.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -22,14 +22,19 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave
-from pythonfmu.enums import Fmi2Status
-
 from bldcsim.engine import PROTECTION
 from bldcsim.fast_call import bound
 from bldcsim.fmu.export import SCENARIO_RESOURCE
 from bldcsim.fmu.held_run import VERDICT_CODES, HeldInputRun
-from bldcsim.fmu.variables import Variable, completed, declare
+from bldcsim.fmu.variables import (
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Status,
+    Variable,
+    completed,
+    declare,
+)
 from bldcsim.paused_loop import CURRENTS, SPEED, TORQUE, V_DC, look, new_view
 from bldcsim.scenarios import load_config
 from bldcsim.signals import RAD_S_TO_RPM

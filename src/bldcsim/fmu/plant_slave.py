@@ -25,8 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
 from bldcsim.build import fault_params, plant_params, simulation_params
 from bldcsim.config import ConfigError
@@ -39,7 +37,15 @@ from bldcsim.fmu.plant_loop import (
     OUT_TORQUE,
     advance_plant,
 )
-from bldcsim.fmu.variables import Variable, completed, declare
+from bldcsim.fmu.variables import (
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Status,
+    Variable,
+    completed,
+    declare,
+)
 from bldcsim.model.inverter import LEG_LOWER, LEG_OFF, LEG_UPPER
 from bldcsim.scenarios import load_config
 from bldcsim.signals import RAD_S_TO_RPM

@@ -4,6 +4,9 @@ pythonfmu's variables carry no unit: :class:`UnitReal` adds the ``unit`` attribu
 ``Real`` element, and :func:`completed` puts the ``UnitDefinitions`` those units need into a
 model description, in the place the FMI 2.0 schema gives them (before ``LogCategories``), and
 lists the outputs among the ``InitialUnknowns`` (they are calculated at initialization).
+
+The slaves take pythonfmu's names from here, so that a Python without pythonfmu is told which
+extra it lacks.
 """
 
 from __future__ import annotations
@@ -12,7 +15,15 @@ import math
 from typing import Any, NamedTuple
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
+try:
+    from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Integer, Real
+    from pythonfmu.enums import Fmi2Status, Fmi2Variability
+except ImportError as error:
+    raise ImportError(f'bldcsim.fmu needs pythonfmu, the fmu extra ({error}): '
+                      'pip install "bldcsim[fmu]"') from error
+
+__all__ = ["DefaultExperiment", "Fmi2Causality", "Fmi2Slave", "Fmi2Status", "UnitReal",
+           "Variable", "completed", "declare", "variable_table"]
 
 UNITS: dict[str, dict[str, str]] = {
     "rpm": {"rad": "1", "s": "-1", "factor": repr(math.pi / 30.0)},
