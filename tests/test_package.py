@@ -13,6 +13,9 @@ from packaging.requirements import Requirement
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "bldcsim"
 OPTIONAL = ("dask", "distributed", "gymnasium", "cffi", "pythonfmu", "fmpy")
+NEEDS_EXTRA = {"bldcsim.env": "gym", "bldcsim.fmu.variables": "fmu",
+               "bldcsim.fmu.drive_slave": "fmu", "bldcsim.fmu.plant_slave": "fmu"}
+"""The modules that cannot be imported without an extra, and the extra their refusal names."""
 HIDE_OPTIONAL = "import sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in OPTIONAL)
 
 
@@ -31,13 +34,20 @@ def test_every_module_but_the_env_imports_without_the_extras():
     done = _python(
         "import importlib, pkgutil\n"
         "import bldcsim, bldcsim.cli\n"
+        f"extras = {NEEDS_EXTRA!r}\n"
         "names = [m.name for m in pkgutil.walk_packages(bldcsim.__path__, 'bldcsim.')]\n"
         "for name in names:\n"
-        "    if name != 'bldcsim.env':\n"
+        "    try:\n"
         "        importlib.import_module(name)\n"
-        "print(len(names))\n")
+        "    except ImportError as error:\n"
+        "        if f'bldcsim[{extras.get(name)}]' not in str(error):\n"
+        "            raise\n"
+        "        extras.pop(name)\n"
+        "print(len(names), sorted(extras))\n")
     assert done.returncode == 0, done.stderr
-    assert int(done.stdout) > 50  # the walk found the package's modules
+    count, unrefused = done.stdout.split(" ", 1)
+    assert int(count) > 50  # the walk found the package's modules
+    assert unrefused.strip() == "[]"  # each module of an extra named it
 
 
 @pytest.mark.parametrize("command", ["sweep", "tune", "robustness", "compare"])

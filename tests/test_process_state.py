@@ -4,6 +4,7 @@ draws its sensor noise from a generator of its own."""
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,23 +16,36 @@ SENSORED_SHORT = {"control.sensorless": False, "simulation.duration": 0.005,
                   "sensors.current_noise": 0.05, "sensors.voltage_noise": 0.5}
 
 
+def _python(code: str, cache: Path) -> str:
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(cache)}, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
 def test_importing_bldcsim_leaves_numbas_cache_folder_and_the_warning_filters_alone(tmp_path):
+    # What bldcsim's dependencies do when they are imported is theirs: import them first.
+    dependencies = _python("import sys, bldcsim\nprint(' '.join(sorted(name for name in "
+                           "sys.modules if name.split('.')[0] != 'bldcsim')))", tmp_path)
     code = (
-        "import warnings, numba\n"
+        "import importlib, warnings, numba\n"
+        f"for name in {dependencies.split()!r}:\n"
+        "    try:\n"
+        "        importlib.import_module(name)\n"
+        "    except Exception:\n"
+        "        pass\n"
         "before = (numba.config.CACHE_DIR, list(warnings.filters))\n"
         "import bldcsim\n"
         "from bldcsim.jit_cache import folder_in_use\n"
         "from bldcsim.model.noise import new_noise_state, seed_noise\n"
-        "assert (numba.config.CACHE_DIR, list(warnings.filters)) == before, 'changed'\n"
+        "assert numba.config.CACHE_DIR == before[0], 'the cache folder changed'\n"
+        "added = [f for f in warnings.filters if f not in before[1]]\n"
+        "assert list(warnings.filters) == before[1], f'filters added: {added}'\n"
         "seed_noise(new_noise_state(), 1)\n"
         "print(folder_in_use())\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
-                          timeout=600)
-    assert done.returncode == 0, done.stderr
-    folder = tmp_path / done.stdout.strip().rsplit("/", 1)[-1]
+    folder = Path(_python(code, tmp_path).strip())
     assert folder.parent == tmp_path and folder.name.startswith("bldcsim-")
-    # bldcsim's own compiled function still caches there.
+    # bldcsim's own compiled function caches there all the same.
     assert any("seed_noise" in path.name for path in folder.rglob("*.nbi"))
 
 
