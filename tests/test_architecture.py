@@ -13,7 +13,7 @@ LAYERS = (
      "bldcsim.jit_cache", "bldcsim.fast_call", "bldcsim.files", "bldcsim.progress",
      "bldcsim.motors"),
     ("bldcsim.config", "bldcsim.scenarios"),
-    ("bldcsim.model", "bldcsim.control"),
+    ("bldcsim.model", "bldcsim.control", "bldcsim.c"),
     ("bldcsim.engine", "bldcsim.paused_loop", "bldcsim.build"),
     ("bldcsim.results",),
     ("bldcsim.analysis",),

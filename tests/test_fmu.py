@@ -26,8 +26,11 @@ from bldcsim.scenarios import load_config  # noqa: E402
 
 COMMUNICATION_STEP_S = 1e-3
 PLANT_WINDOW_S = 0.4  # the alignment, the go and the first 50 ms on the observer
-FINAL_SPEED_TOLERANCE_PCT = 0.1
-RMS_TOLERANCE_PCT = 1.0
+# What the FMUs must reach (0.1 % final speed, 1 % RMS) they beat by far: the bounds below are
+# those the guide quotes.
+FINAL_SPEED_TOLERANCE_PCT = 1e-3  # the run's last row is 20 µs before the FMU's last output
+SPEED_RMS_TOLERANCE_PCT = 1e-4
+CURRENT_RMS_TOLERANCE_PCT = 1e-8
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +91,7 @@ def test_the_drive_fmu_reproduces_the_paper_run(fmus, run_paper):
     final_error_pct = 100.0 * abs(result["speed_rpm"][-1] - speed[-1]) / abs(speed[-1])
     assert final_error_pct < FINAL_SPEED_TOLERANCE_PCT
     trace = np.interp(result["time"], t, speed)
-    assert _rms_pct(result["speed_rpm"] - trace, trace) < RMS_TOLERANCE_PCT
+    assert _rms_pct(result["speed_rpm"] - trace, trace) < SPEED_RMS_TOLERANCE_PCT
     currents = np.interp(result["time"], t, native.frame["i_a"].to_numpy())
     assert _rms_pct(result["i_a"] - currents, currents) < 5.0  # sampled 1 ms apart, not held
     assert result["v_dc"][-1] == pytest.approx(native.frame["v_dc"].to_numpy()[-1])
@@ -118,9 +121,9 @@ def test_the_plant_fmu_reproduces_a_recorded_runs_currents(fmus, run_paper):
     np.testing.assert_allclose(result["time"], frame["t"].to_numpy(), atol=1e-12)
     for phase in "abc":
         recorded = frame[f"i_{phase}"].to_numpy()
-        assert _rms_pct(result[f"i_{phase}"] - recorded, recorded) < RMS_TOLERANCE_PCT
+        assert _rms_pct(result[f"i_{phase}"] - recorded, recorded) < CURRENT_RMS_TOLERANCE_PCT
     speed = frame["speed_rpm"].to_numpy()
-    assert _rms_pct(result["speed_rpm"] - speed, speed) < RMS_TOLERANCE_PCT
+    assert _rms_pct(result["speed_rpm"] - speed, speed) < SPEED_RMS_TOLERANCE_PCT
     assert result["v_dc"][-1] == pytest.approx(settings.inverter.dc_voltage)
 
 
