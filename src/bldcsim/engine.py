@@ -21,7 +21,6 @@ loop runs in chunks so that Python can report progress.
 """
 
 import math
-import types
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -35,7 +34,6 @@ from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
 from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
-from bldcsim.fast_call import bound
 from bldcsim.jit_cache import quiet_inlining, stop_disk_cache
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
@@ -53,6 +51,7 @@ from bldcsim.model.sensors import (
     reads_within_period,
     sample_analog,
 )
+from bldcsim.numba_internals import bound, loop_variant
 from bldcsim.params import (
     ControllerParams,
     ControllerTables,
@@ -310,9 +309,7 @@ def _compiled(name: str, reference_counting: bool):
     it no array may be created in the loop (bldcsim's own parts create none). nogil: a dask
     worker's event loop runs alongside.
     """
-    loop = types.FunctionType(_run_chunk.__code__, _run_chunk.__globals__, name)
-    loop.__qualname__ = name
-    return njit(cache=True, nogil=True, _nrt=reference_counting)(loop)
+    return loop_variant(_run_chunk, name, reference_counting, nogil=True)
 
 
 _LEAN_LOOP = _compiled("_run_chunk_lean", reference_counting=False)
@@ -322,7 +319,7 @@ _COUNTING_LOOP = _compiled("_run_chunk_counting", reference_counting=True)
 def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, faults
                  ) -> Callable[[int], int]:
     """``run(stop_step) -> status``: :func:`_run_chunk` on these records, compiled for the
-    controller's combination of parts (:func:`bldcsim.fast_call.bound`).
+    controller's combination of parts (:func:`bldcsim.numba_internals.bound`).
 
     The loop counts references only for a combination with a part that may create arrays
     (:attr:`bldcsim.control.parts.Part.counts_references`). A combination with a part from

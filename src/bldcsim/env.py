@@ -67,8 +67,8 @@ from bldcsim.control.external import ACTIONS, VECTORS, attach, building, detach
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NAMES, PROTECTION_NONE
 from bldcsim.engine import STATUS_OK
-from bldcsim.fast_call import bound
 from bldcsim.model.sensors import EncoderSensor, HallSensors
+from bldcsim.numba_internals import bound
 from bldcsim.paused_loop import (
     CURRENTS,
     MODE,

@@ -25,9 +25,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numba
-from numba.core.caching import NullCache
-from numba.core.dispatcher import Dispatcher
 from numba.core.errors import NumbaIRAssumptionWarning
+
+from bldcsim.numba_internals import is_compiled, without_disk_cache
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 _COMPILED_WORDS = (b"njit", b"overload", b"intrinsic")
@@ -117,5 +117,5 @@ def stop_disk_cache() -> None:
     for name, module in list(sys.modules.items()):
         if name == "bldcsim" or name.startswith("bldcsim."):
             for value in vars(module).values():
-                if isinstance(value, Dispatcher):
-                    value._cache = NullCache()  # what Dispatcher.__init__ sets without caching
+                if is_compiled(value):
+                    without_disk_cache(value)

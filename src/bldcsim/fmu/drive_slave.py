@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 from bldcsim.engine import PROTECTION
-from bldcsim.fast_call import bound
 from bldcsim.fmu.export import SCENARIO_RESOURCE
 from bldcsim.fmu.held_run import VERDICT_CODES, HeldInputRun
 from bldcsim.fmu.variables import (
@@ -35,6 +34,7 @@ from bldcsim.fmu.variables import (
     completed,
     declare,
 )
+from bldcsim.numba_internals import bound
 from bldcsim.paused_loop import CURRENTS, SPEED, TORQUE, V_DC, look, new_view
 from bldcsim.scenarios import load_config
 from bldcsim.signals import RAD_S_TO_RPM

@@ -28,7 +28,6 @@ import numpy as np
 
 from bldcsim.build import fault_params, plant_params, simulation_params
 from bldcsim.config import ConfigError
-from bldcsim.fast_call import bound
 from bldcsim.fmu.export import SCENARIO_RESOURCE
 from bldcsim.fmu.plant_loop import (
     OUT_CURRENTS,
@@ -47,6 +46,7 @@ from bldcsim.fmu.variables import (
     declare,
 )
 from bldcsim.model.inverter import LEG_LOWER, LEG_OFF, LEG_UPPER
+from bldcsim.numba_internals import bound
 from bldcsim.scenarios import load_config
 from bldcsim.signals import RAD_S_TO_RPM
 

@@ -1,0 +1,57 @@
+"""Every use bldcsim makes of numba beyond its documented interface, in one module.
+
+numba changes its internals between versions; what bldcsim relies on is here, checked by
+``tests/test_numba_internals.py`` against the numba versions in :data:`CHECKED_NUMBA`:
+
+- :func:`bound`: a compiled function's entry point for fixed argument types, so that numba
+  does not type the arguments at every call. The dispatcher types every argument at each call,
+  and for the loop's nested parameter records that costs several times the call itself (75 µs
+  against 9 µs for a control period of the paper's drive): too much for an environment that
+  steps one control period at a time.
+- :func:`loop_variant`: one function compiled under another name (its own entry in the disk
+  cache) and with or without numba's reference counting of arrays.
+- :func:`without_disk_cache`: a compiled function that no longer reads or writes the disk
+  cache.
+"""
+
+import types
+from collections.abc import Callable
+from typing import Any
+
+from numba import njit, typeof
+from numba.core.caching import NullCache
+from numba.core.dispatcher import Dispatcher
+from numba.core.typing.typeof import Purpose
+
+CHECKED_NUMBA = ((0, 68), (0, 68))
+"""The oldest and the newest numba minor versions these internals were checked on."""
+
+
+def bound(function: Any, *example_args: Any) -> Callable[..., Any]:
+    """``function`` compiled for the types of ``example_args`` (compiling it if need be), to be
+    called with arguments of those same types; run uncompiled (``NUMBA_DISABLE_JIT=1``), the
+    function itself."""
+    if not isinstance(function, Dispatcher):
+        return function
+    return function.compile(tuple(typeof(arg, Purpose.argument) for arg in example_args))
+
+
+def loop_variant(function: Callable[..., Any], name: str, reference_counting: bool,
+                 **options: Any) -> Dispatcher:
+    """``function`` compiled as ``name`` (cached on disk under that name), with or without
+    numba's reference counting (``_nrt``): without it the function may create no array, and
+    saves two atomic operations for each array it takes from a record or hands on."""
+    clone = types.FunctionType(function.__code__, function.__globals__, name)
+    clone.__qualname__ = name
+    return njit(cache=True, _nrt=reference_counting, **options)(clone)
+
+
+def is_compiled(value: Any) -> bool:
+    """Whether ``value`` is a numba-compiled function (a dispatcher)."""
+    return isinstance(value, Dispatcher)
+
+
+def without_disk_cache(dispatcher: Dispatcher) -> None:
+    """From now on, compile ``dispatcher``'s specialisations without the disk cache (what is
+    compiled already stays usable): what ``Dispatcher.__init__`` sets without caching."""
+    dispatcher._cache = NullCache()
