@@ -106,3 +106,23 @@ def test_two_noisy_environments_stepped_in_turn_give_each_its_own_episode():
     np.testing.assert_array_equal(np.array(seen_a), alone[11])
     np.testing.assert_array_equal(np.array(seen_b), alone[12])
     assert not np.array_equal(alone[11][:, 0], alone[12][:, 0])  # the noise is there
+
+
+def test_a_long_compile_is_announced_once_on_the_command_line(capsys):
+    import logging
+    import time
+
+    from bldcsim.cli import _show_notices
+    from bldcsim.jit_cache import compile_notice
+
+    _show_notices()
+    with compile_notice("the drive (dtc + smo + pi + rls)", after_s=0.05):
+        time.sleep(0.3)  # as a compile that takes longer than the notice's delay
+    with compile_notice("the drive (a cached one)", after_s=0.5):
+        pass  # as a load from the cache: no notice
+    time.sleep(0.6)
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        "bldcsim: compiling the drive (dtc + smo + pi + rls): the first run of this combination "
+        "of parts, typically one to a few minutes; later runs load it from the cache"]
+    assert logging.getLogger("bldcsim").level == logging.INFO

@@ -12,6 +12,7 @@ case, with its reason; its results are written all the same).
 
 import argparse
 import importlib.metadata
+import logging
 import sys
 import warnings
 from collections.abc import Sequence
@@ -184,10 +185,26 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 _python_show_warning = warnings.showwarning
 
 
+class _NoticeLines(logging.Handler):
+    """bldcsim's notices (the ``bldcsim`` logger, INFO and above) as ``bldcsim: …`` lines on
+    the standard error stream of the moment."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"bldcsim: {record.getMessage()}", file=sys.stderr, flush=True)
+
+
+def _show_notices() -> None:
+    log = logging.getLogger("bldcsim")
+    if not any(isinstance(handler, _NoticeLines) for handler in log.handlers):
+        log.addHandler(_NoticeLines(logging.INFO))
+        log.setLevel(logging.INFO)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bldcsim`` command."""
     args = _parser().parse_args(argv)
     warnings.showwarning = _show_warning
+    _show_notices()
     try:
         return args.handler(args)
     except ConfigError as error:

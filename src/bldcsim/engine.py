@@ -34,7 +34,7 @@ from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
 from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
-from bldcsim.jit_cache import quiet_inlining, stop_disk_cache
+from bldcsim.jit_cache import compile_notice, quiet_inlining, stop_disk_cache
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
 from bldcsim.model.dc_link import dc_link_step
@@ -331,7 +331,8 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
         stop_disk_cache()
     counting = any(part.counts_references for part in parts)
     args = (plant, load, sensors, control, tables, sim, loop, record, faults)
-    with quiet_inlining():
+    combination = " + ".join(part.name for part in parts)
+    with quiet_inlining(), compile_notice(f"the drive ({combination})"):
         run = bound(_COUNTING_LOOP if counting else _LEAN_LOOP, 0, *args)
 
     def run_to(stop_step: int) -> int:

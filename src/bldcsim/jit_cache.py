@@ -18,8 +18,10 @@ part's module could then not read the cache's index at all.
 import contextlib
 import hashlib
 import importlib
+import logging
 import os
 import sys
+import threading
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -52,6 +54,27 @@ INLINING_CHECK = r".*variable '.*' is not in scope"
 functions: an internal consistency warning of numba's inliner, not a fault of the compiled code
 (the recorded runs are bit-identical to those of the same functions called without inlining).
 It may open with terminal colour codes."""
+
+
+LOG = logging.getLogger("bldcsim")
+COMPILE_NOTICE_AFTER_S = 3.0
+"""How long a compiled function's preparation may take before it is said to be compiling (a
+combination the disk cache holds loads in about a second)."""
+
+
+@contextlib.contextmanager
+def compile_notice(what: str, after_s: float = COMPILE_NOTICE_AFTER_S) -> Iterator[None]:
+    """Log (``bldcsim`` logger, INFO) that ``what`` is being compiled if the block lasts longer
+    than ``after_s``: the first run of a combination of parts, which is then cached."""
+    timer = threading.Timer(after_s, LOG.info, args=(
+        f"compiling {what}: the first run of this combination of parts, typically one to a "
+        "few minutes; later runs load it from the cache",))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 @contextlib.contextmanager
