@@ -25,7 +25,7 @@ run: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks examples
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	BLDCSIM_INLINE=never $(BIN)/python -m pytest -q -n auto --dist loadfile
 
 bench: $(VENV)/.installed-test
 	$(BIN)/python benchmarks/bench_engine.py

@@ -10,8 +10,8 @@ ROOT = Path(bldcsim.__file__).parent
 # From the bottom up; a module may import its own layer and the ones below only.
 LAYERS = (
     ("bldcsim.signals", "bldcsim.emf_shapes", "bldcsim.profiles", "bldcsim.params",
-     "bldcsim.jit_cache", "bldcsim.numba_internals", "bldcsim.files", "bldcsim.progress",
-     "bldcsim.motors"),
+     "bldcsim.jit_cache", "bldcsim.numba_internals", "bldcsim.inlining", "bldcsim.files",
+     "bldcsim.progress", "bldcsim.motors"),
     ("bldcsim.config", "bldcsim.scenarios"),
     ("bldcsim.model", "bldcsim.control", "bldcsim.c"),
     ("bldcsim.engine", "bldcsim.paused_loop", "bldcsim.build"),

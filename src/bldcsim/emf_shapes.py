@@ -20,6 +20,8 @@ import math
 
 from numba import njit
 
+from bldcsim.inlining import INLINE
+
 TWO_PI = 2.0 * math.pi
 TURNS_PER_RAD = 1.0 / TWO_PI  # (a product is several times faster than a division)
 THIRD_TURN = 2.0 * math.pi / 3.0
@@ -104,7 +106,7 @@ def shape(theta: float, shape_kind: int, half_ramp_rad: float) -> float:
     return trapezoid(theta, half_ramp_rad)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _star_shapes(theta_e: float, shape_kind: int, half_ramp_rad: float):
     """``(f_a, f_b, f_c)`` of a star winding of the shape ``shape_kind`` (not a delta's)."""
     theta_a = wrap_angle(theta_e)
@@ -132,7 +134,7 @@ def delta_peak(shape_kind: int, half_ramp_rad: float) -> float:
     return 2.0 / 3.0 * min(1.0, math.pi / 3.0 / half_ramp_rad)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def phase_shapes(theta_e: float, shape_kind: int, half_ramp_rad: float):
     """``(f_a, f_b, f_c)`` at electrical angle ``theta_e`` (any value); of a delta
     (``SHAPE_DELTA_*``), its equivalent star's."""

@@ -34,6 +34,7 @@ from bldcsim.control.parts import part_of
 from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open_all_legs
 from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.inlining import INLINE
 from bldcsim.jit_cache import compile_notice, quiet_inlining, stop_disk_cache
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
@@ -340,7 +341,7 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
     return run_to
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _sample(state, legs, v_sum, period: float, v_dc: float, plant: PlantParams, sensors,
             active, noise) -> tuple[tuple, tuple, tuple]:
     """The analogue channels at the end of a period (:func:`sample_analog`, their noise from
@@ -353,7 +354,7 @@ def _sample(state, legs, v_sum, period: float, v_dc: float, plant: PlantParams, 
     return sample_analog(state, v_sum, period, sensors, active, v_terminals, noise)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _watch_timer(timer, front, period_start: float, interval_start: float,
                  switched: bool) -> None:
     """The commutation timer's watch (:mod:`bldcsim.control.timer`) over the comparator front
@@ -395,7 +396,7 @@ def _next_instant(t: float, period: float, longest: float, tolerance: float, edg
     return grid
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _log_offset(row: int, log_period: float, t_k: float, period: float, slack: float) -> float:
     """The logged instant ``row·log_period``, s from the start ``t_k`` of its control period.
 
@@ -470,7 +471,7 @@ def _flush_rows(record, rows, first: int, count: int) -> None:
             record[j, first + r] = rows[j, start + r]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
                      energy_per_ampere: float) -> float:
     """The inverter goes from ``inverter_legs`` to ``legs`` at ``now`` (s; then taken as the
@@ -489,7 +490,7 @@ def _take_switchings(inverter_legs, legs, state, turn_ons, now: float,
     return energy
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _record_row(record, rows, row, t, state, legs, torque_load, plant, signals, v_dc,
                 open_phases, since_log, turn_ons) -> None:
     """Log sample ``row`` at ``t`` (s): the plant's truth beside the drive's signals.

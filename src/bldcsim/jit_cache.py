@@ -29,6 +29,7 @@ from pathlib import Path
 import numba
 from numba.core.errors import NumbaIRAssumptionWarning
 
+from bldcsim.inlining import INLINE
 from bldcsim.numba_internals import is_compiled, without_disk_cache
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
@@ -89,9 +90,11 @@ def quiet_inlining() -> Iterator[None]:
 
 def cache_folder() -> Path:
     """The folder of bldcsim's compiled functions: under ``NUMBA_CACHE_DIR`` if set, else
-    ``~/.cache/bldcsim``, keyed by the current source (:func:`source_digest`)."""
+    ``~/.cache/bldcsim``, keyed by the current source (:func:`source_digest`) and, for code
+    compiled without inlining, by that (:mod:`bldcsim.inlining`)."""
     base = Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "bldcsim")
-    return base / f"bldcsim-{source_digest(PACKAGE_ROOT)}"
+    mode = "" if INLINE == "always" else f"-inline-{INLINE}"
+    return base / f"bldcsim-{source_digest(PACKAGE_ROOT)}{mode}"
 
 
 _IN_USE: Path | None = None

@@ -67,6 +67,7 @@ from bldcsim.control.timer import (
     arm,
     disarm,
 )
+from bldcsim.inlining import INLINE
 from bldcsim.params import ComparatorFrontEnd
 from bldcsim.signals import Signal
 
@@ -163,7 +164,7 @@ def new_comparator_state(params: ComparatorParams, signals: np.ndarray) -> np.nd
     return state
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
              timer):
     """The crossing from the floating phase's comparator, then the angle and speed (module
@@ -196,7 +197,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     return _estimate(params, s, t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _arm(params, s, timer, commanded: int) -> None:
     """In interrupt mode the timer watches over the period ahead for the edge of the crossing
     awaited, or, once that is seen, of the next sector's (after the stage's own commutation,
@@ -216,14 +217,14 @@ def _arm(params, s, timer, commanded: int) -> None:
         params.switching_edges, chained)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _edge_from(params, s) -> float:
     """The earliest instant an edge counts from: past the blanking, and after the commutation
     into this sector (where the outgoing phase's terminal jumped to a rail)."""
     return max(s[CROSSING_TIME] + params.blanking * s[INTERVAL], s[COMMUTED_AT])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _estimate(params, s, t: float) -> PositionEstimate:
     """The angle: waiting short of the middle, running on from the crossing at ``60°/c``, or in
     the next sector for a commutation now; the speed ``60°/c`` (NaN at a restart)."""
@@ -241,13 +242,13 @@ def _estimate(params, s, t: float) -> PositionEstimate:
                             math.nan)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _middle(sector: int) -> float:
     """Electrical angle of Θk's middle, rad."""
     return fp.SECTOR1_MIDDLE + (sector - 1) * fp.SECTOR_WIDTH
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _look_for_crossing(params, s, reading, t: float) -> None:
     """Polling: count the reads; interrupt: the edge past the blanking and the filter."""
     sector = int(s[SECTOR])
@@ -273,7 +274,7 @@ def _look_for_crossing(params, s, reading, t: float) -> None:
         _interrupt_crossing(params, s, edge + filter_time)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _filter_reads(params, mean_interval: float) -> float:
     """The filter's re-reads at the mean interval: linear between its two points, held
     beyond, whole."""
@@ -284,7 +285,7 @@ def _filter_reads(params, mean_interval: float) -> float:
                        + share * (params.filter_reads_high - params.filter_reads_low)))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _polling_crossing(params, s, t: float) -> None:
     """A crossing found by polling at ``t``: the interval's running mean, then the wait, or a
     commutation at once early in the start."""
@@ -299,7 +300,7 @@ def _polling_crossing(params, s, t: float) -> None:
         s[POLLING] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _interrupt_crossing(params, s, t_crossing: float) -> None:
     """A crossing seen at its edge: the last two crossing intervals, the wait armed."""
     s[LAST_GAP] = s[THIS_GAP]
@@ -311,7 +312,7 @@ def _interrupt_crossing(params, s, t_crossing: float) -> None:
     s[CROSSINGS] += 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _force_commutation(params, s, t: float) -> None:
     """No crossing within the timeout: commutate now, back to polling, counting afresh (the
     forced commutation counts as the first crossing)."""
@@ -322,7 +323,7 @@ def _force_commutation(params, s, t: float) -> None:
     s[CROSSINGS] = 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _crossed_at(s, t: float) -> None:
     """A crossing taken at ``t`` without an edge (polling, or a timeout): the interval's running
     mean ``c ← (t + 3c)/4``, the timer started there, the read counts reset."""
@@ -335,7 +336,7 @@ def _crossed_at(s, t: float) -> None:
     s[BAD_READS] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _commutated(params, s, sector: int, t: float) -> None:
     """The stage drove the next pair: the interval's update after an interrupt-mode crossing,
     the mean interval, the mode, and once per electrical turn the desync watch."""
@@ -364,7 +365,7 @@ def _commutated(params, s, sector: int, t: float) -> None:
     s[LAST_MEAN] = mean
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _mean_interval(s) -> float:
     """The mean of the intervals at the last six commutations, s."""
     total = 0.0
@@ -373,7 +374,7 @@ def _mean_interval(s) -> float:
     return total / RING
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _restart(params, s, t: float) -> None:
     """Stopped: polling, no crossing yet, the interval at the timeout."""
     s[POLLING] = 1.0

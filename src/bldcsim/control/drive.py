@@ -45,6 +45,7 @@ from bldcsim.control.protection import PROTECTION_NONE, open_all_legs
 from bldcsim.control.timer import new_timer
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.inlining import INLINE
 from bldcsim.params import ControllerParams, ControllerTables
 from bldcsim.profiles import profile_value
 from bldcsim.signals import (
@@ -98,7 +99,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def controller_step(
     k: int, meas: Measurements, params: ControllerParams, tables: ControllerTables,
     state: ControllerState, legs_out
@@ -130,7 +131,7 @@ def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float, flo
     return _sensored_step(k, meas, params, tables, state, legs_out)
 
 
-@overload(_period, inline="always")
+@overload(_period, inline=INLINE)
 def _period_compiled(k, meas, params, tables, state, legs_out):
     """Compiled, the choice is made once, from the position source's record type."""
     part = part_of_record_type(params.types[params.fields.index("position")])
@@ -143,7 +144,7 @@ def _period_compiled(k, meas, params, tables, state, legs_out):
     return impl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
     """Position and speed from the sensor, then the speed loop and the commutation."""
     t = k * params.control_period
@@ -172,7 +173,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
     return first, second, third
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
     """Start-up, then run on the position source; hand back, coast and catch.
 
@@ -285,7 +286,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     return first, second, third
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _go(meas, params, state, estimate, direction, legs_out):
     """The paper's go: Θ1's torque vector at the go torque until the source sees the EMF.
 
@@ -305,7 +306,7 @@ def _go(meas, params, state, estimate, direction, legs_out):
     return vector, su.GO_SECTOR, torque_est, first, second, third, handover
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _from_rest(meas, params, state, estimate, direction, legs_out):
     """The source started on the parked rotor commutates it at the start's torque until it is
     locked (:mod:`bldcsim.control.startup`); an attempt whose source sees the synchronism lost
@@ -334,7 +335,7 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     return vector, sector, torque_est, first, second, third, handover
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _report(signals, vector, sector, theta_e, torque_est, loop, mode, protection) -> None:
     """The signals every period writes."""
     signals[Signal.VECTOR] = vector
@@ -348,7 +349,7 @@ def _report(signals, vector, sector, theta_e, torque_est, loop, mode, protection
     signals[Signal.PROTECTION] = protection
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _hand_back(params, state) -> None:
     """From running back to the start-up, which begins again in the reference's direction.
 
@@ -362,7 +363,7 @@ def _hand_back(params, state) -> None:
     state.speed_loop[SPEED_EST] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _protection(startup_state, sync) -> int:
     """The latched protection code: loss of synchronism, else the start-up supervision's (the
     drive's mode is ``TRIPPED`` for both)."""
@@ -370,7 +371,7 @@ def _protection(startup_state, sync) -> int:
     return code if code != PROTECTION_NONE else su.protection(startup_state)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _lose_sync(params, state, legs_out) -> None:
     """Open every leg: coast, or trip once the retries have been used up.
 
@@ -385,7 +386,7 @@ def _lose_sync(params, state, legs_out) -> None:
     state.speed_loop[SPEED_EST] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _after_coast(params, tables, state, sense: float) -> None:
     """Catch the coasting rotor, or hand back to the start-up if it turns too slowly.
 
@@ -407,7 +408,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     su.resume(state.startup)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _shaft_estimates(params, shaft_state) -> tuple[float, float, bool, float]:
     """``(Ĵ, B̂, identified, scale)``: the shaft estimator's J and B of the drive's model once
     identified (the nominal ones before), and the scale that makes them the motor's own.
@@ -427,7 +428,7 @@ def _shaft_estimates(params, shaft_state) -> tuple[float, float, bool, float]:
     return inertia, damping, True, scale
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _accumulate_for_shaft(k, params, loop, shaft_state, torque_est, speed_emf, theta_e, emf,
                           running: bool, locked: bool) -> None:
     """Average torque and EMF speed over each speed period, take the estimated angle's progress
@@ -457,7 +458,7 @@ def _accumulate_for_shaft(k, params, loop, shaft_state, torque_est, speed_emf, t
     loop[ANGLE_PROGRESS] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _speed_loop(t, params, tables, loop, law_state, active: bool, inertia: float,
                 damping: float, load: float, signals) -> None:
     """Speed reference at ``t`` and, when ``active``, the speed law's torque reference.
@@ -483,7 +484,7 @@ def _speed_loop(t, params, tables, loop, law_state, active: bool, inertia: float
                                       period, signals)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _reference(t, params, tables) -> float:
     """The speed reference at ``t``, mechanical rad/s."""
     ref = params.reference

@@ -18,6 +18,7 @@ from bldcsim.control.motor_model import shape_kind
 from bldcsim.control.parts import Part, register
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
+from bldcsim.inlining import INLINE
 
 # Table I, V1…V6, in the bit order (Sa+, Sa−, Sb+, Sb−, Sc+, Sc−).
 VECTOR_CODES = ("100001", "001001", "011000", "010010", "000110", "100100")
@@ -91,7 +92,7 @@ def new_dtc_state(params: DTCParams, signals: np.ndarray) -> np.ndarray:
     return np.ones(1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def dtc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
              timer):
     """Torque estimate, hysteresis comparator and Table I; ``(vector, sector, T̂e, 1.0, 1.0,

@@ -59,6 +59,7 @@ from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
 from bldcsim.control.timer import ARMED, CHAINED, DELAY, disarm
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.inlining import INLINE
 
 ERPM_TO_RAD_S = 2.0 * math.pi / 60.0  # electrical rpm to electrical rad/s
 
@@ -184,7 +185,7 @@ def new_esc_state(params: EscParams, signals: np.ndarray) -> np.ndarray:
     return state
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
              timer):
     """One PWM period of the ESC (module docstring); ``(vector, sector, T̂e, edge, edge,
@@ -239,7 +240,7 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     return vector, sector, torque_est, first, second, third
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _complete_timer(params, timer, sector: int, duty: float, advance: float,
                     omega_e: float, share: float) -> None:
     """The delay from the crossing to the commutation, and the legs it commutates to in each
@@ -255,7 +256,7 @@ def _complete_timer(params, timer, sector: int, duty: float, advance: float,
     pwm_rows(params.mode, timer, after, 1.0, duty, share)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _throttle(params, state, t: float) -> float:
     """The throttle at ``t``: the last value whose time has come (0 before the first)."""
     times = params.throttle_time
@@ -266,7 +267,7 @@ def _throttle(params, state, t: float) -> float:
     return params.throttle_value[index] if index >= 0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _duty(params, state, throttle: float, speed: float) -> float:
     """Steps 1-5 of the module docstring: the period's duty in [0, 1]."""
     target = params.min_duty + (1.0 - params.min_duty) * min(
@@ -293,7 +294,7 @@ def _duty(params, state, throttle: float, speed: float) -> float:
     return duty
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _auto_advance(params, duty: float) -> float:
     """The advance, linear in the duty between its two points and held beyond them, rad."""
     share = (duty - params.auto_advance_duty_low) / (
@@ -303,7 +304,7 @@ def _auto_advance(params, duty: float) -> float:
         params.auto_advance_high_rad - params.auto_advance_low_rad)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _limiter(params, state, bus_current: float) -> None:
     """Accumulate the bus current; every ``limiter_steps`` periods move the ceiling (step 4)."""
     if not math.isfinite(params.current_limit):
@@ -364,14 +365,14 @@ def new_throttle_state(params: ThrottleParams, signals: np.ndarray) -> np.ndarra
     return np.zeros(1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def throttle_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
                       torque_min, torque_max, period, signals) -> float:
     """No speed loop: no torque reference (0)."""
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def throttle_law_reset(params, state, speed, signals) -> None:
     """Nothing to reset."""
 

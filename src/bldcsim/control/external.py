@@ -53,6 +53,7 @@ from bldcsim.control.six_step import (
 from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.inlining import INLINE
 
 ACTIONS = {"torque_reference": ("control.speed_controller", "external"),
            "switch_states": ("control.commutation", "external"),
@@ -260,7 +261,7 @@ def _commutation_inputs(inputs: np.ndarray) -> CommutationInputs:
         (float(inputs[6]), float(inputs[7]), float(inputs[8])), float(inputs[9]))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _stage_inputs(theta_e, speed, torque_ref, meas) -> np.ndarray:
     i_a, i_b, i_c = meas.currents
     v_a, v_b, v_c = meas.terminal_voltages

@@ -28,6 +28,7 @@ from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.parts import Part, register
 from bldcsim.control.settling import second_order_settling_time
+from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal
 
 # Layout of the MMRAS state array.
@@ -161,7 +162,7 @@ def mmras_step(state, speed_ref: float, speed_est: float, load_est: float, inert
     return torque
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _publish(state, signals) -> None:
     """The model's speed and the gains, for the record."""
     signals[Signal.SPEED_MODEL_RPM] = state[MODEL_SPEED]
@@ -169,7 +170,7 @@ def _publish(state, signals) -> None:
     signals[Signal.MMRAS_THETA2] = state[THETA2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def mmras_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
                    torque_min, torque_max, period, signals) -> float:
     """One speed-loop update (:func:`mmras_step`); the torque reference, N·m."""
@@ -179,7 +180,7 @@ def mmras_law_step(params, state, speed_ref, speed_est, load_est, inertia, dampi
     return torque
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def mmras_law_reset(params, state, speed, signals) -> None:
     """Start afresh at ``speed`` (:func:`start_model`)."""
     start_model(state, speed, params)

@@ -8,6 +8,7 @@ from numba import njit
 
 from bldcsim.config import MotorSettings, Settings
 from bldcsim.control.parts import Part, register
+from bldcsim.inlining import INLINE
 
 
 class NominalShaftParams(NamedTuple):
@@ -18,19 +19,19 @@ def build_nominal_shaft(settings: Settings, nominal: MotorSettings) -> NominalSh
     return NominalShaftParams()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def nominal_update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth, emf,
                    locked) -> None:
     """Nothing is identified."""
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def nominal_estimates(params, state):
     """Never identified."""
     return math.nan, math.nan, False, 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def nominal_restart(params, state) -> None:
     """Nothing to restart."""
 

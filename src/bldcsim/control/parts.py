@@ -78,6 +78,7 @@ from typing import Any, NamedTuple
 from numba.extending import overload
 
 from bldcsim.config import ConfigError
+from bldcsim.inlining import INLINE
 
 KINDS = {"commutation": "control.commutation", "position": "control.position",
          "speed_law": "control.speed_controller", "shaft": "control.shaft_estimator"}
@@ -261,7 +262,7 @@ def commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
                                              legs_out, later_legs_out, timer)
 
 
-@overload(commutation_step, inline="always")
+@overload(commutation_step, inline=INLINE)
 def _commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
                       later_legs_out, timer):
     step = _compiled(params, "step")
@@ -280,7 +281,7 @@ def position_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
                                                  aligning, mode, direction, signals, timer)
 
 
-@overload(position_estimate, inline="always")
+@overload(position_estimate, inline=INLINE)
 def _position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
                        signals, timer):
     estimate = _compiled(params, "estimate")
@@ -299,7 +300,7 @@ def position_correct(params, state, estimate, torque_est, inertia, damping, hand
                                                 damping, handover_speed)
 
 
-@overload(position_correct, inline="always")
+@overload(position_correct, inline=INLINE)
 def _position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
     correct = _compiled(params, "correct")
     if correct is None:
@@ -314,7 +315,7 @@ def position_start(params, state, theta_e, speed):
     return part_of(params).functions["start"](params, state, theta_e, speed)
 
 
-@overload(position_start, inline="always")
+@overload(position_start, inline=INLINE)
 def _position_start(params, state, theta_e, speed):
     start = _compiled(params, "start")
     if start is None:
@@ -329,7 +330,7 @@ def position_stop(params, state):
     return part_of(params).functions["stop"](params, state)
 
 
-@overload(position_stop, inline="always")
+@overload(position_stop, inline=INLINE)
 def _position_stop(params, state):
     stop = _compiled(params, "stop")
     if stop is None:
@@ -344,7 +345,7 @@ def position_catch(params, tables, state, sense, speed):
     return part_of(params).functions["catch"](params, tables, state, sense, speed)
 
 
-@overload(position_catch, inline="always")
+@overload(position_catch, inline=INLINE)
 def _position_catch(params, tables, state, sense, speed):
     catch = _compiled(params, "catch")
     if catch is None:
@@ -362,7 +363,7 @@ def speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, dampi
                                              signals)
 
 
-@overload(speed_law_step, inline="always")
+@overload(speed_law_step, inline=INLINE)
 def _speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
                     torque_min, torque_max, period, signals):
     step = _compiled(params, "step")
@@ -380,7 +381,7 @@ def speed_law_reset(params, state, speed, signals):
     return part_of(params).functions["reset"](params, state, speed, signals)
 
 
-@overload(speed_law_reset, inline="always")
+@overload(speed_law_reset, inline=INLINE)
 def _speed_law_reset(params, state, speed, signals):
     reset = _compiled(params, "reset")
     if reset is None:
@@ -395,7 +396,7 @@ def position_locked(params, state, direction):
     return part_of(params).functions["locked"](params, state, direction)
 
 
-@overload(position_locked, inline="always")
+@overload(position_locked, inline=INLINE)
 def _position_locked(params, state, direction):
     locked = _compiled(params, "locked")
     if locked is None:
@@ -411,7 +412,7 @@ def position_lost(params, state):
     return False if lost is None else lost(params, state)
 
 
-@overload(position_lost, inline="always")
+@overload(position_lost, inline=INLINE)
 def _position_lost(params, state):
     lost = _compiled(params, "lost")
     if lost is None:
@@ -430,7 +431,7 @@ def shaft_update(params, state, speed, speed_angle, torque_mean, speed_ref, spee
                                                speed_ref, speed_smooth, emf, locked)
 
 
-@overload(shaft_update, inline="always")
+@overload(shaft_update, inline=INLINE)
 def _shaft_update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth, emf,
                   locked):
     update = _compiled(params, "update")
@@ -448,7 +449,7 @@ def shaft_estimates(params, state):
     return part_of(params).functions["estimates"](params, state)
 
 
-@overload(shaft_estimates, inline="always")
+@overload(shaft_estimates, inline=INLINE)
 def _shaft_estimates(params, state):
     estimates = _compiled(params, "estimates")
     if estimates is None:
@@ -463,7 +464,7 @@ def shaft_restart(params, state):
     return part_of(params).functions["restart"](params, state)
 
 
-@overload(shaft_restart, inline="always")
+@overload(shaft_restart, inline=INLINE)
 def _shaft_restart(params, state):
     restart = _compiled(params, "restart")
     if restart is None:

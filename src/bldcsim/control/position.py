@@ -20,6 +20,7 @@ from numba.extending import overload
 from bldcsim.config import ConfigError, MotorSettings, Settings, whole_ratio
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.inlining import INLINE
 from bldcsim.signals import EncoderReading, HallReading
 
 SECTOR_WIDTH = math.pi / 3.0
@@ -71,7 +72,7 @@ def new_position_state(params: SensorSourceParams, signals: np.ndarray) -> np.nd
     return state
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def sensor_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
                     signals, timer) -> PositionEstimate:
     """Angle from the sensor now; speed from the encoder's angle change over each speed-loop
@@ -102,7 +103,7 @@ def _read_compiled(reading, params, state, k):
     return None
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _encoder(reading, params, state, k) -> float:
     if k % params.speed_steps == 0:
         period = params.speed_steps * params.control_period
@@ -110,7 +111,7 @@ def _encoder(reading, params, state, k) -> float:
     return params.pole_pairs * reading.angle_m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _hall(reading, params, state, k) -> float:
     theta_e, omega_e = hall_position(state, reading.code, k * params.control_period,
                                      reading.edge_age)

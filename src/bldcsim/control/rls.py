@@ -40,6 +40,7 @@ from numba import njit
 from bldcsim.config import MotorSettings, Settings
 from bldcsim.control.motor_model import rated_emf
 from bldcsim.control.parts import Part, register
+from bldcsim.inlining import INLINE
 
 OUTPUT_NOISE_SHARE = 0.02  # default output noise, share of the largest acceleration
 WARMUP_TIME_CONSTANTS = 1.0  # filter time constants of data before the first update
@@ -297,7 +298,7 @@ def new_rls_part_state(params: RLSParams, signals: np.ndarray) -> np.ndarray:
                          params.output_noise, params.emf_bias)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def rls_part_update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth,
                     emf, locked) -> None:
     """:func:`rls_update`."""
@@ -305,7 +306,7 @@ def rls_part_update(params, state, speed, speed_angle, torque_mean, speed_ref, s
                params)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def rls_part_estimates(params, state):
     """``(Ĵ, B̂, identified, r)``: the J and B of the drive's model (``J/r``, ``B/r``) once the
     updates have started, and the scale :func:`emf_scale` that makes them the motor's own."""
@@ -314,7 +315,7 @@ def rls_part_estimates(params, state):
     return inertia * scale, damping * scale, state[STARTED] > 0.0, scale
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def rls_part_restart(params, state) -> None:
     """:func:`rls_restart`."""
     rls_restart(state)

@@ -53,6 +53,7 @@ from bldcsim.control.parts import Part, register
 from bldcsim.control.timer import ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
+from bldcsim.inlining import INLINE
 
 HIGH_SIDE, LOW_SIDE, COMPLEMENTARY = range(3)
 MODES = {"high_side": HIGH_SIDE, "low_side": LOW_SIDE, "complementary": COMPLEMENTARY}
@@ -126,7 +127,7 @@ def new_six_step_state(params: SixStepParams, signals: np.ndarray) -> np.ndarray
     return np.zeros(STATE_SLOTS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
              timer):
     """The pair of the sector, the PI's duty, the centre-aligned period with the commutation at
@@ -153,7 +154,7 @@ def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     return vector, sector, torque_est, first, second, third
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def conducting_pair(theta_e: float, sense: float,
                     advance_rad: float) -> tuple[int, int, int, int]:
     """``(vector, sector, up, down)``: the vector that motors in ``sense`` (+1 forward, −1
@@ -164,7 +165,7 @@ def conducting_pair(theta_e: float, sense: float,
     return vector, sector, up, down
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def sector_pair(sector: int, sense: float) -> tuple[int, int, int]:
     """``(vector, up, down)`` that motors in ``sense`` in ``sector``."""
     vector = switching_vector(sector, sense > 0.0)
@@ -178,7 +179,7 @@ def sector_pair(sector: int, sense: float) -> tuple[int, int, int]:
     return vector, up, down
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def held_pair(state, theta_e: float, sense: float,
               advance_rad: float) -> tuple[int, int, int, int, bool]:
     """:func:`conducting_pair`, except that a commutation made ahead of the position source
@@ -201,13 +202,13 @@ def held_pair(state, theta_e: float, sense: float,
     return vector, sector, up, down, False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _next_sector(sector: int, sense: float) -> int:
     """The sector after ``sector`` turning in ``sense``."""
     return sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def commutation_share(theta_e: float, advance_rad: float, sense: float, omega_e: float,
                       period: float) -> float:
     """The share of the control period at which the angle ``theta_e`` advanced by
@@ -224,14 +225,14 @@ def commutation_share(theta_e: float, advance_rad: float, sense: float, omega_e:
     return share if share < 1.0 else 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _to_border(theta_e: float, sense: float) -> float:
     """The angle from ``theta_e`` to its sector's border ahead in ``sense``, rad."""
     within = wrap_angle(theta_e - SECTOR1_START_RAD) % SECTOR_RAD
     return SECTOR_RAD - within if sense > 0.0 else within
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
                commutation: float, legs_out, later_legs_out) -> tuple[float, float, float]:
     """The centre-aligned period of ``duty`` (in [0, 1]) on the pair of ``sector``, commutated
@@ -255,7 +256,7 @@ def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
     return edges
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def pwm_rows(mode: int, timer, sector: int, sense: float, duty: float,
              commutation: float) -> None:
     """Into the commutation timer's rows (:mod:`bldcsim.control.timer`): the legs of
@@ -271,7 +272,7 @@ def pwm_rows(mode: int, timer, sector: int, sense: float, duty: float,
         _pair_legs(mode, sector, sense, on, timer[row:row + 3])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _period_edges(duty: float, commutation: float) -> tuple:
     """A centre-aligned period's edges of ``duty`` (off, then on again about its middle) and
     its commutation at the share ``commutation``, in order, with their kinds (1.0: none)."""
@@ -285,7 +286,7 @@ def _period_edges(duty: float, commutation: float) -> tuple:
     return (off_edge, on_edge, commutation), (CHOP, CHOP, COMMUTATE)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _pair_legs(mode: int, sector: int, sense: float, on: bool, legs) -> None:
     """The legs of the pair of ``sector`` in ``sense``, in its on- or its off-time."""
     vector, up, down = sector_pair(sector, sense)
@@ -301,7 +302,7 @@ def _pair_legs(mode: int, sector: int, sense: float, on: bool, legs) -> None:
         legs[up] = -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _duty(params, state, current_ref: float, current: float) -> float:
     """PI on the pair's current; the duty in [0, 1], integrating only while unsaturated or
     while the error drives the output back inside."""

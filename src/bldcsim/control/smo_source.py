@@ -23,6 +23,7 @@ from bldcsim.control import speed_observer as so
 from bldcsim.control.motor_model import inductance_s, rated_emf, shape_kind
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.inlining import INLINE
 from bldcsim.signals import RUNNING, Signal, clarke
 
 DEFAULT_BANDWIDTH_TC = 0.2  # ω_o·Tc: k1·Tc/Φ = 2ζ·ω_o·Tc = 0.4 < 1 (discrete limit)
@@ -129,7 +130,7 @@ def new_smo_source_state(params: SMOParams, signals: np.ndarray) -> SMOState:
                     so.new_speed_observer_state())
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
              timer):
     """Observer over the last period, then the EMF angle in the sense of rotation.
@@ -167,7 +168,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
                             speed_emf, speed_magnitude, observer[so.LOAD_TORQUE])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
     """The speed observer takes this period's angle and torque estimate; ``(ω̂, EMF speed)``."""
     observer = state.speed_observer
@@ -178,13 +179,13 @@ def correct(params, state, estimate, torque_est, inertia, damping, handover_spee
     return observer[so.SPEED], observer[so.EMF_SPEED]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def start(params, state, theta_e, speed) -> None:
     """Hand-over: the speed observer starts from the EMF angle and speed."""
     so.start_speed_observer(state.speed_observer, theta_e, speed)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def stop(params, state) -> None:
     """Hand-back or loss of sync: the speed observer is cleared (the record shows no estimate
     until the next hand-over) and the sense of rotation is taken afresh then."""
@@ -192,7 +193,7 @@ def stop(params, state) -> None:
     ep.restart_rotation_sense(state.emf_position)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def catch(params, tables, state, sense, speed) -> float:
     """Catch a coasting rotor turning in ``sense`` at ``speed``: restart the speed observer
     from the EMF angle of the floating terminals in that sense; return that angle."""
@@ -205,13 +206,13 @@ def catch(params, tables, state, sense, speed) -> float:
     return theta_e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def locked(params, state, direction) -> bool:
     """The speed observer turns in ``direction`` and agrees with the EMF speed."""
     return so.is_locked(state.speed_observer, direction)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _observer_voltage(meas, from_switches: bool, last_legs) -> tuple[float, float]:
     """Stationary-frame voltage over the last period: measured, or from the switch states.
 
@@ -235,7 +236,7 @@ def _observer_voltage(meas, from_switches: bool, last_legs) -> tuple[float, floa
     return clarke(v_a, v_b, v_c)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _switched(leg: int, vdc: float) -> float:
     """Terminal voltage a conducting switch sets: Vdc for the upper, 0 for the lower (and 0
     for a leg that is off, filled in by the caller)."""

@@ -14,6 +14,7 @@ from numba import njit
 from bldcsim.config import MotorSettings, Settings
 from bldcsim.control.parts import Part, register
 from bldcsim.control.settling import second_order_settling_time
+from bldcsim.inlining import INLINE
 
 INTEGRAL = 0  # the state array's only entry, N·m
 
@@ -82,7 +83,7 @@ def new_pi_state(params: PIParams, signals: np.ndarray) -> np.ndarray:
     return np.zeros(1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def pi_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_min,
                 torque_max, period, signals) -> float:
     """One speed-loop update of the PI (:func:`pi_step`); the torque reference, N·m."""
@@ -92,7 +93,7 @@ def pi_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
     return torque_ref
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def pi_law_reset(params, state, speed, signals) -> None:
     """Start afresh: the integrator empty."""
     state[INTEGRAL] = 0.0

@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from bldcsim.inlining import INLINE
+
 (ARMED, PHASE, LEVEL, FROM, FILTER, DELAY, DONE, EDGE_AT, FIRED, COMMUTE_AT, RINGS, CHAINED,
  ROWS) = range(13)
 SEGMENTS = 4  # the period's segments: before its first PWM edge and after each of three
@@ -44,7 +46,7 @@ def new_timer() -> np.ndarray:
     return np.zeros(TIMER_SLOTS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def arm(timer, phase: int, level: int, edge_from: float, hold: float, rings: bool,
         chained: bool) -> None:
     """The source's part: watch comparator ``phase`` for an edge to ``level`` from
@@ -61,7 +63,7 @@ def arm(timer, phase: int, level: int, edge_from: float, hold: float, rings: boo
     timer[FIRED] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def disarm(timer) -> None:
     """Nothing to watch this period."""
     timer[ARMED] = 0.0
@@ -69,14 +71,14 @@ def disarm(timer) -> None:
     timer[FIRED] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def set_row(timer, segment: int, legs) -> None:
     """The stage's part: the legs once commutated, in ``segment`` of the period."""
     for x in range(3):
         timer[ROWS + 3 * segment + x] = legs[x]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def due(timer) -> float:
     """When the fired timer commutates, s (inf: not fired, or done)."""
     if timer[ARMED] > 0.0 and timer[FIRED] > 0.0 and timer[DONE] == 0.0:
@@ -84,7 +86,7 @@ def due(timer) -> float:
     return math.inf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def commuted_legs(timer, segment: int, legs) -> None:
     """Into ``legs``: the stage's legs once commutated, in ``segment`` of the period."""
     for x in range(3):

@@ -3,9 +3,10 @@
 from numba import njit
 
 from bldcsim.emf_shapes import phase_shapes
+from bldcsim.inlining import INLINE
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def torque_estimate(theta_e: float, currents, ke: float, shape_kind: int,
                     half_ramp_rad: float) -> float:
     """``T̂e = Ke·Σ f_x(θ̂_e)·i_x`` (eq. 4 in the shape-function form, all three currents), N·m."""

@@ -70,6 +70,7 @@ from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.motor_model import shape_kind, unit_emf_peak
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal, clarke
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
@@ -220,7 +221,7 @@ def new_zero_crossing_state(params: ZeroCrossingParams, signals: np.ndarray
     return ZeroCrossingState(state, ep.new_emf_position_state())
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
              timer):
     """The crossing detector over the last period, then the angle and speed (module
@@ -299,7 +300,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
                             s[SPEED_EMF], math.nan)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _integrated_offset(params, s) -> None:
     """The integration source's commutation: at the flux threshold, whatever the timed angle
     says; short of it the angle runs on timed but waits before the commutation, up to a
@@ -315,7 +316,7 @@ def _integrated_offset(params, s) -> None:
         s[OFFSET] = 0.5 * fp.SECTOR_WIDTH - WAIT_MARGIN
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstimate:
     """Not tracking: the EMF vector of the terminals, where every leg is off (coasting); where
     one leg is off (the alignment), the speed magnitude from that phase's apparent EMF, whose
@@ -335,7 +336,7 @@ def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstim
                             math.nan)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _only_leg_off(legs) -> float:
     """The index of the one leg that is off, or −1 (none, or more than one)."""
     off = -1.0
@@ -347,7 +348,7 @@ def _only_leg_off(legs) -> float:
     return off
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _filtered(s, voltages, weight: float) -> tuple[float, float, float]:
     """The terminal voltages through the RC low-pass (started at the first sample)."""
     v_a, v_b, v_c = voltages
@@ -361,7 +362,7 @@ def _filtered(s, voltages, weight: float) -> tuple[float, float, float]:
     return s[FILTER_A], s[FILTER_B], s[FILTER_C]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> None:
     """Take the sector of the pair the stage drove over the last period, where that differs
     from the source's own (a timing advance, or the stage's first period on the source)."""
@@ -372,7 +373,7 @@ def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> N
     _enter_sector(s, commanded, fp.offset_from_middle(theta_e, commanded, sense), applied_at)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _enter_sector(s, sector: int, offset: float, t: float) -> None:
     """Commutated into ``sector`` at ``t``: blank, then look for its crossing afresh."""
     s[SECTOR] = sector
@@ -385,7 +386,7 @@ def _enter_sector(s, sector: int, offset: float, t: float) -> None:
     s[FLUX] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _clamp_over(s, v_floating: float, v_dc: float) -> bool:
     """Whether the outgoing phase's diode no longer clamps the floating terminal to a rail:
     from the first sample after the commutation that lies off both rails."""
@@ -394,13 +395,13 @@ def _clamp_over(s, v_floating: float, v_dc: float) -> bool:
     return s[CLAMP_OVER] > 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _off_the_rails(v_floating: float, v_dc: float) -> bool:
     """A floating terminal more than :data:`CLAMP_SHARE` of the link from either rail."""
     return CLAMP_SHARE * v_dc < v_floating < (1.0 - CLAMP_SHARE) * v_dc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _compare(params, s, oriented: float, sample_time: float) -> None:
     """One comparator sample past the blanking: before zero, or one more past it."""
     if oriented < 0.0:
@@ -423,7 +424,7 @@ def _compare(params, s, oriented: float, sample_time: float) -> None:
         _record_crossing(params, s, s[AFTER_TIME], False, False)  # past zero at once
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _record_crossing(params, s, t_crossing: float, genuine: bool, missed: bool) -> None:
     """A crossing at ``t_crossing``: the interval's speed, the acceleration of the last two
     confirmed intervals, the streaks."""
@@ -473,7 +474,7 @@ def _record_crossing(params, s, t_crossing: float, genuine: bool, missed: bool) 
     _count_crossing(s, t_crossing, genuine)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _count_crossing(s, t_crossing: float, genuine: bool) -> None:
     """The crossing's time and kind, and the streaks."""
     s[CROSSING_TIME] = t_crossing
@@ -487,13 +488,13 @@ def _count_crossing(s, t_crossing: float, genuine: bool) -> None:
         s[BAD_STREAK] += 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _speed_now(s, t: float) -> float:
     """Electrical speed magnitude now, rad/s, from the last crossing on."""
     return max(s[SPEED_AT_CROSSING] + s[ACCELERATION] * (t - s[CROSSING_TIME]), 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _measured_speed(s) -> float:
     """Electrical speed magnitude the drive reports, rad/s: the last interval's mean (or the
     bound an unclean one gives), not run on with the acceleration that times the commutation;
@@ -503,7 +504,7 @@ def _measured_speed(s) -> float:
     return max(s[SPEED_AT_CROSSING] - 0.5 * s[ACCELERATION] * s[INTERVAL], 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: float
                     ) -> None:
     """The EMF speed from a sample past the blanking where the expected shape is large."""
@@ -517,13 +518,13 @@ def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: 
         s[SPEED_EMF] = abs(seen) / (params.ke * abs(unit))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
     """Nothing to correct after the commutation: ``(speed, EMF speed)``."""
     return estimate.speed, estimate.speed_emf_magnitude
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def start(params, state, theta_e, speed) -> None:
     """Take over at ``theta_e`` turning at ``speed`` (mechanical rad/s, signed; at rest, 0, in
     the commanded direction): wait for the present sector's crossing. A turning rotor's previous
@@ -559,14 +560,14 @@ def start(params, state, theta_e, speed) -> None:
     _enter_sector(s, sector, offset, s[LAST_TIME])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def stop(params, state) -> None:
     """Stop tracking: the start-up drives the motor again."""
     state.crossing[TRACKING] = 0.0
     ep.restart_rotation_sense(state.emf_position)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def catch(params, tables, state, sense, speed) -> float:
     """Catch a coasting rotor from the EMF vector of its floating terminals; the angle."""
     s = state.crossing
@@ -576,7 +577,7 @@ def catch(params, tables, state, sense, speed) -> float:
     return theta_e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def locked(params, state, direction) -> bool:
     """``lock_crossings`` confirmed crossings in a row, turning in ``direction``."""
     s = state.crossing
@@ -584,7 +585,7 @@ def locked(params, state, direction) -> bool:
             and s[GOOD_STREAK] >= params.lock_crossings)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def lost(params, state) -> bool:
     """``desync_crossings`` unconfirmed or missed crossings in a row."""
     s = state.crossing

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bldcsim.inlining import INLINE
 from bldcsim.model.noise import normal
 from bldcsim.params import ComparatorFrontEnd
 
@@ -39,14 +40,14 @@ def new_front_end_state() -> np.ndarray:
     return np.zeros((FRONT_END_ROWS, 3))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def neutral_differences(v_terminals) -> tuple[float, float, float]:
     """``u_x = v_x − (v_a + v_b + v_c)/3``: each terminal against the virtual neutral, V."""
     neutral = (v_terminals[0] + v_terminals[1] + v_terminals[2]) / 3.0
     return (v_terminals[0] - neutral, v_terminals[1] - neutral, v_terminals[2] - neutral)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def front_end_interval(front: ComparatorFrontEnd, s, u_start, u_end, t_start: float,
                        tau: float, noise) -> None:
     """Advance the front end's state ``s`` over a plant interval of ``tau`` s from

@@ -14,6 +14,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bldcsim.inlining import INLINE
+
 NO_OPEN_PHASES = (False, False, False)
 """Every phase lead intact."""
 
@@ -100,7 +102,7 @@ def faulty_legs(legs, active: ActiveFaults):
             _applied(legs[2], active, 2))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _applied(leg, active: ActiveFaults, x: int):
     """Leg ``x``'s command, or off if a fault keeps it from being applied."""
     if active.phase_open[x] or (leg > 0 and active.upper_open[x]) or (

@@ -18,6 +18,7 @@ from numba import njit
 from numba.extending import overload
 
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.inlining import INLINE
 from bldcsim.model.comparator import (
     HELD_SINCE,
     LEVEL,
@@ -147,7 +148,7 @@ def read_position(sensor, theta_m: float, pole_pairs: float, faults, edge_age: f
     return NoPositionReading()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _comparator_reading(front_end) -> ComparatorReading:
     """The six floats of a front end's reading as its record."""
     return ComparatorReading((int(front_end[0]), int(front_end[1]), int(front_end[2])),
@@ -195,7 +196,7 @@ def front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc: float
                         t_from, tau, noise)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _front_end_step(sensor, front, state_from, state_to, legs, plant, v_dc, open_phases,
                     t_from, tau, noise) -> None:
     u_start = neutral_differences(plant_outputs(state_from, legs, plant, v_dc, open_phases)[1])
@@ -242,7 +243,7 @@ def front_end_reading(sensor, front, t: float) -> tuple:
     return NO_FRONT_END
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE)
 def _front_end_reading(front, t: float) -> tuple:
     return (front[LEVEL, 0], front[LEVEL, 1], front[LEVEL, 2], t - front[HELD_SINCE, 0],
             t - front[HELD_SINCE, 1], t - front[HELD_SINCE, 2])

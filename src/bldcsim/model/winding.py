@@ -16,6 +16,7 @@ from numba import njit, types
 from numba.extending import overload
 
 from bldcsim.emf_shapes import zero_sequence_shape
+from bldcsim.inlining import INLINE
 
 
 class StarWinding(NamedTuple):
@@ -63,7 +64,7 @@ def ring_step(winding, motor, current, theta_m, omega_m, tau):
     return current, 0.0
 
 
-@overload(ring_step, inline="always")
+@overload(ring_step, inline=INLINE)
 def _ring_step(winding, motor, current, theta_m, omega_m, tau):
     if _is_delta(winding):
         def impl(winding, motor, current, theta_m, omega_m, tau):
@@ -81,7 +82,7 @@ def ring_torque(winding, motor, theta_m, current):
     return 0.0
 
 
-@overload(ring_torque, inline="always")
+@overload(ring_torque, inline=INLINE)
 def _ring_torque(winding, motor, theta_m, current):
     if _is_delta(winding):
         def impl(winding, motor, theta_m, current):
