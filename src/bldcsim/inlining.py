@@ -1,8 +1,8 @@
 """Whether numba inlines bldcsim's small compiled functions into their callers.
 
 Inlined (numba's own inlining of its intermediate representation, the option ``always``) the
-compiled loop is one function: faster to run, by 5 to 20 % for the shipped drives, and several
-times slower to compile (the ESC drive: minutes instead of half a minute). The environment
+compiled loop is one function: faster to run (by 2 to 20 % for the drives measured) and several
+times slower to compile (the ESC drive: minutes instead of about one). The environment
 variable ``BLDCSIM_INLINE=never``, read when bldcsim is imported, compiles every function on
 its own instead; the runs are the same to the last bit (``tests/test_inlining.py``), and the
 compiled code is cached in a folder of its own (:mod:`bldcsim.jit_cache`). The test suite
