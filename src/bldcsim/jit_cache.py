@@ -88,13 +88,18 @@ def quiet_inlining() -> Iterator[None]:
         yield
 
 
+def cache_base() -> Path:
+    """Where bldcsim keeps what it compiles: ``NUMBA_CACHE_DIR`` if set, else
+    ``~/.cache/bldcsim``."""
+    return Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "bldcsim")
+
+
 def cache_folder() -> Path:
     """The folder of bldcsim's compiled functions: under ``NUMBA_CACHE_DIR`` if set, else
     ``~/.cache/bldcsim``, keyed by the current source (:func:`source_digest`) and, for code
     compiled without inlining, by that (:mod:`bldcsim.inlining`)."""
-    base = Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "bldcsim")
     mode = "" if INLINE == "always" else f"-inline-{INLINE}"
-    return base / f"bldcsim-{source_digest(PACKAGE_ROOT)}{mode}"
+    return cache_base() / f"bldcsim-{source_digest(PACKAGE_ROOT)}{mode}"
 
 
 _IN_USE: Path | None = None

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from bldcsim.config import ConfigError
+from bldcsim.jit_cache import cache_base
 
 INCLUDE_DIR = Path(__file__).resolve().parent.parent / "include"
 """The folder of ``bldcsim_controller.h``, for a controller's own build (``-I``)."""
@@ -94,8 +95,7 @@ def interface() -> Any:
 
 def cache_root() -> Path:
     """Where compiled controllers are kept."""
-    base = os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "bldcsim"
-    return Path(base) / "c"
+    return cache_base() / "c"
 
 
 def compiler_command(compiler: str | None) -> list[str]:
