@@ -58,6 +58,7 @@ def test_a_plant_change_with_the_model_held_reaches_the_plant_only(field):
 def test_saturation_is_the_plants_alone():
     paper = bldcsim.load_config("paper", SENSORLESS)
     saturating = bldcsim.load_config("paper", SENSORLESS | {
-        "motor.saturation_current": 5.0, "motor.saturated_inductance": 0.008})
+        "motor.saturation.kind": "current", "motor.saturation.knee_current": 5.0,
+        "motor.saturation.saturated_inductance": 0.008})
     assert _same_controller(_controller(saturating), _controller(paper))
-    assert plant_params(saturating).saturation_current == 5.0
+    assert plant_params(saturating).knee_current == 5.0

@@ -188,8 +188,9 @@ def test_a_sinusoidal_datasheet_motor_takes_the_sines_pair_constant():
 
 @pytest.mark.parametrize("motor, field", [
     ({"zero_sequence_inductance": 1e-3}, "motor.zero_sequence_inductance"),
-    ({"winding": "delta", "saturation_current": 10.0, "saturated_inductance": 0.01},
-     "motor.saturation_current"),
+    ({"winding": "delta", "saturation": {"kind": "current", "knee_current": 10.0,
+                                         "saturated_inductance": 0.01}},
+     "motor.saturation.kind"),
 ])
 def test_settings_a_delta_does_not_take_are_refused_naming_them(motor, field):
     with pytest.raises(ConfigError, match=field):

@@ -53,8 +53,9 @@ def test_a_motor_saturating_above_its_load_current_holds_the_papers_speed_criter
     # L falls from 5 A on, by 30 % at 10 A: the alignment identifies the unsaturated L, which
     # the load's 4 A also sees.
     result = bldcsim.simulate(bldcsim.load_config("paper", {
-        "motor.saturation_current": 5.0,
-        "motor.saturated_inductance": 0.7 * NOMINAL_L, "control.speed_controller": "pi"}))
+        "motor.saturation.kind": "current", "motor.saturation.knee_current": 5.0,
+        "motor.saturation.saturated_inductance": 0.7 * NOMINAL_L,
+        "control.speed_controller": "pi"}))
     assert result.status == "ok", result.reason
     assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)
     assert result.metrics["load_dip_pct"] <= 5.0
@@ -65,8 +66,9 @@ def test_a_knee_at_the_rated_current_is_identified_8_percent_low_and_the_start_f
     # identifies L̂_s partly on the slope, 8 % low, while the running drive's 4 A sees the
     # full L. The start-up then never gets the rotor going.
     result = bldcsim.simulate(bldcsim.load_config("paper", {
-        "motor.saturation_current": 3.75,
-        "motor.saturated_inductance": 0.7 * NOMINAL_L, "control.speed_controller": "pi"}))
+        "motor.saturation.kind": "current", "motor.saturation.knee_current": 3.75,
+        "motor.saturation.saturated_inductance": 0.7 * NOMINAL_L,
+        "control.speed_controller": "pi"}))
     assert result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0 == pytest.approx(-0.08,
                                                                                   abs=0.006)
     assert result.status == "start_failed", result.reason

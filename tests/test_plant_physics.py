@@ -129,7 +129,8 @@ def test_floating_phase_follows_its_back_emf_and_freewheeling_ends_at_zero(run_s
     {},
     # L_s falling from 2.5 A to 5 mH at 5 A (tests/test_saturation.py's law), held over each
     # interval: its default intervals are 1 µs at the most.
-    {"motor__saturation_current": 2.5, "motor__saturated_inductance": 0.005},
+    {"motor__saturation__kind": "current", "motor__saturation__knee_current": 2.5,
+     "motor__saturation__saturated_inductance": 0.005},
 ], ids=["unsaturated", "saturated"])
 def test_the_event_driven_plant_agrees_with_half_microsecond_intervals(run_sensored, saturation):
     # The default (intervals up to the 20 µs control period, cut at every event) against

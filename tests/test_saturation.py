@@ -14,7 +14,8 @@ from bldcsim.model.saturation import phase_inductance
 RPM = math.pi / 30.0
 R, L_S = 0.4, 0.013
 KNEE, L_SAT = 2.5, 0.005  # the loaded current (3.75 A) is on the slope, the acceleration's 10 A
-SATURATED = {"motor__saturation_current": KNEE, "motor__saturated_inductance": L_SAT}
+SATURATED = {"motor__saturation__kind": "current", "motor__saturation__knee_current": KNEE,
+             "motor__saturation__saturated_inductance": L_SAT}
 
 
 def stored_energy(current: np.ndarray, knee: float, l0: float, l_sat: float) -> np.ndarray:
@@ -45,20 +46,33 @@ def _power_balance(frame, t0: float, t1: float, step: float, energy) -> tuple[fl
 
 def test_the_law_falls_linearly_from_the_knee_to_twice_it():
     plant = plant_params(bldcsim.load_config("paper", {
-        "motor.saturation_current": KNEE, "motor.saturated_inductance": L_SAT}))
+        "motor.saturation": {"kind": "current", "knee_current": KNEE,
+                             "saturated_inductance": L_SAT}}))
     values = [phase_inductance(i, plant) for i in (0.0, -KNEE, 1.5 * KNEE, -2 * KNEE, 9.0)]
     assert values == pytest.approx([L_S, L_S, 0.5 * (L_S + L_SAT), L_SAT, L_SAT], rel=1e-12)
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
-    ({"motor.saturation_current": 2.0}, "motor.saturated_inductance: motor.saturation_current "
-     "and motor.saturated_inductance go together"),
-    ({"motor.saturated_inductance": 0.005}, "motor.saturation_current: "),
-    ({"motor.saturation_current": 2.0, "motor.saturated_inductance": 0.013},
-     "motor.saturated_inductance: must be < motor.inductance - motor.mutual_inductance"),
-    ({"motor.saturation_current": 2.0, "motor.saturated_inductance": 0.0},
-     "motor.saturated_inductance: must be > 0"),
-    ({"control.motor.saturation_current": 2.0}, "control.motor.saturation_current: unknown"),
+    ({"motor.saturation.kind": "current", "motor.saturation.knee_current": 2.0},
+     "motor.saturation.saturated_inductance: needed with motor.saturation.kind = 'current'"),
+    ({"motor.saturation.saturated_inductance": 0.005},
+     "motor.saturation.saturated_inductance: not a setting of motor.saturation.kind = 'none'"),
+    ({"motor.saturation.kind": "magnet", "motor.saturation.knee_current": 2.0,
+      "motor.saturation.saturated_inductance": 0.005},
+     "motor.saturation.saturated_inductance: not a setting of motor.saturation.kind = 'magnet'"),
+    ({"motor.saturation.kind": "magnet", "motor.saturation.knee_current": 2.0},
+     "motor.saturation.inductance_swing: needed with motor.saturation.kind = 'magnet'"),
+    ({"motor.saturation.kind": "magnet", "motor.saturation.knee_current": 2.0,
+      "motor.saturation.inductance_swing": 1.0}, "motor.saturation.inductance_swing: must be < 1"),
+    ({"motor.saturation.kind": "current", "motor.saturation.knee_current": 2.0,
+      "motor.saturation.saturated_inductance": 0.013},
+     "motor.saturation.saturated_inductance: must be < motor.inductance - "
+     "motor.mutual_inductance"),
+    ({"motor.saturation.kind": "current", "motor.saturation.knee_current": 2.0,
+      "motor.saturation.saturated_inductance": 0.0},
+     "motor.saturation.saturated_inductance: must be > 0"),
+    ({"control.motor.saturation": {"kind": "none"}}, "control.motor.saturation: unknown"),
+    ({"motor.saturation_current": 2.0}, "motor.saturation_current: unknown"),
 ])
 def test_bad_saturation_settings_are_one_line_naming_the_setting(overrides, message):
     with pytest.raises(ConfigError) as error:
@@ -71,7 +85,8 @@ def test_a_knee_never_reached_is_the_unsaturated_plant_bit_for_bit(run_sensored)
     # (At the same longest interval: a saturating plant's default is shorter.)
     plain = run_sensored(simulation__duration=0.1, simulation__step=1e-6)
     far = run_sensored(simulation__duration=0.1, simulation__step=1e-6,
-                       motor__saturation_current=1e6, motor__saturated_inductance=L_SAT)
+                       motor__saturation__kind="current", motor__saturation__knee_current=1e6,
+                       motor__saturation__saturated_inductance=L_SAT)
     np.testing.assert_array_equal(far.frame.to_numpy(), plain.frame.to_numpy())
 
 

@@ -18,6 +18,7 @@ from bldcsim.control.motor_model import (
 from bldcsim.control.parts import find, names
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.model.faults import FaultParams, no_faults
+from bldcsim.model.saturation import SATURATION_KINDS
 from bldcsim.model.sensors import POSITION_SENSORS, HallSensors
 from bldcsim.model.winding import DeltaWinding, StarWinding
 from bldcsim.params import (
@@ -46,6 +47,8 @@ START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start f
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
+DETECTION_WAIT_MARGIN_STEPS = 2  # periods off after a detection pulse beyond its length
+DETECTION_MAX_OVERSHOOT = 1.5  # longest control period, in detection pulses
 
 
 def motor_params(motor: MotorSettings) -> MotorParams:
@@ -68,8 +71,10 @@ def plant_params(settings: Settings) -> PlantParams:
     m, inv = settings.motor, settings.inverter
     return PlantParams(
         motor=motor_params(m),
-        saturation_current=m.saturation_current or math.inf,
-        saturated_inductance=m.saturated_inductance or inductance_s(m),
+        saturation_kind=SATURATION_KINDS[m.saturation.kind],
+        knee_current=m.saturation.knee_current or math.inf,
+        saturated_inductance=m.saturation.saturated_inductance or inductance_s(m),
+        inductance_swing=m.saturation.inductance_swing or 0.0,
         winding=(DeltaWinding(m.zero_sequence_inductance or 3.0 * inductance_s(m))
                  if m.winding == "delta" else StarWinding()),
         dc_voltage=inv.dc_voltage,
@@ -189,11 +194,16 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     hand-over hold (from rest: the hand-over crossings at the start's acceleration and
     :data:`STILL_WAIT_SWINGS` periods of the swing): 1.08 s for Table 2.
 
+    An initial position detection (``startup.method = "ipd"``) pulses for
+    :func:`detection_pulse_steps` at the alignment current unless told otherwise, each pulse
+    followed by as long with the legs off plus :data:`DETECTION_WAIT_MARGIN_STEPS`.
+
     Raises
     ------
     ConfigError
         If the timeout does not exceed the alignment time, so that no attempt could hand over,
-        or the go torque cannot start the load.
+        the go torque cannot start the load, or a detection is asked of a crossing source or
+        cannot pulse (:func:`detection_pulse_steps`).
     """
     st, c = settings.startup, settings.control
     tc = c.control_period
@@ -230,6 +240,13 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
                    + STILL_WAIT_SWINGS * 2.0 * math.pi / swing_frequency)
     else:
         go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
+    if from_rest and st.method == "ipd":
+        raise ConfigError(
+            f"startup.method: 'ipd' goes from the detected angle on the go's torque until the "
+            f"source sees the EMF; the crossing source {settings.control.position!r} starts "
+            "from a parked rotor only; set startup.method = 'align'")
+    pulse_steps = (detection_pulse_steps(settings, nominal, st.ipd_current or current)
+                   if st.method == "ipd" else 1)
     timeout = st.timeout or STARTUP_TIMEOUT_FACTOR * (align_steps * tc + go_time)
     if timeout <= align_steps * tc:
         raise ConfigError(
@@ -255,7 +272,42 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         still_hold_steps=max(1, int(round(math.pi / swing_frequency / tc))),
         timeout_steps=max(1, int(round(timeout / tc))),
         retries=st.retries,
+        detect=st.method == "ipd",
+        detection_directions=st.ipd_directions,
+        pulse_steps=pulse_steps,
+        pulse_wait_steps=pulse_steps + DETECTION_WAIT_MARGIN_STEPS,
     )
+
+
+def detection_pulse_steps(settings: Settings, nominal: MotorSettings, current: float) -> int:
+    """Control periods of an initial position detection pulse: the time the full link takes
+    to drive ``current`` (A) through a pair of phases of the controller's model,
+    ``τ = −(L_s/R)·ln(1 − 2·R·I/V_dc)``, rounded up (the saturated plant's current rises
+    above it where the magnet helps, below where it opposes).
+
+    Raises
+    ------
+    ConfigError
+        If the link cannot drive that current through the pair, or the control period is
+        longer than :data:`DETECTION_MAX_OVERSHOOT` times the pulse (it would overshoot the
+        current by as much).
+    """
+    v_dc = settings.inverter.dc_voltage
+    r = nominal.resistance
+    name = "startup.ipd_current" if settings.startup.ipd_current else "startup.method"
+    if 2.0 * r * current >= v_dc:
+        raise ConfigError(f"{name}: the detection's pulse current {current:.4g} A is beyond "
+                          f"what the link drives through a pair of phases, "
+                          f"{v_dc / (2.0 * r):.4g} A")
+    pulse = -(nominal.inductance - nominal.mutual_inductance) / r * math.log1p(
+        -2.0 * r * current / v_dc)
+    tc = settings.control.control_period
+    if tc > DETECTION_MAX_OVERSHOOT * pulse:
+        raise ConfigError(f"{name}: the detection's pulses last {pulse:.3g} s, shorter than "
+                          f"control.control_period / {DETECTION_MAX_OVERSHOOT:g} "
+                          f"({tc:.3g} s / {DETECTION_MAX_OVERSHOOT:g}); shorten the control "
+                          "period or raise startup.ipd_current")
+    return max(1, math.ceil(pulse / tc - 1e-9))
 
 
 def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: float,

@@ -95,6 +95,27 @@ class DatasheetSettings(_Section):
         "(motor.friction_torque) or as viscous damping at the no-load speed (motor.damping)")
 
 
+class SaturationSettings(_Section):
+    """How the plant's phase inductance saturates (:mod:`bldcsim.model.saturation`)."""
+
+    kind: Literal["none", "current", "magnet"] = Field(
+        "none", description="none: L - M at every current; current: each phase's inductance "
+        "falls with its own |i| from knee_current to saturated_inductance at twice it; magnet: "
+        "it depends on the current and the rotor angle, lower where the current's field adds "
+        "to the magnet's (what an initial position detection reads)")
+    knee_current: float | None = Field(
+        None, gt=0, description="current: the knee [A], L - M up to it; magnet: the current "
+        "I_k of the law L(i, theta) = (L - M)*(1 - inductance_swing*c(theta)*u/sqrt(1 + u^2)), "
+        "u = i/I_k, c the cosine to the magnet's axis [A]")
+    saturated_inductance: float | None = Field(
+        None, gt=0, description="current: the phase inductance at and beyond twice "
+        "knee_current [H], < inductance - mutual_inductance")
+    inductance_swing: float | None = Field(
+        None, gt=0, lt=1, description="magnet: the share by which the inductance of a phase "
+        "on the magnet's axis falls (current along the magnet's field) or rises (against it) "
+        "at currents far beyond knee_current [-]")
+
+
 class MotorSettings(_Section):
     """BLDC machine parameters (Table 2 of the paper), or a datasheet's (``[motor.datasheet]``).
 
@@ -143,15 +164,9 @@ class MotorSettings(_Section):
         "coupling (a datasheet's terminal values do not show it)"
     )
     rated_speed_rpm: float = Field(1500.0, gt=0, description="rated speed [rpm]")
-    saturation_current: float | None = Field(
-        None, gt=0, description="knee of the plant's inductance saturation [A]: the phase "
-        "inductance is L - M up to this |i|, falls linearly to saturated_inductance at twice it "
-        "and stays there; None: no saturation (the controller's model never saturates)"
-    )
-    saturated_inductance: float | None = Field(
-        None, gt=0, description="phase inductance L_s at and beyond twice saturation_current "
-        "[H], < inductance - mutual_inductance"
-    )
+    saturation: SaturationSettings = Field(
+        SaturationSettings(), description="how the plant's phase inductance saturates (the "
+        "controller's model never saturates)")
 
     @field_validator("poles")
     @classmethod
@@ -329,7 +344,7 @@ class MMRASSettings(_Section):
     )
 
 
-PLANT_ONLY_MOTOR_FIELDS = ("saturation_current", "saturated_inductance", "datasheet",
+PLANT_ONLY_MOTOR_FIELDS = ("saturation", "datasheet",
                            "zero_sequence_inductance")
 """Fields of [motor] the controller's model has no say in: its inductance never saturates, it
 models no current round a delta, and it takes the motor's fields as resolved, not its
@@ -513,6 +528,19 @@ class StartupSettings(_Section):
     retries: int = Field(
         2, ge=0, description="attempts begun again after a timeout; then the drive trips "
         "(legs off, protection = 2) [-]"
+    )
+    method: Literal["align", "ipd"] = Field(
+        "align", description="how the first start finds the rotor: align, park it with two "
+        "alignment steps; ipd, read its angle from the inductance the magnet saturates "
+        "(pulses in ipd_directions directions) and go from there without moving it first "
+        "(a retry, or a start after a hand-back, aligns)"
+    )
+    ipd_directions: Literal[6, 12] = Field(
+        12, description="directions the initial position detection pulses (ipd) [-]"
+    )
+    ipd_current: float | None = Field(
+        None, gt=0, description="current each detection pulse rises to on the unsaturated "
+        "model [A]; None: the alignment current"
     )
 
 
@@ -1108,24 +1136,35 @@ class Settings(_Section):
             return
 
 
+SATURATION_FIELDS = {"none": (), "current": ("knee_current", "saturated_inductance"),
+                     "magnet": ("knee_current", "inductance_swing")}
+"""The settings of [motor.saturation] each kind takes, all of them needed."""
+
+
 def _check_saturation(motor: MotorSettings) -> None:
-    """The saturation's two settings go together; the saturated inductance lies below the
-    unsaturated ``L - M``."""
-    if (motor.saturation_current is None) != (motor.saturated_inductance is None):
-        missing = ("motor.saturated_inductance" if motor.saturated_inductance is None
-                   else "motor.saturation_current")
-        raise ConfigError(f"{missing}: motor.saturation_current and motor.saturated_inductance "
-                          "go together; give both")
+    """Each kind of saturation has its settings and no other; a saturating plant has a star
+    winding; the saturated inductance lies below the unsaturated ``L - M``."""
     if motor.zero_sequence_inductance is not None and motor.winding != "delta":
         raise ConfigError("motor.zero_sequence_inductance: only a delta winding "
                           "(motor.winding = 'delta') has a path round it")
-    if motor.saturation_current is not None and motor.winding == "delta":
-        raise ConfigError("motor.saturation_current: the saturation is modelled for a star "
+    saturation = motor.saturation
+    needed = SATURATION_FIELDS[saturation.kind]
+    for name in ("knee_current", "saturated_inductance", "inductance_swing"):
+        given = getattr(saturation, name) is not None
+        if given and name not in needed:
+            raise ConfigError(f"motor.saturation.{name}: not a setting of motor.saturation.kind "
+                              f"= {saturation.kind!r}")
+        if not given and name in needed:
+            raise ConfigError(f"motor.saturation.{name}: needed with motor.saturation.kind = "
+                              f"{saturation.kind!r}")
+    if saturation.kind != "none" and motor.winding == "delta":
+        raise ConfigError("motor.saturation.kind: the saturation is modelled for a star "
                           "winding only (motor.winding = 'delta')")
-    if motor.saturated_inductance is not None:
-        _require(motor.saturated_inductance < motor.inductance - motor.mutual_inductance,
-                 "motor.saturated_inductance", "< motor.inductance - motor.mutual_inductance",
-                 motor.saturated_inductance, motor.inductance - motor.mutual_inductance)
+    if saturation.saturated_inductance is not None:
+        _require(saturation.saturated_inductance < motor.inductance - motor.mutual_inductance,
+                 "motor.saturation.saturated_inductance",
+                 "< motor.inductance - motor.mutual_inductance",
+                 saturation.saturated_inductance, motor.inductance - motor.mutual_inductance)
 
 
 LINK_RESOLUTION = 10
@@ -1147,7 +1186,7 @@ def plant_step(settings: Settings) -> float:
     step = settings.simulation.step
     if step is None:
         step = settings.control.control_period
-        if settings.motor.saturation_current is not None:
+        if settings.motor.saturation.kind != "none":
             step = min(step, SATURATING_STEP)
     inv = settings.inverter
     if inv.dc_capacitance is not None:

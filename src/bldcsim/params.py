@@ -34,8 +34,10 @@ class PlantParams(NamedTuple):
     """The true machine, inverter and shaft."""
 
     motor: MotorParams
-    saturation_current: float  # A, knee of the saturation (inf: none; model.saturation)
-    saturated_inductance: float  # H, L_s at and beyond twice the knee
+    saturation_kind: int  # model.saturation.SATURATION_*
+    knee_current: float  # A, the saturation's current scale (model.saturation)
+    saturated_inductance: float  # H, SATURATION_CURRENT: L_s at and beyond twice the knee
+    inductance_swing: float  # SATURATION_MAGNET: share of L_s the magnet's axis gains or loses
     winding: NamedTuple  # model.winding.StarWinding or DeltaWinding
     dc_voltage: float  # V, the supply's (and a stiff link's) voltage
     diode_drop: float  # V
@@ -120,6 +122,10 @@ class StartupParams(NamedTuple):
     still_hold_steps: int  # control periods it must stay so before the start
     timeout_steps: int  # control periods an attempt may take to hand over
     retries: int  # attempts begun again after a timeout before the drive trips
+    detect: bool  # the first start begins with the initial position detection (control.ipd)
+    detection_directions: int  # 6 or 12
+    pulse_steps: int  # control periods of each detection pulse
+    pulse_wait_steps: int  # control periods with the legs off after each
 
 
 class LossOfSyncParams(NamedTuple):

@@ -21,8 +21,9 @@ RAD_S_TO_RPM = 30.0 / math.pi
 INV_SQRT3 = 1.0 / math.sqrt(3.0)
 
 # The drive's modes: the start-up's, in order, then legs off waiting for a reference, tripped,
-# and legs off coasting after a loss of synchronism (bldcsim.control.loss_of_sync).
-ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING = range(7)
+# legs off coasting after a loss of synchronism (bldcsim.control.loss_of_sync), and the
+# start-up's initial position detection (bldcsim.control.ipd), which comes before the go.
+ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING, DETECTING = range(8)
 
 
 class EncoderReading(NamedTuple):
@@ -119,7 +120,7 @@ class Signal(IntEnum):
     DAMPING_EST = 31  # drive: N·m·s/rad, identified (NaN until it runs)
     MMRAS_THETA1 = 32  # drive: MMRAS θ₁ (NaN otherwise)
     MMRAS_THETA2 = 33  # drive: MMRAS θ₂ (NaN otherwise)
-    MODE = 34  # drive: ALIGN_FIRST … COASTING
+    MODE = 34  # drive: ALIGN_FIRST … DETECTING
     PROTECTION = 35  # drive: the latched protection code (bldcsim.control.protection)
     V_DC = 36  # plant: V, the DC link
     I_DC = 37  # plant: A, mean positive-rail current from the sample to the next
@@ -132,6 +133,8 @@ class Signal(IntEnum):
     # rail, b open, c to the lower rail)
     DESYNCS = 43  # drive: the losses of synchronism the position source has found itself so
     # far (the comparator source's; NaN for a source without)
+    ANGLE_DETECTED = 44  # drive: electrical rad in [0, 2π), the rotor angle the initial position
+    # detection found (NaN until one has, bldcsim.control.ipd)
 
 
 COLUMNS = tuple(signal.name.lower() for signal in Signal)

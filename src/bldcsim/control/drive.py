@@ -52,6 +52,7 @@ from bldcsim.signals import (
     ALIGN_FIRST,
     ALIGN_SECOND,
     COASTING,
+    DETECTING,
     GO,
     RUNNING,
     TRIPPED,
@@ -94,8 +95,8 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         part_of(params.speed_law).new_state(params.speed_law, signals),
         np.zeros(9),
         part_of(params.shaft).new_state(params.shaft, signals),
-        su.new_startup_state(), ls.new_loss_of_sync_state(), np.zeros(3, np.int64),
-        np.zeros((MAX_EDGES, 3), np.int64), new_timer(), signals,
+        su.new_startup_state(params.startup.detect), ls.new_loss_of_sync_state(),
+        np.zeros(3, np.int64), np.zeros((MAX_EDGES, 3), np.int64), new_timer(), signals,
     )
 
 
@@ -243,6 +244,21 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             ls.restart_detection(sync)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
         su.supervise(startup_state, startup.timeout_steps, startup.retries)
+    elif mode == DETECTING:
+        su.detect(startup_state, meas.currents, startup.detection_directions,
+                  startup.pulse_steps, startup.pulse_wait_steps, legs_out)
+        if startup_state[su.DETECTED] != 0.0:
+            signals[Signal.ANGLE_DETECTED] = startup_state[su.DETECTED_ANGLE]
+        su.supervise(startup_state, startup.timeout_steps, startup.retries)
+        vector = 0
+        sector = 0
+        motor = params.motor
+        torque_est = torque_estimate(theta_e, meas.currents, motor.ke, motor.shape_kind,
+                                     motor.half_ramp_rad)
+        loop[TORQUE_REF] = 0.0
+        if k % params.speed_steps == 0:
+            _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
+                        signals)
     else:
         if mode in (WAITING, TRIPPED, COASTING):
             open_all_legs(legs_out)
@@ -297,13 +313,14 @@ def _go(meas, params, state, estimate, direction, legs_out):
     startup = params.startup
     state.speed_loop[TORQUE_REF] = direction * startup.go_torque
     # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
-    vector, _, torque_est, first, second, third = commutation_step(
-        params.commutation, state.commutation, su.GO_ANGLE_RAD, float(direction), meas,
-        state.speed_loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
+    vector, sector, torque_est, first, second, third = commutation_step(
+        params.commutation, state.commutation, su.go_angle(state.startup, direction),
+        float(direction), meas, state.speed_loop[TORQUE_REF], legs_out, state.later_legs,
+        state.timer)
     handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)
-    return vector, su.GO_SECTOR, torque_est, first, second, third, handover
+    return vector, sector, torque_est, first, second, third, handover
 
 
 @njit(cache=True, inline=INLINE)
@@ -321,9 +338,8 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     if startup_state[su.SOURCE_STARTED] == 0.0:
         startup_state[su.SOURCE_STARTED] = 1.0
         position_start(params.position, state.position,
-                       su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD + startup.park_shift,
-                       0.0)
-        theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
+                       su.start_angle(startup_state, direction, startup.park_shift), 0.0)
+        theta_e, speed = su.go_angle(startup_state, direction), 0.0  # the go's this period
     loop[TORQUE_REF] = direction * startup.start_torque
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],

@@ -21,6 +21,11 @@ lost first. Such a start needs the rotor at rest: the second alignment step last
 source, from the floating phase's EMF, has seen the rotor still and the parking pair carry its
 current (:func:`rotor_still`) for half a period of its swing about the parking angle.
 
+With ``startup.method = "ipd"`` the first start begins with the initial position detection
+(:mod:`bldcsim.control.ipd`, mode :data:`DETECTING`) instead: it goes from the detected angle
+(:func:`go_angle`), or aligns if the readings do not show the magnet. It runs once: a retry and
+a start after a hand-back align (the detection needs the rotor at rest).
+
 The direction is the sign of the speed reference when the start-up begins. While the reference
 is below the hand-over speed (zero, in particular) the start-up waits with the legs off: the
 sensorless drive cannot run that slowly. It follows the reference: a start-up whose reference
@@ -38,12 +43,14 @@ import math
 import numpy as np
 from numba import njit
 
+from bldcsim.control import ipd
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
 from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING …
     ALIGN_FIRST,
     ALIGN_SECOND,
     COASTING,
+    DETECTING,
     GO,
     RUNNING,
     TRIPPED,
@@ -52,22 +59,25 @@ from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING 
 
 # Layout of the start-up state array.
 (MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED,
- SOURCE_STARTED, STILL_FILTERED, STILL_CURRENT, STILL_HOLD) = range(11)
-STARTUP_STATE_SIZE = 11
+ SOURCE_STARTED, STILL_FILTERED, STILL_CURRENT, STILL_HOLD, DETECTION_ALLOWED, DETECTED,
+ DETECTED_ANGLE, PULSE, PULSE_STEPS) = range(16)
+READINGS = 16  # the detection's readings, one slot per direction
+STARTUP_STATE_SIZE = READINGS + 12
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
-GO_SECTOR = 1
 GO_ANGLE_RAD = math.pi  # the middle of Θ1, used for the torque estimate while going
 PARK_OFFSET_RAD = math.pi / 6.0  # the parked rotor lies this far before Θ1's middle
 FORWARD_VECTORS = (1, 6)  # V1 parks at 210°, V6 at 150°
 REVERSE_VECTORS = (6, 1)
 
 
-def new_startup_state() -> np.ndarray:
-    """Waiting for a reference (:func:`follow_reference` begins the start-up), forward."""
+def new_startup_state(detect: bool = False) -> np.ndarray:
+    """Waiting for a reference (:func:`follow_reference` begins the start-up), forward; with
+    ``detect`` the first start begins with the initial position detection."""
     state = np.zeros(STARTUP_STATE_SIZE)
     state[MODE] = WAITING
     state[DIRECTION] = 1.0
+    state[DETECTION_ALLOWED] = 1.0 if detect else 0.0
     return state
 
 
@@ -103,7 +113,7 @@ def follow_reference(state, demand: int) -> None:
         return
     state[DIRECTION] = demand
     state[RETRIES_USED] = 0.0
-    _begin_alignment(state)
+    _begin(state)
 
 
 @njit(cache=True)
@@ -147,7 +157,7 @@ def retry(state, retries: int) -> None:
     have been repeated."""
     if state[RETRIES_USED] < retries:
         state[RETRIES_USED] += 1.0
-        _begin_alignment(state)
+        _begin(state)
     else:
         trip(state)
 
@@ -159,9 +169,13 @@ def protection(state) -> int:
 
 
 @njit(cache=True)
-def _begin_alignment(state) -> None:
-    """Enter the first alignment step with the hand-over test and the attempt timer at zero."""
-    state[MODE] = ALIGN_FIRST
+def _begin(state) -> None:
+    """Enter the initial position detection, while it is allowed, else the first alignment
+    step, with the hand-over test and the attempt timer at zero."""
+    state[MODE] = DETECTING if state[DETECTION_ALLOWED] != 0.0 else ALIGN_FIRST
+    state[DETECTED] = 0.0
+    state[PULSE] = 0.0
+    state[PULSE_STEPS] = 0.0
     state[MODE_STEPS] = 0.0
     state[EMF_FILTERED] = 0.0
     state[HANDOVER_HOLD] = 0.0
@@ -257,3 +271,56 @@ def advance_mode(state, first_steps: int, second_steps: int, handover: bool,
     ) or (mode == GO and handover):
         state[MODE] = mode + 1
         state[MODE_STEPS] = 0.0
+
+
+@njit(cache=True)
+def detect(state, currents, directions: int, pulse_steps: int, wait_steps: int,
+           legs_out) -> None:
+    """One period of the initial position detection (:mod:`bldcsim.control.ipd`): the legs of
+    the present pulse, its reading at its end, and once every direction has been pulsed the
+    go from the detected angle, or the alignment if the readings do not show the magnet.
+
+    The detection runs once, at the first start: it needs the rotor at rest, which a retry
+    or a start after a hand-back cannot count on; those align.
+    """
+    pulse = int(state[PULSE])
+    step = int(state[PULSE_STEPS])
+    if step == pulse_steps:
+        state[READINGS + pulse] = ipd.reading(pulse, directions, currents)
+    ipd.detection_legs(pulse, step, directions, pulse_steps, legs_out)
+    step += 1
+    if step >= pulse_steps + wait_steps:
+        step = 0
+        pulse += 1
+    state[PULSE] = pulse
+    state[PULSE_STEPS] = step
+    if pulse < directions:
+        return
+    angle, contrast = ipd.rotor_angle(state[READINGS:READINGS + directions], directions)
+    state[DETECTION_ALLOWED] = 0.0
+    state[MODE_STEPS] = 0.0
+    if contrast >= ipd.MIN_CONTRAST:
+        state[DETECTED] = 1.0
+        state[DETECTED_ANGLE] = angle
+        state[MODE] = GO
+    else:
+        state[MODE] = ALIGN_FIRST
+
+
+@njit(cache=True)
+def go_angle(state, direction: int) -> float:
+    """The fixed angle the go commutates on (electrical rad): Θ1's middle after the
+    alignment, whose rotor is parked at its start; a detected angle a sector's half ahead
+    in the sense of rotation, the same lead."""
+    if state[DETECTED] != 0.0:
+        return state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD
+    return GO_ANGLE_RAD
+
+
+@njit(cache=True)
+def start_angle(state, direction: int, park_shift: float) -> float:
+    """The rotor's angle a start from rest begins its source at (electrical rad): the
+    detected one, or the parking angle with the load's shift."""
+    if state[DETECTED] != 0.0:
+        return state[DETECTED_ANGLE]
+    return GO_ANGLE_RAD - direction * PARK_OFFSET_RAD + park_shift

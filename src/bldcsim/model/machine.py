@@ -19,7 +19,9 @@ more current ``i₀`` round the delta, which no terminal sees, integrated exactl
 over each piece (:mod:`bldcsim.model.winding`; a star's loop compiles without it).
 
 A saturating plant (:mod:`bldcsim.model.saturation`) gives each phase its own ``L_x``, taken at
-the current at the start of the piece and held over it; each branch is then integrated exactly
+the current (and, for the magnet's law, the angle) at the start of the piece and held over it,
+and the magnet's law adds its motional EMFs (currents at the piece's start, angle at its middle)
+and its torque (at the mean currents and the middle angle); each branch is then integrated exactly
 with its own ``L_x``. The neutral voltage is
 weighted by ``1/L_x`` (:func:`bldcsim.model.inverter.terminal_voltages`), which makes
 ``Σ di_x/dt = 0`` at the piece's start; the voltage held over the piece is that value
@@ -39,7 +41,7 @@ from numba import njit
 from bldcsim.emf_shapes import angle_to_next_corner, phase_shapes, wrap_angle
 from bldcsim.model.inverter import LEG_OFF, LEG_UPPER, conduction_loss, terminal_voltages
 from bldcsim.model.mechanics import shaft_motion
-from bldcsim.model.saturation import phase_inductances
+from bldcsim.model.saturation import motional_emfs, phase_inductances, saturation_torque
 from bldcsim.model.winding import ring_step, ring_torque
 from bldcsim.params import PlantParams
 
@@ -77,12 +79,23 @@ def plant_outputs(state, legs, plant: PlantParams, v_dc: float, open_phases):
     """What the plant shows at an instant: torque (N·m), terminal voltages and EMFs (V)."""
     shapes, emf = phase_emf(plant, state[3], state[4])
     currents = (state[0], state[1], state[2])
-    v_term, _, _ = terminal_voltages(legs, currents, emf, v_dc, plant.diode_drop, open_phases,
-                                     phase_inductances(currents, plant),
-                                     plant.motor.resistance, plant.on_resistance)
+    theta_e = plant.motor.pole_pairs * state[4]
+    v_term, _, _ = terminal_voltages(
+        legs, currents, _with_motional(emf, currents, theta_e, plant, state[3]), v_dc,
+        plant.diode_drop, open_phases, phase_inductances(currents, theta_e, plant),
+        plant.motor.resistance, plant.on_resistance)
     torque = (electromagnetic_torque(plant.motor.ke, shapes, currents)
+              + saturation_torque(currents, theta_e, plant)
               + ring_torque(plant.winding, plant.motor, state[4], state[5]))
     return torque, v_term, emf
+
+
+@njit(cache=True)
+def _with_motional(emf, currents, theta_e: float, plant: PlantParams, omega_m: float):
+    """The magnet's EMFs plus the saturation's motional ones (:mod:`bldcsim.model.saturation`),
+    the voltages the branches' currents meet besides their ``R`` and ``L``."""
+    extra = motional_emfs(currents, theta_e, plant.motor.pole_pairs * omega_m, plant)
+    return (emf[0] + extra[0], emf[1] + extra[1], emf[2] + extra[2])
 
 
 @njit(cache=True)
@@ -140,12 +153,14 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
     charge = loss = 0.0
     for _ in range(MAX_EVENTS_PER_INTERVAL + 1):
         currents = (i_a, i_b, i_c)
-        inductances = phase_inductances(currents, plant)
+        inductances = phase_inductances(currents, plant.motor.pole_pairs * theta, plant)
         bound = min(remaining, time_to_next_corner(plant, omega, theta))
         tau = bound
         blocked = -1
         for attempt in range(2):
-            shapes, emf = phase_emf(plant, omega, theta + 0.5 * tau * omega)
+            middle = theta + 0.5 * tau * omega
+            shapes, emf = phase_emf(plant, omega, middle)
+            emf = _with_motional(emf, currents, plant.motor.pole_pairs * middle, plant, omega)
             v_term, v_n, floating = terminal_voltages(legs, currents, emf, v_dc,
                                                       plant.diode_drop, open_phases,
                                                       inductances, r, plant.on_resistance)
@@ -188,9 +203,11 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
             conduction_loss(legs[0], i_a, e_a, plant.diode_drop, plant.on_resistance)
             + conduction_loss(legs[1], i_b, e_b, plant.diode_drop, plant.on_resistance)
             + conduction_loss(legs[2], i_c, e_c, plant.diode_drop, plant.on_resistance))
-        torque = electromagnetic_torque(plant.motor.ke, shapes, (
-            _rl_mean(i_a, e_a, u_a, r, d_a, tau, l_a), _rl_mean(i_b, e_b, u_b, r, d_b, tau, l_b),
-            _rl_mean(i_c, e_c, u_c, r, d_c, tau, l_c)))
+        means = (_rl_mean(i_a, e_a, u_a, r, d_a, tau, l_a),
+                 _rl_mean(i_b, e_b, u_b, r, d_b, tau, l_b),
+                 _rl_mean(i_c, e_c, u_c, r, d_c, tau, l_c))
+        torque = (electromagnetic_torque(plant.motor.ke, shapes, means)
+                  + saturation_torque(means, plant.motor.pole_pairs * middle, plant))
         i_0, ring = ring_step(plant.winding, plant.motor, i_0, theta + 0.5 * tau * omega,
                               omega, tau)
         torque += ring
@@ -210,6 +227,7 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
         # end): the rest of it passes with the currents held where the last event left them,
         # so that the interval still covers its whole length.
         held = (electromagnetic_torque(plant.motor.ke, shapes, (i_a, i_b, i_c))
+                + saturation_torque((i_a, i_b, i_c), plant.motor.pole_pairs * theta, plant)
                 + ring_torque(plant.winding, plant.motor, theta, i_0))
         theta, omega = _turn(plant, theta, omega, held - torque_load, remaining)
         charge += remaining * (_upper_rail_current(legs[0], i_a) + _upper_rail_current(legs[1], i_b)
