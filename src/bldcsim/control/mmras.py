@@ -16,6 +16,11 @@ eqs. (14)–(15) lack and with their signs corrected::
 with the sensitivity filter ``G_f = p/(s + p)``, ``p = (B̂ + θ₂)/Ĵ`` (the closed loop's pole for
 the error), θ₂ kept within bounds and adaptation frozen while T* saturates. Discretised at the
 speed-loop period (semi-implicit Euler for the model, forward Euler for filters and gains).
+
+Held at speed, the law is a PI on the error: ``kp = θ₂`` and ``ki = γ₁·ω*·u_f/(1 + u_f²)``,
+at most γ₁. On Hall sensors the speed it reads is on average a sector old
+(:func:`~bldcsim.control.position.hall_speed_delay`), so θ₂ and γ₁ are bounded by the gains of
+the critically damped PI whose bandwidth that delay allows (:func:`measurement_bandwidth`).
 """
 
 import math
@@ -27,6 +32,7 @@ from numba import njit
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.parts import Part, register
+from bldcsim.control.position import hall_speed_delay
 from bldcsim.control.settling import second_order_settling_time
 from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal
@@ -38,6 +44,9 @@ MMRAS_STATE_SIZE = 6
 MODEL_TORQUE_SHARE = 0.7
 MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the reference model
 MIN_STEP_SHARE = 0.05  # the model is sized for at least this share of rated speed
+# Phase the speed measurement's delay may cost at the error loop's crossover: with the 14° of
+# the PI's zero a quarter of the crossover below it, about 45° of phase margin remain.
+DELAY_PHASE = math.radians(30.0)
 
 
 class MMRASParams(NamedTuple):
@@ -73,8 +82,43 @@ def reference_step(settings: Settings) -> float:
     return r.speed_rpm * RPM_TO_RAD_S - r.initial_speed_rpm * RPM_TO_RAD_S
 
 
+def slowest_held_speed(settings: Settings) -> float:
+    """The slowest non-zero speed the reference holds, mechanical rad/s; NaN if none.
+
+    A step's or a ramp's initial speed counts only if it is held for a while (``time > 0``),
+    each breakpoint of a table counts.
+    """
+    r = settings.reference
+    if r.kind == "table":
+        speeds = list(r.table_speed_rpm)
+    else:
+        speeds = [r.speed_rpm] + ([r.initial_speed_rpm] if r.time > 0.0 else [])
+    held = [abs(v) for v in speeds if v != 0.0]
+    return min(held) * RPM_TO_RAD_S if held else math.nan
+
+
+def measurement_bandwidth(settings: Settings, nominal: MotorSettings) -> float:
+    """The bandwidth ω_b of the speed loop that the speed measurement's delay allows, rad/s.
+
+    The critically damped PI of bandwidth ω_b (``kp = 2ω_b·J − B``, ``ki = ω_b²·J``) crosses
+    over near ``2ω_b``, where a measurement ``τ`` old costs ``2ω_b·τ`` of phase:
+    ``ω_b = DELAY_PHASE/(2τ)``. ``τ`` is the Hall speed's delay at the slowest speed the
+    reference holds (7.2 ms at 1500 rpm on one pole pair and a 1 ms speed loop: 36 rad/s);
+    infinite (no bound) for
+    any other position source, or for a reference that holds no speed but zero.
+    """
+    c = settings.control
+    speed = slowest_held_speed(settings)
+    reads_halls = (not c.sensorless and c.position in (None, "sensor")
+                   and settings.sensors.position == "hall")
+    if not reads_halls or math.isnan(speed):
+        return math.inf
+    return DELAY_PHASE / (2.0 * hall_speed_delay(nominal.poles / 2.0, speed, c.speed_period))
+
+
 def build_mmras(settings: Settings, nominal: MotorSettings) -> MMRASParams:
-    """MMRAS gains; the model's ω_n from the controller's J, the torque limit and the step.
+    """MMRAS gains; the model's ω_n from the controller's J, the torque limit and the step;
+    θ₂ and γ₁ no larger than the speed measurement allows (:func:`measurement_bandwidth`).
 
     Raises
     ------
@@ -93,15 +137,18 @@ def build_mmras(settings: Settings, nominal: MotorSettings) -> MMRASParams:
     natural_frequency = mm.natural_frequency or min(
         model_natural_frequency(nominal.inertia, c.torque_limit,
                                 max(abs(step), MIN_STEP_SHARE * rated)), limit)
+    bandwidth = measurement_bandwidth(settings, nominal)
+    theta2_max = max(min(mm.theta2_max, 2.0 * bandwidth * nominal.inertia - nominal.damping),
+                     mm.theta2_min)
     return MMRASParams(
         natural_frequency=natural_frequency,
         damping=mm.damping,
-        gamma1=mm.gamma1,
+        gamma1=min(mm.gamma1, bandwidth * bandwidth * nominal.inertia),
         gamma2=mm.gamma2,
         theta1_initial=mm.theta1_initial,
-        theta2_initial=mm.theta2_initial,
+        theta2_initial=min(mm.theta2_initial, theta2_max),
         theta2_min=mm.theta2_min,
-        theta2_max=mm.theta2_max,
+        theta2_max=theta2_max,
         load_feedforward=mm.load_feedforward,
     )
 

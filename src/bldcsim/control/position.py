@@ -119,6 +119,26 @@ def _hall(reading, params, state, k) -> float:
     return theta_e
 
 
+def hall_speed_delay(pole_pairs: float, speed: float, speed_period: float) -> float:
+    """How old the Hall speed is, on average, when the speed loop acts on it, s.
+
+    The speed from the last two edges is the mean over the last sector, half a sector old at
+    the second edge, and it is held until the next edge, a sector later: on average it is one
+    sector, ``π/(3·p·|ω|)``, old. The speed loop reads it once a period and holds its torque
+    reference for that period: half a period more.
+
+    Parameters
+    ----------
+    pole_pairs : float
+        The motor's pole pairs p.
+    speed : float
+        Mechanical rad/s, not zero.
+    speed_period : float
+        The speed-loop period, s.
+    """
+    return SECTOR_WIDTH / (pole_pairs * abs(speed)) + 0.5 * speed_period
+
+
 @njit(cache=True)
 def wrap_to_pi(angle: float) -> float:
     """Wrap an angle to [−π, π)."""
