@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from bldcsim.control.mmras import MODEL_TORQUE_SHARE, build_mmras
+from bldcsim.control.position import hall_speed_delay
 from bldcsim.scenarios import load_config
+
+HALLS = {"control.sensorless": False, "sensors.position": "hall",
+         "control.speed_controller": "mmras"}
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +64,42 @@ def test_reference_model_never_asks_for_more_than_the_torque_limit():
     assert peak_torque == pytest.approx(MODEL_TORQUE_SHARE * settings.control.torque_limit,
                                         rel=1e-3)
     assert 20.0 < wn < 30.0  # about 24 rad/s for Table 2 (User guide, "Derived defaults")
+
+
+def _phase_margin_deg(kp: float, ki: float, inertia: float, damping: float,
+                      delay: float) -> float:
+    """Phase margin of the PI ``kp + ki/s`` on ``1/(J·s + B)`` behind a delay, degrees."""
+    w = np.logspace(0.0, 4.0, 40001)
+    s = 1j * w
+    loop = (kp * s + ki) / (inertia * s * s + damping * s) * np.exp(-s * delay)
+    crossover = np.argmax(np.abs(loop) < 1.0)
+    return 180.0 + np.degrees(np.unwrap(np.angle(loop))[crossover])
+
+
+def test_hall_gains_leave_the_speed_loop_a_phase_margin():
+    # Held at speed the MMRAS is a PI on the error, kp = θ₂, ki = γ₁; the Hall speed is a
+    # sector old. The paper's gains (θ₂ from 1.0 up to 3.0, γ₁ = 30) leave that loop none.
+    settings = load_config("paper", HALLS)
+    m = settings.motor
+    delay = hall_speed_delay(m.poles / 2.0, 1500.0 * np.pi / 30.0, settings.control.speed_period)
+    mm = build_mmras(settings, m)
+    assert _phase_margin_deg(mm.theta2_max, mm.gamma1, m.inertia, m.damping, delay) > 40.0
+    assert mm.theta2_initial <= mm.theta2_max
+    paper = settings.control.mmras
+    assert _phase_margin_deg(paper.theta2_initial, paper.gamma1, m.inertia, m.damping,
+                             delay) < 0.0
+    encoder = load_config("paper", {**HALLS, "sensors.position": "encoder"})
+    assert build_mmras(encoder, m).theta2_max == paper.theta2_max  # bounded on Halls only
+
+
+def test_mmras_on_hall_sensors_holds_its_speed(run_sensored):
+    # Unbounded, it limit-cycled between the torque limits (1450 rpm, 14.8 N·m ripple).
+    result = run_sensored(control__speed_controller="mmras", sensors__position="hall",
+                          simulation__duration=0.8)
+    assert result.status == "ok", result.reason
+    frame = result.frame
+    unloaded = frame[(frame.t > 0.3) & (frame.t < 0.5)].speed_rpm
+    loaded = frame[frame.t > 0.7].speed_rpm
+    for speed in (unloaded, loaded):
+        assert np.abs(speed - 1500.0).max() < 15.0  # within 1 %
+    assert result.metrics["torque_ripple_pp_nm"] < 1.0
