@@ -6,6 +6,7 @@ Theory, "The MMRAS speed law" gives its equations.
 import numpy as np
 import pytest
 
+import bldcsim
 from bldcsim.control.mmras import MODEL_TORQUE_SHARE, build_mmras
 from bldcsim.control.position import hall_speed_delay
 from bldcsim.scenarios import load_config
@@ -88,8 +89,11 @@ def test_hall_gains_leave_the_speed_loop_a_phase_margin():
     paper = settings.control.mmras
     assert _phase_margin_deg(paper.theta2_initial, paper.gamma1, m.inertia, m.damping,
                              delay) < 0.0
-    encoder = load_config("paper", {**HALLS, "sensors.position": "encoder"})
-    assert build_mmras(encoder, m).theta2_max == paper.theta2_max  # bounded on Halls only
+    # The encoder's speed is one 1 ms speed period old: the paper's θ₂ = 1.0 is within bounds.
+    encoder = build_mmras(load_config("paper", {**HALLS, "sensors.position": "encoder"}), m)
+    assert encoder.theta2_initial == paper.theta2_initial and encoder.gamma1 == paper.gamma1
+    assert _phase_margin_deg(encoder.theta2_max, encoder.gamma1, m.inertia, m.damping,
+                             settings.control.speed_period) > 40.0
 
 
 def test_mmras_on_hall_sensors_holds_its_speed(run_sensored):
@@ -103,3 +107,13 @@ def test_mmras_on_hall_sensors_holds_its_speed(run_sensored):
     for speed in (unloaded, loaded):
         assert np.abs(speed - 1500.0).max() < 15.0  # within 1 %
     assert result.metrics["torque_ripple_pp_nm"] < 1.0
+
+
+def test_mmras_on_a_small_motor_s_encoder_holds_its_speed():
+    # θ₂ = 1.0 N·m·s/rad on a 1.35e-5 kg·m² rotor is a loop of 7e4 rad/s behind a 1 ms speed:
+    # unbounded, it ended 1.8 % slow (not_tracking).
+    result = bldcsim.simulate(load_config("maxon_ec45_flat_24v", {
+        "control.sensorless": False, "sensors.position": "encoder",
+        "control.speed_controller": "mmras"}))
+    assert result.status == "ok", result.reason
+    assert result.metrics["final_speed_rpm"] == pytest.approx(5170.0, rel=0.002)

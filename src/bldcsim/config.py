@@ -319,13 +319,13 @@ class MMRASSettings(_Section):
     )
     damping: float = Field(1.0, gt=0, description="reference-model damping ratio zeta [-]")
     gamma1: float = Field(30.0, ge=0, description="adaptation gain of theta1 (normalised) [-]; "
-                          "on Hall sensors at most what the Hall speed's delay allows")
+                          "on a position sensor at most what its speed's delay allows")
     gamma2: float = Field(0.2, ge=0, description="adaptation gain of theta2 [-]")
     theta1_initial: float = Field(0.0, description="initial theta1 [N*m*s/rad]")
     theta2_initial: float = Field(1.0, ge=0, description="initial theta2 [N*m*s/rad]")
     theta2_min: float = Field(0.0, ge=0, description="lower bound of theta2 [N*m*s/rad]")
     theta2_max: float = Field(3.0, gt=0, description="upper bound of theta2 [N*m*s/rad]; on "
-                              "Hall sensors, and theta2_initial with it, at most what the Hall "
+                              "a position sensor, and theta2_initial with it, at most what its "
                               "speed's delay allows")
     load_feedforward: bool = Field(
         False, description="add the estimated load torque to the torque reference"

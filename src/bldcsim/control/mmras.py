@@ -18,9 +18,10 @@ the error), θ₂ kept within bounds and adaptation frozen while T* saturates. D
 speed-loop period (semi-implicit Euler for the model, forward Euler for filters and gains).
 
 Held at speed, the law is a PI on the error: ``kp = θ₂`` and ``ki = γ₁·ω*·u_f/(1 + u_f²)``,
-at most γ₁. On Hall sensors the speed it reads is on average a sector old
-(:func:`~bldcsim.control.position.hall_speed_delay`), so θ₂ and γ₁ are bounded by the gains of
-the critically damped PI whose bandwidth that delay allows (:func:`measurement_bandwidth`).
+at most γ₁. On a position sensor the speed it reads is late, on Hall sensors on average a
+sector (:func:`~bldcsim.control.position.hall_speed_delay`), so θ₂ and γ₁ are bounded by the
+gains of the critically damped PI whose bandwidth that delay allows
+(:func:`measurement_bandwidth`).
 """
 
 import math
@@ -32,7 +33,7 @@ from numba import njit
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.parts import Part, register
-from bldcsim.control.position import hall_speed_delay
+from bldcsim.control.position import encoder_speed_delay, hall_speed_delay
 from bldcsim.control.settling import second_order_settling_time
 from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal
@@ -102,16 +103,19 @@ def measurement_bandwidth(settings: Settings, nominal: MotorSettings) -> float:
 
     The critically damped PI of bandwidth ω_b (``kp = 2ω_b·J − B``, ``ki = ω_b²·J``) crosses
     over near ``2ω_b``, where a measurement ``τ`` old costs ``2ω_b·τ`` of phase:
-    ``ω_b = DELAY_PHASE/(2τ)``. ``τ`` is the Hall speed's delay at the slowest speed the
-    reference holds (7.2 ms at 1500 rpm on one pole pair and a 1 ms speed loop: 36 rad/s);
-    infinite (no bound) for
-    any other position source, or for a reference that holds no speed but zero.
+    ``ω_b = DELAY_PHASE/(2τ)``. ``τ`` is the position sensor's: the Hall speed's at the slowest
+    speed the reference holds (7.2 ms at 1500 rpm on one pole pair and a 1 ms speed loop:
+    36 rad/s), the encoder's one speed-loop period (262 rad/s at 1 ms). Infinite (no bound)
+    for a sensorless source, whose speed observer the law's θ₂ does not see the delay of, and
+    on Halls for a reference that holds no speed but zero.
     """
     c = settings.control
+    if c.sensorless or c.position not in (None, "sensor"):
+        return math.inf
+    if settings.sensors.position == "encoder":
+        return DELAY_PHASE / (2.0 * encoder_speed_delay(c.speed_period))
     speed = slowest_held_speed(settings)
-    reads_halls = (not c.sensorless and c.position in (None, "sensor")
-                   and settings.sensors.position == "hall")
-    if not reads_halls or math.isnan(speed):
+    if math.isnan(speed):
         return math.inf
     return DELAY_PHASE / (2.0 * hall_speed_delay(nominal.poles / 2.0, speed, c.speed_period))
 

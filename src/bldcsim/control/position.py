@@ -139,6 +139,20 @@ def hall_speed_delay(pole_pairs: float, speed: float, speed_period: float) -> fl
     return SECTOR_WIDTH / (pole_pairs * abs(speed)) + 0.5 * speed_period
 
 
+def encoder_speed_delay(speed_period: float) -> float:
+    """How old the encoder's speed is, on average, when the speed loop acts on it, s.
+
+    The speed is the mean over the last speed-loop period, half a period old when it is read,
+    and the torque reference it gives is held for a period: half a period more.
+
+    Parameters
+    ----------
+    speed_period : float
+        The speed-loop period, s.
+    """
+    return speed_period
+
+
 @njit(cache=True)
 def wrap_to_pi(angle: float) -> float:
     """Wrap an angle to [−π, π)."""
