@@ -22,6 +22,7 @@ from bldcsim.analysis.paper_figures import (
     zoom_load_step,
     zoom_startup,
 )
+from bldcsim.signals import DETECTING, GO
 
 DT = 2e-4
 N = 3000  # 0.6 s
@@ -287,6 +288,18 @@ def test_startup_zoom_ends_50_ms_after_the_handover_and_names_the_modes(frames):
     assert list(steps.get_xdata()[1:4]) == pytest.approx([*ALIGN_TIMES, HANDOVER], abs=DT)
     assert f"{HANDOVER:.4f}" in speed_ax.get_title()
     assert len(mode_ax.patches) == 4  # one shaded span per mode
+
+
+def test_a_start_from_the_initial_position_detection_is_named_so(frames):
+    frame = frames["mmras"].copy()
+    mode = frame["mode"].to_numpy().copy()
+    mode[mode < GO] = DETECTING  # a detection where the alignment was
+    frame["mode"] = mode
+    speed_ax, _, mode_ax = zoom_startup(frame).axes
+    names = [tick.get_text() for tick in mode_ax.get_yticklabels()]
+    assert names == ["align 1", "align 2", "go", "running", "detect"]
+    assert speed_ax.get_title().startswith("Sensorless start-up: initial position detection, go")
+    assert max(mode_ax.get_ylim()) > DETECTING
 
 
 def test_observer_error_is_wrapped_and_shown_while_running(frames):

@@ -44,7 +44,16 @@ from bldcsim.analysis.metrics import (
     steady_window,
 )
 from bldcsim.analysis.observer_metrics import _startup_time
-from bldcsim.signals import ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, TRIPPED, WAITING
+from bldcsim.signals import (
+    ALIGN_FIRST,
+    ALIGN_SECOND,
+    COASTING,
+    DETECTING,
+    GO,
+    RUNNING,
+    TRIPPED,
+    WAITING,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -70,8 +79,10 @@ MODE_ROW_RATIO = 0.45
 
 MODE_NAMES = {ALIGN_FIRST: "align 1", ALIGN_SECOND: "align 2", GO: "go", RUNNING: "running"}
 """Name of each start-up mode (column ``mode``)."""
-LEGS_OFF_MODE_NAMES = {WAITING: "waiting", TRIPPED: "tripped"}
-"""Name of each mode with the legs off, named on the mode axis only where it occurs."""
+OCCASIONAL_MODE_NAMES = {WAITING: "waiting", TRIPPED: "tripped", COASTING: "coasting",
+                         DETECTING: "detect"}
+"""Name of each mode not every start-up goes through, named on the mode axis only where it
+occurs: the legs off, or the initial position detection."""
 _MODE_COLOURS = {
     ALIGN_FIRST: "tab:purple",
     ALIGN_SECOND: "tab:pink",
@@ -79,6 +90,8 @@ _MODE_COLOURS = {
     RUNNING: "tab:green",
     WAITING: "tab:gray",
     TRIPPED: "tab:red",
+    COASTING: "tab:brown",
+    DETECTING: "tab:blue",
 }
 
 _REAL = {"color": "C0", "linewidth": 0.9}
@@ -371,7 +384,10 @@ def zoom_startup(frame: pd.DataFrame) -> Figure:
     for ax in (ax_speed, ax_torque, ax_mode):
         _shade_modes(ax, ts, part["mode"].to_numpy())
     handed = "no hand-over" if handover is None else f"hand-over at t = {handover:.4f} s"
-    ax_speed.set_title(f"Sensorless start-up: alignment, go, {handed}")
+    modes = set(part["mode"].to_numpy().tolist())
+    found = ("initial position detection" if DETECTING in modes and ALIGN_FIRST not in modes
+             else "alignment")
+    ax_speed.set_title(f"Sensorless start-up: {found}, go, {handed}")
     ax_torque.set_title("Electromagnetic torque")
     ax_mode.set_title("Start-up mode")
     _finish(ax_speed, "speed (rpm)")
@@ -620,12 +636,12 @@ def _load_window(frame: pd.DataFrame) -> tuple[FloatArray, pd.DataFrame]:
 
 def _mode_axes(ax: Axes, t: FloatArray, mode: NDArray[Any]) -> None:
     """Draw the start-up mode as a step line with the mode names as y ticks (those of the
-    legs-off modes only if they occur)."""
+    occasional modes only if they occur)."""
     runs = _mode_runs(t, mode)
     x = [start for start, _, _ in runs] + [runs[-1][1]]
     y = [value for _, _, value in runs] + [runs[-1][2]]
     ax.step(x, y, where="post", color="k", linewidth=1.2)
-    names = MODE_NAMES | {value: name for value, name in LEGS_OFF_MODE_NAMES.items()
+    names = MODE_NAMES | {value: name for value, name in OCCASIONAL_MODE_NAMES.items()
                           if value in y}
     ax.set_yticks(list(names), list(names.values()))
     ax.set_ylim(min(names) - 0.5, max(names) + 0.5)
