@@ -10,6 +10,7 @@ import pytest
 import bldcsim
 from bldcsim.build import ALIGN_CURRENT_SHARE
 from bldcsim.config import ConfigError
+from bldcsim.motors.family import random_family
 from bldcsim.signals import ALIGN_FIRST, DETECTING, GO, RUNNING
 
 SWING = 0.1  # the inductance on the magnet's axis 10 % below or above L − M far past the knee
@@ -58,8 +59,8 @@ def _align_handover_s(preset: str, angle_e_deg: float, sense: float) -> float:
 
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_the_detection_finds_the_rotor_without_moving_it_and_the_start_never_turns_back(preset):
-    # Measured: detection errors within 2.0° (paper), 1.5° (EC 45 flat), 5.0° (EC 4-pole);
-    # the rotor moves at most 0.36°, 0.63°, 0.33° during the pulses and never more than that
+    # Measured: detection errors within 0.9° (paper), 0.7° (EC 45 flat), 2.1° (EC 4-pole);
+    # the rotor moves at most 0.12°, 0.20°, 0.10° during the pulses and never more than that
     # against the reference; hand-over after 28–33 ms, 8 ms, 5 ms (the alignment's: 342–352,
     # 52–208, 17–22 ms).
     starts = [_start(preset, angle, sense) for angle in ANGLES_DEG for sense in (1.0, -1.0)]
@@ -70,6 +71,17 @@ def test_the_detection_finds_the_rotor_without_moving_it_and_the_start_never_tur
     aligned = min(_align_handover_s(preset, angle, sense)
                   for angle in (ANGLES_DEG[0], ANGLES_DEG[13]) for sense in (1.0, -1.0))
     assert max(s["handover_s"] for s in starts) < aligned
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_six_two_phase_directions_find_the_rotor_as_well(preset):
+    # Measured: within 1.05° (paper), 0.92° (EC 45 flat), 2.57° (EC 4-pole) from 24 angles.
+    for angle in ANGLES_DEG:
+        frame = bldcsim.simulate(_settings(preset, angle, 1.0,
+                                           **{"startup.ipd_directions": 6})).frame
+        go = int(np.flatnonzero(frame["mode"].to_numpy() == GO)[0])
+        detected = math.degrees(frame.angle_detected.iloc[go])
+        assert abs((detected - angle + 180.0) % 360.0 - 180.0) < 5.0
 
 
 def test_readings_that_do_not_show_the_magnet_fall_back_to_the_alignment():
@@ -98,3 +110,25 @@ def test_a_detection_that_cannot_work_is_refused_naming_the_setting(overrides, m
         bldcsim.simulate(bldcsim.load_config("paper", {"startup.method": "ipd"} | overrides))
     assert str(error.value).startswith(message)
     assert "\n" not in str(error.value)
+
+
+def test_the_detection_finds_random_motors_without_moving_them():
+    # Eight motors of a seeded family (2–16 poles, 12–300 V, L/R 0.1–10 ms), four rotor angles
+    # each, the knee at the alignment current. Measured: within 0.62°, turned at most 0.47°.
+    for overrides in random_family(seed=7, count=8):
+        base = bldcsim.load_config("paper", overrides)
+        knee = ALIGN_CURRENT_SHARE * base.control.torque_limit / (2.0 * base.motor.ke)
+        pole_pairs = base.motor.poles // 2
+        for angle in (7.5, 97.5, 232.5, 322.5):
+            frame = bldcsim.simulate(bldcsim.load_config("paper", overrides | {
+                "startup.method": "ipd", "load.torque": 0.0,
+                "motor.saturation": {"kind": "magnet", "knee_current": knee,
+                                     "inductance_swing": SWING},
+                "simulation.initial_angle_deg": angle / pole_pairs,
+                "simulation.duration": 0.1,
+                "simulation.log_period": base.control.control_period})).frame
+            go = int(np.flatnonzero(frame["mode"].to_numpy() == GO)[0])
+            detected = math.degrees(frame.angle_detected.iloc[go])
+            assert abs((detected - angle + 180.0) % 360.0 - 180.0) < 5.0, overrides
+            turned = np.degrees(np.unwrap(frame.theta_e.to_numpy()[:go + 1]))
+            assert abs(turned[-1] - turned[0]) < 1.0, overrides

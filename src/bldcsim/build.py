@@ -9,6 +9,7 @@ from bldcsim.config import ConfigError, MotorSettings, Settings, plant_step, who
 from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.emf_position import angle_table, identity_angle_table
+from bldcsim.control.ipd import WAIT_MARGIN_STEPS, detection_pulse_steps
 from bldcsim.control.motor_model import (
     RPM_TO_RAD_S,
     inductance_s,
@@ -47,8 +48,6 @@ START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start f
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
-DETECTION_WAIT_MARGIN_STEPS = 2  # periods off after a detection pulse beyond its length
-DETECTION_MAX_OVERSHOOT = 1.5  # longest control period, in detection pulses
 
 
 def motor_params(motor: MotorSettings) -> MotorParams:
@@ -195,8 +194,8 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
     :data:`STILL_WAIT_SWINGS` periods of the swing): 1.08 s for Table 2.
 
     An initial position detection (``startup.method = "ipd"``) pulses for
-    :func:`detection_pulse_steps` at the alignment current unless told otherwise, each pulse
-    followed by as long with the legs off plus :data:`DETECTION_WAIT_MARGIN_STEPS`.
+    :func:`~bldcsim.control.ipd.detection_pulse_steps`, each pulse followed by as long with the
+    legs off plus :data:`~bldcsim.control.ipd.WAIT_MARGIN_STEPS`.
 
     Raises
     ------
@@ -245,8 +244,7 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
             f"startup.method: 'ipd' goes from the detected angle on the go's torque until the "
             f"source sees the EMF; the crossing source {settings.control.position!r} starts "
             "from a parked rotor only; set startup.method = 'align'")
-    pulse_steps = (detection_pulse_steps(settings, nominal, st.ipd_current or current)
-                   if st.method == "ipd" else 1)
+    pulse_steps = detection_pulse_steps(settings, nominal, current) if st.method == "ipd" else 1
     timeout = st.timeout or STARTUP_TIMEOUT_FACTOR * (align_steps * tc + go_time)
     if timeout <= align_steps * tc:
         raise ConfigError(
@@ -275,39 +273,8 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         detect=st.method == "ipd",
         detection_directions=st.ipd_directions,
         pulse_steps=pulse_steps,
-        pulse_wait_steps=pulse_steps + DETECTION_WAIT_MARGIN_STEPS,
+        pulse_wait_steps=pulse_steps + WAIT_MARGIN_STEPS,
     )
-
-
-def detection_pulse_steps(settings: Settings, nominal: MotorSettings, current: float) -> int:
-    """Control periods of an initial position detection pulse: the time the full link takes
-    to drive ``current`` (A) through a pair of phases of the controller's model,
-    ``τ = −(L_s/R)·ln(1 − 2·R·I/V_dc)``, rounded up (the saturated plant's current rises
-    above it where the magnet helps, below where it opposes).
-
-    Raises
-    ------
-    ConfigError
-        If the link cannot drive that current through the pair, or the control period is
-        longer than :data:`DETECTION_MAX_OVERSHOOT` times the pulse (it would overshoot the
-        current by as much).
-    """
-    v_dc = settings.inverter.dc_voltage
-    r = nominal.resistance
-    name = "startup.ipd_current" if settings.startup.ipd_current else "startup.method"
-    if 2.0 * r * current >= v_dc:
-        raise ConfigError(f"{name}: the detection's pulse current {current:.4g} A is beyond "
-                          f"what the link drives through a pair of phases, "
-                          f"{v_dc / (2.0 * r):.4g} A")
-    pulse = -(nominal.inductance - nominal.mutual_inductance) / r * math.log1p(
-        -2.0 * r * current / v_dc)
-    tc = settings.control.control_period
-    if tc > DETECTION_MAX_OVERSHOOT * pulse:
-        raise ConfigError(f"{name}: the detection's pulses last {pulse:.3g} s, shorter than "
-                          f"control.control_period / {DETECTION_MAX_OVERSHOOT:g} "
-                          f"({tc:.3g} s / {DETECTION_MAX_OVERSHOOT:g}); shorten the control "
-                          "period or raise startup.ipd_current")
-    return max(1, math.ceil(pulse / tc - 1e-9))
 
 
 def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: float,

@@ -8,7 +8,8 @@ magnet's law). The detection applies the full link voltage in twelve (or six) di
 ``α_k = k·30°`` (``k·60° + 30°``) of the stator, each for ``pulse_steps`` control periods
 followed by ``wait_steps`` with every leg off (the current returns through the diodes), and
 reads the current at the end of each pulse. Opposite directions follow one another, so that
-the torque impulse of one pulse is taken back by the next and the rotor stays where it is.
+the torque impulse of one pulse is taken back by the next and the rotor stays where it is
+(:func:`direction_of`).
 
 A direction's reading is ``m_k = Σ_x l_x·i_x`` (``l_x`` its leg commands), scaled by
 ``L_eq/(2·L_s)``: the three-phase directions' path (``1.5·L_s``, ``1.5·R``) draws 4/3 of the
@@ -25,8 +26,24 @@ import math
 import numpy as np
 from numba import njit
 
+from bldcsim.config import ConfigError, MotorSettings, Settings
+
 MIN_CONTRAST = 2e-3
 """Fundamental of the readings against their mean below which the magnet is not seen."""
+
+MAX_TURN_RAD = math.radians(0.25)
+"""Electrical angle a whole detection may turn the rotor by, as :func:`estimated_turn` has it.
+The rotor turns two to three times as far (the opposite pulse's current differs by the very
+saturation it reads, so a small speed is left after each pair): below 1° electrical."""
+
+WAIT_MARGIN_STEPS = 2
+"""Control periods with the legs off after a pulse beyond its length."""
+
+MAX_OVERSHOOT = 1.5
+"""The longest control period a given ``startup.ipd_current`` allows, in its pulse's time."""
+
+PAIR_REMAINDERS = 1.0 / (2.0 * math.cos(math.radians(15.0)))
+"""The sum of the pairs' remainders against one pair's largest (:func:`direction_of`)."""
 
 DIRECTION_LEGS = np.array([
     (1, -1, -1), (1, 0, -1), (1, 1, -1), (0, 1, -1), (-1, 1, -1), (-1, 1, 0),
@@ -40,10 +57,18 @@ DIRECTION_STEP_RAD = math.pi / 6.0
 @njit(cache=True)
 def direction_of(pulse: int, directions: int) -> int:
     """The direction ``k`` of the ``pulse``-th pulse of a detection in ``directions`` (12:
-    0, 6, 1, 7, …; 6: the two-phase ones 1, 7, 3, 9, 5, 11): each followed by its
-    opposite."""
-    first = pulse // 2 if directions == 12 else 2 * (pulse // 2) + 1
-    return first + 6 * (pulse % 2)
+    0, 6, 7, 1, 2, 8, 9, 3, …; 6: the two-phase ones 1, 7, 9, 3, 5, 11).
+
+    Each pulse is followed by its opposite, which takes its torque impulse back; what the rotor
+    has turned in between stays. Every other pair begins with the opposite sense, so that those
+    remainders, of alternating sign across neighbouring directions, mostly cancel: their sum is
+    ``1/(2·cos 15°)`` of one pair's largest against ``1/(2·sin 15°)`` if every pair began
+    along its direction.
+    """
+    pair = pulse // 2
+    first = pair if directions == 12 else 2 * pair + 1
+    first += 6 * (pair % 2)
+    return (first + 6 * (pulse % 2)) % 12
 
 
 @njit(cache=True)
@@ -81,3 +106,68 @@ def rotor_angle(readings, directions: int) -> tuple[float, float]:
     contrast = 2.0 * math.hypot(real, imag) / mean
     angle = math.atan2(imag, real) + math.pi
     return angle % (2.0 * math.pi), contrast
+
+
+def pulse_time(settings: Settings, nominal: MotorSettings, current: float) -> float:
+    """The time the full link takes to drive ``current`` (A) through a pair of phases of the
+    controller's model, ``τ = −(L_s/R)·ln(1 − 2·R·I/V_dc)``, s (the saturated plant's current
+    rises above it where the magnet helps, below where it opposes)."""
+    r = nominal.resistance
+    return -(nominal.inductance - nominal.mutual_inductance) / r * math.log1p(
+        -2.0 * r * current / settings.inverter.dc_voltage)
+
+
+def estimated_turn(settings: Settings, nominal: MotorSettings, steps: int) -> float:
+    """Electrical rad a detection whose pulses last ``steps`` control periods turns the rotor,
+    on the controller's model.
+
+    A pulse of ``τ`` drives the pair's current to ``I = (V_dc/2R)·(1 − exp(−R·τ/L_s))`` and
+    gives the rotor the impulse ``≈ 2·Ke·I·τ`` (its rise over ``τ`` and its return through the
+    diodes over about as long, at up to ``2·Ke`` per ampere); its opposite, a pulse and a wait
+    later, takes it back; in between the rotor turns ``p·(2·Ke·I·τ/J)·(2·τ + margin)``. The
+    pairs' remainders add up to :data:`PAIR_REMAINDERS` of that.
+    """
+    tc = settings.control.control_period
+    r = nominal.resistance
+    pulse = steps * tc
+    current = settings.inverter.dc_voltage / (2.0 * r) * -math.expm1(
+        -r * pulse / (nominal.inductance - nominal.mutual_inductance))
+    impulse = 2.0 * nominal.ke * current * pulse
+    gap = (2 * steps + WAIT_MARGIN_STEPS) * tc
+    return nominal.poles / 2.0 * impulse / nominal.inertia * gap * PAIR_REMAINDERS
+
+
+def detection_pulse_steps(settings: Settings, nominal: MotorSettings,
+                          align_current: float) -> int:
+    """Control periods of a detection pulse: those that drive ``startup.ipd_current``, or the
+    alignment current, through a pair of phases (:func:`pulse_time`, rounded up), the latter
+    shortened until the detection turns the rotor no more than :data:`MAX_TURN_RAD`
+    (:func:`estimated_turn`), down to one period.
+
+    Raises
+    ------
+    ConfigError
+        If the link cannot drive ``startup.ipd_current`` through a pair of phases, or the
+        control period is longer than :data:`MAX_OVERSHOOT` times its pulse (it would overshoot
+        the current by as much).
+    """
+    reach = settings.inverter.dc_voltage / (2.0 * nominal.resistance)
+    given = settings.startup.ipd_current
+    tc = settings.control.control_period
+    if given is not None:
+        if given >= reach:
+            raise ConfigError(f"startup.ipd_current: the detection's pulse current {given:.4g} A "
+                              f"is beyond what the link drives through a pair of phases, "
+                              f"{reach:.4g} A")
+        pulse = pulse_time(settings, nominal, given)
+        if tc > MAX_OVERSHOOT * pulse:
+            raise ConfigError(
+                f"startup.ipd_current: the detection's pulses last {pulse:.3g} s, shorter than "
+                f"control.control_period / {MAX_OVERSHOOT:g} ({tc:.3g} s / {MAX_OVERSHOOT:g}); "
+                "shorten the control period or raise startup.ipd_current")
+        return max(1, math.ceil(pulse / tc - 1e-9))
+    steps = max(1, math.ceil(pulse_time(settings, nominal, min(align_current, 0.9 * reach)) / tc
+                             - 1e-9))
+    while steps > 1 and estimated_turn(settings, nominal, steps) > MAX_TURN_RAD:
+        steps -= 1
+    return steps
