@@ -267,6 +267,10 @@ def test_whole_multiples_within_tolerance_pass() -> None:
             "load.table_torque: must have as many entries as load.table_time (got 2 vs 3)",
         ),
         (
+            {"load.kind": "fan", "load.torque": -3.0},
+            "load.torque: must be >= 0 for a fan load (got -3)",
+        ),
+        (
             {"reference.table_time": [0, 1], "reference.table_speed_rpm": [0]},
             "reference.table_speed_rpm: must have as many entries as reference.table_time",
         ),

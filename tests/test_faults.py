@@ -81,7 +81,7 @@ def test_without_a_fault_both_drives_hold_their_speed():
         assert _after(result).speed_rpm.min() > 1499.0
 
 
-@pytest.mark.parametrize(("drive", "final_rpm"), [("sensorless", 1117.0), ("hall", 1111.0)])
+@pytest.mark.parametrize(("drive", "final_rpm"), [("sensorless", 1111.7), ("hall", 1111.0)])
 def test_an_open_phase_carries_no_current_and_the_drive_slows_on_two_phases(drive, final_rpm):
     result = _run("open_phase", drive)
     frame = result.frame
@@ -90,12 +90,12 @@ def test_an_open_phase_carries_no_current_and_the_drive_slows_on_two_phases(driv
     assert frame.i_a[frame.t < FAULT_TIME_S].abs().max() > 3.0
     assert frame.i_b[after].abs().max() > 3.0  # the other two carry the load
     # Two phases cannot hold 1500 rpm under the 3 N·m: the mean over the steady window
-    # (1.42–1.6 s) is 1117 rpm sensorless, 1111 rpm on the Halls.
+    # (1.42–1.6 s) is 1112 rpm sensorless, 1111 rpm on the Halls.
     assert result.metrics["final_speed_rpm"] == pytest.approx(final_rpm, abs=RPM_QUOTED)
 
 
-@pytest.mark.parametrize("drive", DRIVES)
-def test_an_open_upper_switch_never_connects_its_phase_to_the_positive_rail(drive):
+@pytest.mark.parametrize(("drive", "dip_s"), [("sensorless", 1.2182), ("hall", 1.219)])
+def test_an_open_upper_switch_never_connects_its_phase_to_the_positive_rail(drive, dip_s):
     result = _run("open_switch", drive)
     frame = result.frame
     before, after = frame[frame.t < FAULT_TIME_S], frame[frame.t >= FAULT_TIME_S]
@@ -106,9 +106,9 @@ def test_an_open_upper_switch_never_connects_its_phase_to_the_positive_rail(driv
     assert (after.v_a[after.i_a > 1e-9] <= 0.0).all()
     assert not ((after.v_a >= vdc) & (after.i_a > 0.0)).any()
     assert after.i_a.min() < -3.0  # the lower switch still works
-    # The speed drops to 1392 rpm 18 ms after the fault, out of the 1 % band.
+    # The speed drops to 1392 rpm 18–19 ms after the fault, out of the 1 % band.
     assert after.speed_rpm.min() == pytest.approx(1392.0, abs=RPM_QUOTED)
-    assert after.t.iloc[after.speed_rpm.argmin()] == pytest.approx(1.219, abs=1.5e-3)
+    assert after.t.iloc[after.speed_rpm.argmin()] == pytest.approx(dip_s, abs=5e-4)
 
 
 def test_a_stuck_hall_sensor_drives_the_hall_drive_backwards_and_not_the_sensorless_one():

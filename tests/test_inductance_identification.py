@@ -27,12 +27,12 @@ def test_the_inductance_is_identified_from_a_wrong_start(ratio):
     assert abs(_identified_error(ratio)) < 1e-4  # within 0.01 % (measured 1e-6)
 
 
-def test_with_current_noise_the_inductance_is_identified_within_0_11_percent():
+def test_with_current_noise_the_inductance_is_identified_within_0_23_percent():
     # 0.05 A of current noise, six seeds, the plant's L 30 % below and above the model's: the
-    # worst of the twelve is 0.11 % off.
+    # worst of the twelve is 0.23 % off.
     errors = [_identified_error(ratio, **{"sensors.current_noise": 0.05, "sensors.seed": seed})
               for ratio in (0.7, 1.3) for seed in range(6)]
-    assert max(abs(error) for error in errors) == pytest.approx(0.0011, abs=0.00006)
+    assert max(abs(error) for error in errors) == pytest.approx(0.00225, abs=0.00006)
 
 
 @pytest.mark.parametrize("ratio", np.round(np.arange(0.7, 1.301, 0.05), 2))
@@ -61,14 +61,16 @@ def test_a_motor_saturating_above_its_load_current_holds_the_papers_speed_criter
     assert result.metrics["load_dip_pct"] <= 5.0
 
 
-def test_a_knee_at_the_rated_current_is_identified_8_percent_low_and_the_start_fails():
-    # L falling from the rated 3.75 A on, by 30 % at the alignment's 7.5 A: the alignment
-    # identifies L̂_s partly on the slope, 8 % low, while the running drive's 4 A sees the
-    # full L. The start-up then never gets the rotor going.
+def test_a_knee_at_the_rated_current_is_identified_unsaturated_and_the_drive_holds():
+    # L falling from the rated 3.75 A on, by 30 % at the alignment's 7.5 A. The identification
+    # runs on into the second alignment step, whose last half leaves the parked rotor's current
+    # to the zero state; the estimate ends at the unsaturated L (measured −0.005 %), which the
+    # running drive's 4 A sees. (It ended 8 % low, partly on the slope, when it ran over the
+    # whole alignment at the full current, and the start failed.)
     result = bldcsim.simulate(bldcsim.load_config("paper", {
         "motor.saturation.kind": "current", "motor.saturation.knee_current": 3.75,
         "motor.saturation.saturated_inductance": 0.7 * NOMINAL_L,
         "control.speed_controller": "pi"}))
-    assert result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0 == pytest.approx(-0.08,
-                                                                                  abs=0.006)
-    assert result.status == "start_failed", result.reason
+    assert abs(result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0) < 1e-3
+    assert result.status == "ok", result.reason
+    assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)

@@ -88,29 +88,29 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     def speed_at(t: float) -> float:
         return frame.speed_rpm[frame.t >= t].iloc[0]
 
-    # The start-up hands over at 0.338 s on the false EMF, the loss of sync is detected
-    # 0.500 s later with the rotor all but still (11 rpm PI, 10 rpm MMRAS), and the second
-    # start-up hands over at 1.24 s (both laws).
-    assert handovers[0] == pytest.approx(0.338, abs=6e-4)
-    assert coasts[0] - handovers[0] == pytest.approx(0.500, abs=6e-4)
-    assert speed_at(coasts[0]) == pytest.approx(11.0 if controller == "pi" else 10.0, abs=0.6)
-    assert handovers[1] == pytest.approx(1.24, abs=0.006)
+    # The start-up hands over at 0.352 s on the false EMF (both laws).
+    assert handovers[0] == pytest.approx(0.352, abs=6e-4)
     trip = frame.t[frame.protection == PROTECTION_LOSS_OF_SYNC].iloc[0]
     if controller == "pi":
-        # Under the load the PI drive limps on at 1160–1370 rpm; where exactly it is lost
-        # again moves with the run's smallest details (1.77–1.79 s, 1260–1340 rpm, tripping
-        # at 2.30–2.32 s with the load 1e-6 N·m or 1e-3 N·m off): at speed, it is caught.
+        # The PI drive gets the rotor going and limps on at 1100–1410 rpm; it is lost at
+        # 0.89 s and 1.44 s, at speed (1430 and 1270 rpm), caught each time 11 ms later, and
+        # trips at 1.98 s. Where exactly moves with the run's smallest details.
+        assert coasts[0] == pytest.approx(0.89, abs=0.015)
+        assert coasts[1] == pytest.approx(1.44, abs=0.015)
+        assert speed_at(coasts[0]) > 1000.0 and speed_at(coasts[1]) > 1000.0
         limping = frame[(frame.t > handovers[1] + 0.1) & (frame.t < coasts[1])].speed_rpm
-        assert limping.min() > 1100.0 and limping.max() < 1400.0
-        assert coasts[1] == pytest.approx(1.78, abs=0.015)
-        assert speed_at(coasts[1]) > 1000.0
-        assert trip == pytest.approx(2.31, abs=0.02)
+        assert limping.min() > 1000.0 and limping.max() < 1500.0
+        assert trip == pytest.approx(1.98, abs=0.02)
     else:
-        # The MMRAS drive does not get the rotor going: lost at 1.75 s near standstill
-        # (about −40 rpm), started again, tripped at 2.60 s.
-        assert coasts[1] == pytest.approx(1.75, abs=0.006)
+        # The MMRAS drive does not get the rotor going: lost 0.52 s after the hand-over with
+        # the rotor all but still, handed over again at 1.22 s, lost at 1.72 s near standstill
+        # (about −40 rpm), tripped at 2.57 s.
+        assert coasts[0] - handovers[0] == pytest.approx(0.519, abs=6e-4)
+        assert abs(speed_at(coasts[0])) < 5.0
+        assert handovers[1] == pytest.approx(1.22, abs=0.006)
+        assert coasts[1] == pytest.approx(1.72, abs=0.006)
         assert -100.0 < speed_at(coasts[1]) < 0.0
-        assert trip == pytest.approx(2.60, abs=0.006)
+        assert trip == pytest.approx(2.57, abs=0.006)
     assert len(coasts) == 2  # two restarts, then the trip
     assert result.status == "tripped"
     assert "loss of synchronism" in result.reason
@@ -118,7 +118,11 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     assert len(tripped) and frame.protection.iloc[-1] == PROTECTION_LOSS_OF_SYNC
     assert (tripped["mode"] == su.TRIPPED).all()
     settled = tripped[tripped.t > tripped.t.iloc[0] + 0.01]  # legs off for good
-    assert np.abs(settled[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
+    # (until the load drives the rotor so fast backwards that its EMF, 2·Ke·ω, exceeds the
+    # link's 300 V and the diodes rectify it: the PI run's rotor reaches −3760 rpm by 3 s)
+    below_link = settled[2.0 * 0.4 * settled.speed_rpm.abs() * RPM < 300.0]
+    assert len(below_link) > 1000
+    assert np.abs(below_link[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
     assert PROTECTION_LOSS_OF_SYNC in PROTECTION_NAMES
 
 
@@ -130,19 +134,20 @@ GAIN_FAULT = {"faults": [{"kind": "current_sensor_gain", "time": 1.2, "phase": "
 def test_a_doubled_current_gain_loses_the_drive_at_speed_and_the_rotor_is_caught():
     frame = bldcsim.simulate(bldcsim.load_config("paper", GAIN_FAULT)).frame
     coasts, handovers = _entries(frame, su.COASTING), _entries(frame, su.RUNNING)
-    # Detected at 1.71 s, the rotor still turning at about 1400–1500 rpm (where exactly is
-    # chaotic), and caught from its EMF 11 ms later (the coast 2·L_s·I_max/Vdc + 10 ms).
+    # Detected at 1.71 s, the rotor still turning at 1280–1500 rpm (where exactly is chaotic),
+    # and caught from its EMF 11 ms later (the coast 2·L_s·I_max/Vdc + 10 ms).
     assert coasts[0] == pytest.approx(1.71, abs=0.006)
     caught = handovers[handovers > coasts[0]][0]
     assert caught - coasts[0] == pytest.approx(11e-3, abs=0.6e-3)
-    assert frame.speed_rpm[frame.t >= coasts[0]].iloc[0] > 1300.0
-    assert frame.speed_rpm[frame.t >= caught].iloc[0] > 1300.0
+    assert frame.speed_rpm[frame.t >= coasts[0]].iloc[0] > 1100.0
+    assert frame.speed_rpm[frame.t >= caught].iloc[0] > 1100.0
 
 
 def test_coast_floats_the_legs_then_hands_back_or_catches():
     handover = _detector()[1]
     ends = []
     for frame in (_run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"))).frame,
+                  _run("paper", (*L_ERROR.items(), ("control.speed_controller", "mmras"))).frame,
                   bldcsim.simulate(bldcsim.load_config("paper", GAIN_FAULT)).frame):
         coasting = frame[frame["mode"] == su.COASTING]
         assert len(coasting) and (coasting.vector == 0).all()

@@ -59,7 +59,7 @@ def _entries(frame, mode: int) -> np.ndarray:
 @pytest.mark.parametrize(("controller", "hand_back_s", "start_up_s", "in_band_s"), [
     ("pi", 0.070, 0.35, 0.54),
     # The MMRAS's reference model brakes at its own pace (ω_n = 12 rad/s).
-    ("mmras", 0.126, 0.36, 1.02),
+    ("mmras", 0.126, 0.35, 1.01),
 ])
 def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(
         controller, hand_back_s, start_up_s, in_band_s):
@@ -79,8 +79,8 @@ def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(
 
 
 @pytest.mark.parametrize(("controller", "waiting_s", "coasting_rpm", "in_band_s"), [
-    ("pi", 1.07, 91.0, 0.48),
-    ("mmras", 1.16, 99.0, 0.62),
+    ("pi", 1.07, 91.0, 0.47),
+    ("mmras", 1.16, 99.0, 0.61),
 ])
 def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(
         controller, waiting_s, coasting_rpm, in_band_s):
@@ -95,7 +95,7 @@ def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(
     assert waiting.speed_rpm.iloc[0] == pytest.approx(150.0, abs=1.0)
     assert frame.speed_rpm[frame.t >= 2.0].iloc[0] == pytest.approx(coasting_rpm, abs=0.6)
     if controller == "pi":  # the alignment catches it, swinging it back first
-        assert frame.speed_rpm[frame.t >= 2.0].min() == pytest.approx(-158.0, abs=0.6)
+        assert frame.speed_rpm[frame.t >= 2.0].min() == pytest.approx(-157.4, abs=0.6)
     assert (waiting.vector == 0).all()
     coasting = waiting[waiting.t > waiting.t.min() + 0.05]  # the currents have died out
     assert np.abs(coasting[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6

@@ -55,10 +55,10 @@ UNDEFENDED = {"observer__identify_inductance": False, "protection__loss_of_sync"
 
 
 def test_a_drive_that_ends_far_from_its_reference_is_not_ok(run_paper):
-    # The plant's L 20 % below the controller's: the rotor ends at about -55 rpm.
+    # The plant's L 20 % below the controller's: the rotor ends at about 1280 rpm.
     result = run_paper(motor__inductance=0.0104, control__motor__inductance=0.013,
                        **UNDEFENDED)
-    assert result.metrics["final_speed_rpm"] < 0.0
+    assert result.metrics["final_speed_rpm"] < 1400.0
     assert result.status in ("start_failed", "not_tracking")
     assert "1500 rpm" in result.reason
 
@@ -70,10 +70,10 @@ def test_a_drive_that_runs_too_fast_is_not_tracking_and_says_what_the_controller
     assert result.status == "not_tracking"
     assert "against the reference 1500 rpm ± 1 %" in result.reason
     assert "the controller's estimate was" in result.reason
-    # Judged from the hand-over's allowance on: from 0.5833 s to the load step. Which sample
+    # Judged from the hand-over's allowance on: from 0.583 s to the load step. Which sample
     # is worst, and its speeds, move with the run's smallest details (at 0.66–0.99 s, 1747–1807
     # rpm, the estimate 2013–2097 rpm, with the initial angle 0.001° or B 1e-6 off).
-    assert "(judged from 0.5833 s to 1 s)" in result.reason
+    assert "(judged from 0.583 s to 1 s)" in result.reason
     worst = float(result.reason.split(" rpm against")[0].rsplit(" ", 1)[1])
     estimate = float(result.reason.split("estimate was ")[1].split(" rpm")[0])
     assert 1700.0 < worst < 1850.0 and 1950.0 < estimate < 2150.0

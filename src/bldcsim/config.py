@@ -1103,6 +1103,11 @@ class Settings(_Section):
             nominal.inductance,
         )
         load, ref = self.load, self.reference
+        if load.kind == "fan" and load.torque < 0.0:
+            raise ConfigError(
+                f"load.torque: must be >= 0 for a fan load (got {load.torque:g}): a negative one "
+                "drives the rotor the harder the faster it turns, to an infinite speed in a "
+                "finite time")
         _check_table("load", load.kind, load.table_time, "table_torque", load.table_torque)
         _check_table("reference", ref.kind, ref.table_time, "table_speed_rpm", ref.table_speed_rpm)
         return self

@@ -269,7 +269,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
         else:
             vector = su.alignment_legs(
                 startup_state, direction, startup.pwm_steps, startup.pwm_on_steps,
-                startup.ripple_steps, legs_out)
+                startup.ripple_steps, startup.second_steps, not startup.from_rest, legs_out)
             i_a, i_b, i_c = meas.currents
             still = mode != ALIGN_SECOND or not startup.from_rest or su.rotor_still(
                 startup_state, estimate.speed_emf_magnitude, max(abs(i_a), abs(i_b), abs(i_c)),

@@ -1,11 +1,14 @@
 """Start-up from standstill for the sensorless drive (Theory, "Start-up from standstill").
 
 At standstill the back-EMF is zero, so the observer sees nothing. The rotor is first parked:
-two alignment steps, each pulsing one vector at a low duty with a zero state (both active legs
-low) between the pulses — voltage-mode alignment, whose EMF-driven currents damp a large swing.
-They vanish at the parking angle itself, where the active pair's EMFs are equal, so the last
-small swing is damped by the shaft's friction alone: a low-friction, low-inertia rotor (the
-maxon presets) is still swinging when "go" starts.
+two alignment steps, each pulsing one vector at a low duty with the zero state (all three lower
+switches on; for a crossing source, which watches the third phase for the rotor's rest, the
+active pair's) between the pulses — voltage-mode alignment, whose EMF-driven currents damp the
+swing. The active pair's EMFs are equal at the parking angle, so the pair alone would not damp
+the last small swing about it; the zero state shorts the third phase with them, whose EMF is
+largest there. The damping is ``≈ (Ke²/R)·Σ(f − f̄)²``; where that is small against ``J·Ω``
+(``Ω`` the swing's frequency: ``maxon_ec45_flat_24v``) the rotor still swings when "go"
+starts.
 Forward, the first step parks the rotor at θ_e = 210° (V1) and the second at 150° (V6), the
 start of Θ1; the first step moves a rotor away from V6's unstable point (330°). Then "go":
 Θ1 is held with the torque-increasing vector V2 under torque hysteresis until the low-passed
@@ -66,6 +69,7 @@ STARTUP_STATE_SIZE = READINGS + 12
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_ANGLE_RAD = math.pi  # the middle of Θ1, used for the torque estimate while going
+RIPPLE_SECOND_SHARE = 0.5  # of the second alignment step the identification ripple takes
 PARK_OFFSET_RAD = math.pi / 6.0  # the parked rotor lies this far before Θ1's middle
 FORWARD_VECTORS = (1, 6)  # V1 parks at 210°, V6 at 150°
 REVERSE_VECTORS = (6, 1)
@@ -198,20 +202,29 @@ def ready_to_hand_over(state, emf: float, sense: float, direction: int, threshol
 
 @njit(cache=True)
 def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
-                   ripple_steps: int, legs_out) -> int:
+                   ripple_steps: int, second_steps: int, short_all: bool, legs_out) -> int:
     """Leg commands of the alignment PWM; returns the vector number (0 for the zero state).
 
     With ``ripple_steps > 0`` the off-time alternates the opposite vector and the vector, each
     held that many periods (their mean is the zero state's): a current ripple that carries no
-    torque on average and from which the observer identifies its inductance.
+    torque on average and from which the observer identifies its inductance. It does so over the
+    first step and the first :data:`RIPPLE_SECOND_SHARE` of the second (``second_steps``
+    periods); after that the off-time is the zero state, which damps the swing about the
+    parking angle before the go.
+
+    The zero state shorts every phase to the lower rail with ``short_all``; without it only the
+    active pair's legs, and the third phase floats (a crossing source watches it for the
+    rotor's rest).
     """
     vectors = FORWARD_VECTORS if direction > 0 else REVERSE_VECTORS
     vector = vectors[0] if state[MODE] == ALIGN_FIRST else vectors[1]
     phase = int(state[MODE_STEPS]) % pwm_steps
+    identifying = (state[MODE] == ALIGN_FIRST
+                   or state[MODE_STEPS] < RIPPLE_SECOND_SHARE * second_steps)
     off = phase - pwm_on_steps
     if off < 0:
         sign = 1
-    elif ripple_steps > 0 and off < 2 * ripple_steps * (
+    elif ripple_steps > 0 and identifying and off < 2 * ripple_steps * (
             (pwm_steps - pwm_on_steps) // (2 * ripple_steps)):
         sign = -1 if (off // ripple_steps) % 2 == 0 else 1
     else:
@@ -219,7 +232,7 @@ def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
     for x in range(3):
         leg = VECTOR_LEGS[vector - 1, x]
         if sign == 0:
-            legs_out[x] = leg if leg <= 0 else -1  # the zero state: the active legs low
+            legs_out[x] = -1 if short_all or leg != 0 else 0  # the zero state
         else:
             legs_out[x] = sign * leg
     if sign == 0:
