@@ -244,21 +244,6 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             ls.restart_detection(sync)
         su.advance_mode(startup_state, startup.first_steps, startup.second_steps, handover)
         su.supervise(startup_state, startup.timeout_steps, startup.retries)
-    elif mode == DETECTING:
-        su.detect(startup_state, meas.currents, startup.detection_directions,
-                  startup.pulse_steps, startup.pulse_wait_steps, legs_out)
-        if startup_state[su.DETECTED] != 0.0:
-            signals[Signal.ANGLE_DETECTED] = startup_state[su.DETECTED_ANGLE]
-        su.supervise(startup_state, startup.timeout_steps, startup.retries)
-        vector = 0
-        sector = 0
-        motor = params.motor
-        torque_est = torque_estimate(theta_e, meas.currents, motor.ke, motor.shape_kind,
-                                     motor.half_ramp_rad)
-        loop[TORQUE_REF] = 0.0
-        if k % params.speed_steps == 0:
-            _speed_loop(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
-                        signals)
     else:
         if mode in (WAITING, TRIPPED, COASTING):
             open_all_legs(legs_out)
@@ -266,6 +251,13 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
             if mode == COASTING and ls.coast(sync, estimate.speed_emf_magnitude,
                                              params.loss_of_sync.coast_steps, tc):
                 _after_coast(params, tables, state, estimate.sense)
+        elif mode == DETECTING:
+            su.detect(startup_state, meas.currents, startup.detection_directions,
+                      startup.pulse_steps, startup.pulse_wait_steps, legs_out)
+            if startup_state[su.DETECTED] != 0.0:
+                signals[Signal.ANGLE_DETECTED] = startup_state[su.DETECTED_ANGLE]
+            su.supervise(startup_state, startup.timeout_steps, startup.retries)
+            vector = 0
         else:
             vector = su.alignment_legs(
                 startup_state, direction, startup.pwm_steps, startup.pwm_on_steps,

@@ -43,7 +43,8 @@ MAX_OVERSHOOT = 1.5
 """The longest control period a given ``startup.ipd_current`` allows, in its pulse's time."""
 
 PAIR_REMAINDERS = 1.0 / (2.0 * math.cos(math.radians(15.0)))
-"""The sum of the pairs' remainders against one pair's largest (:func:`direction_of`)."""
+"""The sum of the pairs' remainders against one pair's largest, twelve directions (six: less;
+:func:`direction_of`)."""
 
 DIRECTION_LEGS = np.array([
     (1, -1, -1), (1, 0, -1), (1, 1, -1), (0, 1, -1), (-1, 1, -1), (-1, 1, 0),
@@ -61,9 +62,10 @@ def direction_of(pulse: int, directions: int) -> int:
 
     Each pulse is followed by its opposite, which takes its torque impulse back; what the rotor
     has turned in between stays. Every other pair begins with the opposite sense, so that those
-    remainders, of alternating sign across neighbouring directions, mostly cancel: their sum is
-    ``1/(2·cos 15°)`` of one pair's largest against ``1/(2·sin 15°)`` if every pair began
-    along its direction.
+    remainders, of alternating sign across neighbouring directions, mostly cancel: with twelve
+    their sum is ``1/(2·cos 15°)`` of one pair's largest against ``1/(2·sin 15°)`` if every
+    pair began along its direction; with six the pairs begin 120° apart and cancel to first
+    order.
     """
     pair = pulse // 2
     first = pair if directions == 12 else 2 * pair + 1
