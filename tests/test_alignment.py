@@ -50,8 +50,8 @@ def test_the_light_four_pole_rotor_swings_far_less_at_the_go():
     # active pair alone shorted), hand-over within 20 ms.
     runs = [_after_the_alignment("maxon_ec4pole32_48v", (7.5 + 15.0 * k) / 2.0, sense, 0.0, 0.05)
             for k in range(24) for sense in (1.0, -1.0)]
-    assert max(backwards for backwards, _ in runs) < 40.0
-    assert max(handover for _, handover in runs) < 0.025
+    assert max(backwards for backwards, _ in runs) == pytest.approx(27.8, abs=0.6)
+    assert max(handover for _, handover in runs) < 0.02
 
 
 def test_the_ec45_flat_rotor_still_swings_at_the_go():
@@ -59,5 +59,5 @@ def test_the_ec45_flat_rotor_still_swings_at_the_go():
     # 149.6° back after the go began (hand-over by 0.21 s), which the running drive turns round.
     runs = [_after_the_alignment("maxon_ec45_flat_24v", (7.5 + 15.0 * k) / 8.0, sense, 0.0, 0.4)
             for k in range(24) for sense in (1.0, -1.0)]
-    assert 100.0 < max(backwards for backwards, _ in runs) < 155.0
+    assert max(backwards for backwards, _ in runs) == pytest.approx(149.6, abs=0.6)
     assert max(handover for _, handover in runs) < 0.22

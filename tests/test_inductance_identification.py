@@ -64,13 +64,13 @@ def test_a_motor_saturating_above_its_load_current_holds_the_papers_speed_criter
 def test_a_knee_at_the_rated_current_is_identified_unsaturated_and_the_drive_holds():
     # L falling from the rated 3.75 A on, by 30 % at the alignment's 7.5 A. The identification
     # runs on into the second alignment step, whose last half leaves the parked rotor's current
-    # to the zero state; the estimate ends at the unsaturated L (measured −0.005 %), which the
+    # to the zero state; the estimate ends at the unsaturated L (within 0.01 %), which the
     # running drive's 4 A sees. (It ended 8 % low, partly on the slope, when it ran over the
     # whole alignment at the full current, and the start failed.)
     result = bldcsim.simulate(bldcsim.load_config("paper", {
         "motor.saturation.kind": "current", "motor.saturation.knee_current": 3.75,
         "motor.saturation.saturated_inductance": 0.7 * NOMINAL_L,
         "control.speed_controller": "pi"}))
-    assert abs(result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0) < 1e-3
+    assert abs(result.frame.inductance_est.iloc[-1] / NOMINAL_L - 1.0) < 1e-4
     assert result.status == "ok", result.reason
     assert result.metrics["final_speed_rpm"] == pytest.approx(1500.0, abs=3.0)

@@ -330,8 +330,9 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     if startup_state[su.SOURCE_STARTED] == 0.0:
         startup_state[su.SOURCE_STARTED] = 1.0
         position_start(params.position, state.position,
-                       su.start_angle(startup_state, direction, startup.park_shift), 0.0)
-        theta_e, speed = su.go_angle(startup_state, direction), 0.0  # the go's this period
+                       su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD + startup.park_shift,
+                       0.0)
+        theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
     loop[TORQUE_REF] = direction * startup.start_torque
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],

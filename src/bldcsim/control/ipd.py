@@ -42,6 +42,9 @@ WAIT_MARGIN_STEPS = 2
 MAX_OVERSHOOT = 1.5
 """The longest control period a given ``startup.ipd_current`` allows, in its pulse's time."""
 
+MAX_PULSE_SHARE = 0.9
+"""The default pulse's current at most this share of what the link drives through a pair."""
+
 PAIR_REMAINDERS = 1.0 / (2.0 * math.cos(math.radians(15.0)))
 """The sum of the pairs' remainders against one pair's largest, twelve directions (six: less;
 :func:`direction_of`)."""
@@ -168,8 +171,8 @@ def detection_pulse_steps(settings: Settings, nominal: MotorSettings,
                 f"control.control_period / {MAX_OVERSHOOT:g} ({tc:.3g} s / {MAX_OVERSHOOT:g}); "
                 "shorten the control period or raise startup.ipd_current")
         return max(1, math.ceil(pulse / tc - 1e-9))
-    steps = max(1, math.ceil(pulse_time(settings, nominal, min(align_current, 0.9 * reach)) / tc
-                             - 1e-9))
+    current = min(align_current, MAX_PULSE_SHARE * reach)
+    steps = max(1, math.ceil(pulse_time(settings, nominal, current) / tc - 1e-9))
     while steps > 1 and estimated_turn(settings, nominal, steps) > MAX_TURN_RAD:
         steps -= 1
     return steps

@@ -329,11 +329,3 @@ def go_angle(state, direction: int) -> float:
         return state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD
     return GO_ANGLE_RAD
 
-
-@njit(cache=True)
-def start_angle(state, direction: int, park_shift: float) -> float:
-    """The rotor's angle a start from rest begins its source at (electrical rad): the
-    detected one, or the parking angle with the load's shift."""
-    if state[DETECTED] != 0.0:
-        return state[DETECTED_ANGLE]
-    return GO_ANGLE_RAD - direction * PARK_OFFSET_RAD + park_shift

@@ -208,8 +208,7 @@ def plant_interval(state, legs, plant: PlantParams, torque_load: float, duration
                  _rl_mean(i_c, e_c, u_c, r, d_c, tau, l_c))
         torque = (electromagnetic_torque(plant.motor.ke, shapes, means)
                   + saturation_torque(means, plant.motor.pole_pairs * middle, plant))
-        i_0, ring = ring_step(plant.winding, plant.motor, i_0, theta + 0.5 * tau * omega,
-                              omega, tau)
+        i_0, ring = ring_step(plant.winding, plant.motor, i_0, middle, omega, tau)
         torque += ring
         i_a, i_b, i_c = e_a, e_b, e_c
         theta, omega = _turn(plant, theta, omega, torque - torque_load, tau)
