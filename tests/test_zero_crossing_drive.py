@@ -7,6 +7,10 @@ import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.build import controller_params
+from bldcsim.control import floating_phase as fp
+from bldcsim.control import startup as su
+from bldcsim.control import zero_crossing as zc
 
 ZERO_CROSSING = {"control.sensorless": True, "control.position": "zero_crossing",
                  "control.commutation": "six_step"}
@@ -137,3 +141,75 @@ def test_the_six_step_methods_hold_rated_speed_through_a_rated_load_step(preset,
         "load.torque": sense * rated_nm}))
     assert result.status == "ok", result.reason
     assert result.metrics["final_speed_rpm"] == pytest.approx(sense * rated_rpm, rel=0.005)
+
+
+def test_the_slowest_rotor_s_interval_on_the_paper_motor():
+    """The figures the docs quote: no crossing in pattern for 0.13 s is a loss of sync, where
+    ``desync_crossings`` timeouts at the slowest speed took 1.6 s."""
+    params = controller_params(bldcsim.load_config("paper", ZERO_CROSSING | _pwm(20e3)))
+    interval = fp.SECTOR_WIDTH / params.position.slowest_speed_e
+    assert interval == pytest.approx(0.13, abs=0.005)
+    assert (params.position.desync_crossings * zc.TIMEOUT_INTERVALS * interval
+            == pytest.approx(1.6, abs=0.05))
+
+
+# Half the preset's load at 10-30 % of its rated speed, run on the preset's six-step settings.
+LOW_SPEED = {
+    "paper": _pwm(20e3),
+    "maxon_ec45_flat_24v": _pwm(50e3),
+    "maxon_ec4pole32_48v": _pwm(20e3) | {"control.pwm.mode": "complementary"},
+}
+
+
+def _losses(frame) -> list[tuple[float, float]]:
+    """(start, latency) of each stretch the running drive's angle is more than 90° electrical
+    off the rotor's (its torque then has the wrong sign): how long until it stops running."""
+    t, mode = frame.t.to_numpy(), frame["mode"].to_numpy()
+    error = np.abs((frame.theta_e_est.to_numpy() - frame.theta_e.to_numpy() + math.pi)
+                   % (2 * math.pi) - math.pi)
+    lost = (mode == su.RUNNING) & (error > math.pi / 2)
+    losses, k = [], 0
+    while k < len(t):
+        if lost[k]:
+            end = k + int(np.argmax(mode[k:] != su.RUNNING)) if (mode[k:] != su.RUNNING).any() \
+                else len(t)
+            losses.append((t[k], (t[end] if end < len(t) else math.inf) - t[k]))
+            k = end
+        k += 1
+    return losses
+
+
+@pytest.mark.parametrize("position", ["zero_crossing", "integration"])
+@pytest.mark.parametrize("preset", list(LOW_SPEED))
+def test_a_rotor_lost_under_load_at_low_speed_is_seen_by_the_drive(preset, position):
+    """At 10-30 % of rated under half the load the paper motor and the EC-4pole stall and turn
+    back (the six-step drive cannot brake the start-up's overshoot, and at zero torque the load
+    wins). Every stretch with the drive's angle more than 90° off the rotor's ends within
+    0.2 s: the drive coasts or trips, saying why; the EC 45 flat holds its rotor throughout."""
+    settings = bldcsim.load_config(preset)
+    rated, load = settings.motor.rated_speed_rpm, settings.load.torque
+    losses, detections = [], 0
+    for fraction in (0.1, 0.2, 0.3):
+        for sense in (1.0, -1.0):
+            result = bldcsim.simulate(bldcsim.load_config(preset, ZERO_CROSSING | LOW_SPEED[
+                preset] | {
+                "control.position": position, "reference.kind": "step", "reference.time": 0.0,
+                "reference.initial_speed_rpm": 0.0, "reference.speed_rpm": sense * fraction * rated,
+                "load.kind": "constant", "load.torque": sense * 0.5 * load,
+                "simulation.duration": settings.simulation.duration + 1.0,
+                "simulation.log_period": 1e-4}))
+            frame = result.frame
+            losses_of = _losses(frame)
+            losses += losses_of
+            mode = frame["mode"].to_numpy()
+            left = np.flatnonzero((mode[:-1] == su.RUNNING)
+                                  & np.isin(mode[1:], (su.COASTING, su.TRIPPED))) + 1
+            detections += len(left)
+            assert (frame.sync_loss.to_numpy()[left] != 0).all()  # each with its reason
+            if result.status == "tripped":
+                assert "the last loss: " in result.reason, result.reason
+            assert all(latency < 0.2 for _, latency in losses_of), (fraction, sense, losses_of)
+    if preset == "maxon_ec45_flat_24v":
+        assert losses == [] and detections == 0
+    else:
+        assert losses and detections >= len(losses)

@@ -48,8 +48,14 @@ import pandas as pd
 from bldcsim.analysis.reach import reachable_speed_rpm
 from bldcsim.build import controller_params
 from bldcsim.config import FAULT_FIELDS, Settings
+from bldcsim.control.loss_of_sync import SYNC_LOSS_NAMES, SYNC_LOSS_NONE
 from bldcsim.control.parts import part_of
-from bldcsim.control.protection import PROTECTION_NAMES, PROTECTION_NONE, PROTECTION_STARTUP
+from bldcsim.control.protection import (
+    PROTECTION_LOSS_OF_SYNC,
+    PROTECTION_NAMES,
+    PROTECTION_NONE,
+    PROTECTION_STARTUP,
+)
 from bldcsim.params import ControllerParams
 from bldcsim.signals import RUNNING
 
@@ -133,7 +139,7 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
         code = int(protection[tripped[0]])
         what = PROTECTION_NAMES.get(code, f"protection {code}")
         status = START_FAILED if code == PROTECTION_STARTUP else TRIPPED
-        return Verdict(status, f"{what} at t = {t[tripped[0]]:.4g} s")
+        return Verdict(status, f"{what} at t = {t[tripped[0]]:.4g} s{_sync_cause(frame, code)}")
     speed = frame["speed_rpm"].to_numpy(dtype=float)
     end_s = settings.simulation.duration
     stretches = held_stretches(settings, end_s)
@@ -141,6 +147,18 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
     if failed_start:
         return Verdict(START_FAILED, failed_start)
     return _tracking(t, speed, frame, settings, stretches)
+
+
+def _sync_cause(frame: pd.DataFrame, code: int) -> str:
+    """For a trip on the loss of synchronism, what saw the last loss (the ``sync_loss``
+    column), else nothing."""
+    if code != PROTECTION_LOSS_OF_SYNC or "sync_loss" not in frame:
+        return ""
+    causes = frame["sync_loss"].to_numpy(dtype=float)
+    causes = causes[np.isfinite(causes) & (causes != SYNC_LOSS_NONE)]
+    if not causes.size:
+        return ""
+    return f"; the last loss: {SYNC_LOSS_NAMES[int(causes[-1])]}"
 
 
 def held_stretches(settings: Settings, end_s: float) -> list[HeldStretch]:

@@ -218,14 +218,17 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
         if (su.demanded_direction(loop[SPEED_REF], startup.handover_speed) != direction
                 and abs(speed) < startup.handover_speed):
             _hand_back(params, state)
-        elif params.loss_of_sync.enabled and (
-                ls.sync_lost(sync, loop[TORQUE_REF], torque_est, speed, emf_speed,
-                             params.torque_limit, startup.handover_speed,
-                             params.loss_of_sync.filter_weight,
-                             params.loss_of_sync.detection_steps)
-                or position_lost(params.position, state.position)):
-            _lose_sync(params, state, legs_out)
-            vector, first, second, third = 0, 1.0, 1.0, 1.0
+        elif params.loss_of_sync.enabled:
+            inconsistent = ls.sync_lost(sync, loop[TORQUE_REF], torque_est, speed, emf_speed,
+                                        params.torque_limit, startup.handover_speed,
+                                        params.loss_of_sync.filter_weight,
+                                        params.loss_of_sync.detection_steps)
+            cause = position_lost(params.position, state.position)
+            if cause == ls.SYNC_LOSS_NONE and inconsistent:
+                cause = ls.SYNC_LOSS_ESTIMATES
+            if cause != ls.SYNC_LOSS_NONE:
+                _lose_sync(params, state, legs_out, cause)
+                vector, first, second, third = 0, 1.0, 1.0, 1.0
     elif mode == GO:
         if startup.from_rest:
             vector, sector, torque_est, first, second, third, handover = _from_rest(
@@ -288,6 +291,7 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
     # values the period ran with.
     identified = shaft_estimates(params.shaft, state.shaft)[2]
     _report(signals, vector, sector, theta_e, torque_est, loop, mode, protection)
+    signals[Signal.SYNC_LOSS] = sync[ls.CAUSE]
     signals[Signal.INERTIA_EST] = scale * inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = scale * damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
@@ -381,13 +385,14 @@ def _protection(startup_state, sync) -> int:
 
 
 @njit(cache=True, inline=INLINE)
-def _lose_sync(params, state, legs_out) -> None:
-    """Open every leg: coast, or trip once the retries have been used up.
+def _lose_sync(params, state, legs_out, cause: int) -> None:
+    """Open every leg: coast, or trip once the retries have been used up; ``cause`` is what saw
+    the loss (a ``loss_of_sync.SYNC_LOSS_*`` code, recorded).
 
     The position source stops tracking, as at a hand-back: its estimate was the wrong one.
     """
     open_all_legs(legs_out)
-    if ls.react(state.loss_of_sync, params.loss_of_sync.retries):
+    if ls.react(state.loss_of_sync, params.loss_of_sync.retries, cause):
         su.begin_coast(state.startup)
     else:
         su.trip(state.startup)
@@ -397,15 +402,19 @@ def _lose_sync(params, state, legs_out) -> None:
 
 @njit(cache=True, inline=INLINE)
 def _after_coast(params, tables, state, sense: float) -> None:
-    """Catch the coasting rotor, or hand back to the start-up if it turns too slowly.
+    """Catch the coasting rotor, or hand back to the start-up if it turns too slowly or
+    against the demanded direction.
 
     With the legs off the currents are zero and the source sees the EMF of the floating
-    terminals. Above the hand-over speed, and with a turning sense, the source restarts from
-    that EMF in that sense at the coast's low-passed EMF speed, and the speed law starts afresh
-    as at a hand-over; the shaft estimator waits for the lock again.
+    terminals. Above the hand-over speed, and turning in the demanded direction, the source
+    restarts from that EMF in that sense at the coast's low-passed EMF speed, and the speed law
+    starts afresh as at a hand-over; the shaft estimator waits for the lock again. A rotor
+    turning the other way (a load that overhauls the drive) is not run on in its sense: the
+    start-up, whose alignment brakes it, begins again.
     """
     speed = state.loss_of_sync[ls.CATCH_SPEED]
-    if speed <= params.startup.handover_speed or sense == 0.0:
+    if (speed <= params.startup.handover_speed or sense == 0.0
+            or sense != state.startup[su.DIRECTION]):
         _hand_back(params, state)
         return
     speed = sense * speed

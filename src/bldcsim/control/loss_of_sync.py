@@ -41,8 +41,22 @@ from numba import njit
 from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NONE
 
 # Layout of the loss-of-sync state array.
-SHORTFALL, MISMATCH, SUSPECT_STEPS, COAST_STEPS, CATCH_SPEED, RESTARTS, TRIPPED = range(7)
-LOSS_OF_SYNC_STATE_SIZE = 7
+SHORTFALL, MISMATCH, SUSPECT_STEPS, COAST_STEPS, CATCH_SPEED, RESTARTS, TRIPPED, CAUSE = range(8)
+LOSS_OF_SYNC_STATE_SIZE = 8
+# What made the drive see the synchronism lost (the ``sync_loss`` column: the last one's).
+SYNC_LOSS_NONE = 0
+SYNC_LOSS_ESTIMATES = 1  # the estimates inconsistent for the detection time (this module)
+SYNC_LOSS_CROSSINGS = 2  # the position source's crossings missed or unconfirmed in a row
+SYNC_LOSS_OVERDUE = 3  # no crossing in its pattern for the interval of the slowest rotor
+SYNC_LOSS_NAMES = {
+    SYNC_LOSS_ESTIMATES: "the torque or speed estimates were inconsistent for the detection "
+                         "time (protection.sync_detection_time)",
+    SYNC_LOSS_CROSSINGS: "the zero crossings were missed or already past zero in a row "
+                         "(observer.zero_crossing.desync_crossings)",
+    SYNC_LOSS_OVERDUE: "no zero crossing came in its pattern for the 60-degree interval of a "
+                       "rotor at half the hand-over speed",
+}
+"""What each nonzero code of the ``sync_loss`` column means."""
 SHORTFALL_SHARE = 0.3  # inconsistent: low-passed torque shortfall above this share of T_max
 MISMATCH_SHARE = 0.2  # inconsistent: low-passed relative speed mismatch above this
 FILTER_POLE_TIMES = 10.0  # time constant of both low-passes, in units of 1/p_o
@@ -104,8 +118,10 @@ def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
 
 
 @njit(cache=True)
-def react(state, retries: int) -> bool:
-    """Count a restart and begin the coast; False (trip) once ``retries`` are used up."""
+def react(state, retries: int, cause: int) -> bool:
+    """Note the loss's ``cause`` (a ``SYNC_LOSS_*`` code), count a restart and begin the coast;
+    False (trip) once ``retries`` are used up."""
+    state[CAUSE] = cause
     if state[RESTARTS] >= retries:
         state[TRIPPED] = 1.0
         return False

@@ -50,8 +50,9 @@ part may write its own signals into; speeds are mechanical rad/s, angles electri
   hand-back, ``catch(params, tables, state, sense, speed) -> theta_e`` for a coasting rotor and
   ``locked(params, state, direction) -> bool``, whether its speed can be trusted for the
   identification of the shaft (and, for a source started from rest, whether the start-up may
-  hand over); it may give ``lost(params, state) -> bool``, that it has seen the synchronism
-  lost itself (missed zero crossings), which the drive then treats as the loss-of-sync
+  hand over); it may give ``lost(params, state) -> int``, nonzero once it has seen the
+  synchronism lost itself (a ``SYNC_LOSS_*`` code of :mod:`bldcsim.control.loss_of_sync`:
+  missed zero crossings, or none in pattern), which the drive then treats as the loss-of-sync
   detection's finding.
 - speed law: ``step(params, state, speed_ref, speed_est, load_est, inertia, damping,
   torque_min, torque_max, period, signals) -> torque_ref`` at each speed-loop instant, within
@@ -409,7 +410,7 @@ def _position_locked(params, state, direction):
 
 def position_lost(params, state):
     lost = part_of(params).functions.get("lost")
-    return False if lost is None else lost(params, state)
+    return 0 if lost is None else lost(params, state)
 
 
 @overload(position_lost, inline=INLINE)
@@ -418,7 +419,7 @@ def _position_lost(params, state):
     if lost is None:
         if part_of_record_type(params) is None:
             return None
-        return lambda params, state: False
+        return lambda params, state: 0
 
     def impl(params, state):
         return lost(params, state)

@@ -33,8 +33,17 @@ neutral sits while the pair conducts; a period without on-time gives no sample):
   acceleration: the difference of two interval speeds is noisy, and fed to the speed loop it
   made the loop limit-cycle with a rotor lighter than the nominal one or with voltage noise.
 
-``desync_crossings`` unconfirmed or missed crossings in a row are a loss of synchronism
-(``lost``); ``handover_crossings`` (``[startup]``) confirmed ones in a row in the commanded sense
+The detector sees the synchronism lost itself (``lost``, with the reason's code of
+:mod:`bldcsim.control.loss_of_sync`) on ``desync_crossings`` unconfirmed or missed crossings in
+a row, or, while the drive runs, when no crossing has come *in pattern* for the 60° interval of
+a rotor at half the hand-over speed, the slowest the detector follows: a confirmed crossing
+is in pattern if its interval lies within :data:`PATTERN_RATIO` of the last clean one (or
+follows an end that was not seen). A rotor that stalls under load and turns back never crosses
+in pattern again: at zero duty its floating terminal sits at a rail, where no crossing is read
+at all, and the crossings of a rotor swinging to and fro come out of pattern. So the drive
+sees the loss within that interval of the last good crossing (0.13 s on the paper motor),
+not after ``desync_crossings`` timeouts at the slowest speed (1.6 s there).
+``handover_crossings`` (``[startup]``) confirmed ones in a row in the commanded sense
 are the lock the start-up hands over on. The speed from the EMF (for the loss-of-sync
 detection's mismatch test) is the floating phase's apparent EMF over the shape the angle
 estimate expects there. With every leg off (coasting) the three terminals show the EMF vector,
@@ -67,11 +76,12 @@ from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control import emf_position as ep
 from bldcsim.control import floating_phase as fp
 from bldcsim.control.dtc import sector_from_angle
+from bldcsim.control.loss_of_sync import SYNC_LOSS_CROSSINGS, SYNC_LOSS_NONE, SYNC_LOSS_OVERDUE
 from bldcsim.control.motor_model import shape_kind, unit_emf_peak
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
-from bldcsim.signals import Signal, clarke
+from bldcsim.signals import RUNNING, Signal, clarke
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
 PARKED_SHAPE = 2.0  # |f_x − (f_y + f_z)/2| of the floating phase at a parking angle
@@ -80,6 +90,7 @@ TIMEOUT_INTERVALS = 2.0  # a crossing later than this many 60° intervals is mis
 EMF_SHAPE_FLOOR = 0.5  # the EMF speed is read where the expected shape is at least this
 ACCELERATION_LIMIT = 0.5  # |α|·interval at most this share of the interval's speed
 SLOWEST_HANDOVER_SHARE = 0.5  # the timeout's slowest speed, share of the hand-over speed
+PATTERN_RATIO = 2.0  # a clean interval within this factor of the last one is in pattern
 
 # Layout of the crossing state array.
 (TRACKING, SENSE, SECTOR, OFFSET, COMMUTATION_TIME, CROSSED, CROSSING_TIME, INTERVAL,
@@ -87,8 +98,8 @@ SLOWEST_HANDOVER_SHARE = 0.5  # the timeout's slowest speed, share of the hand-o
  BEFORE_VALUE, AFTER_COUNT, AFTER_TIME, AFTER_VALUE, GOOD_STREAK, BAD_STREAK, SPEED_EMF,
  LAST_TIME, FILTER_STARTED, FILTER_A, FILTER_B, FILTER_C, COAST_ALPHA, COAST_BETA,
  DIRECTION, REST_DISTANCE, START_TIME, CLAMP_OVER, ONE_LEG_OFF, ALIGN_EMF,
- INTERVAL_CLEAN, FLUX) = range(36)
-CROSSING_STATE_SIZE = 36
+ INTERVAL_CLEAN, FLUX, OVERDUE, GOOD_TIME) = range(38)
+CROSSING_STATE_SIZE = 38
 
 
 class ZeroCrossingParams(NamedTuple):
@@ -276,6 +287,9 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
         if s[CROSSED] == 0.0 and t - s[CROSSING_TIME] > timeout:
             _record_crossing(params, s, t, False, True)
         speed_e = _speed_now(s, t)
+    if mode == RUNNING and (t - s[GOOD_TIME] - confirmation_delay(params)
+                            > fp.SECTOR_WIDTH / params.slowest_speed_e):
+        s[OVERDUE] = 1.0
     if _off_the_rails(v_floating, meas.dc_voltage):
         # (A floating terminal at a rail carries a diode's current: its EMF is not seen. High-
         # side PWM forward-biases the lower diode in the off-time late in a sector.)
@@ -450,6 +464,9 @@ def _record_crossing(params, s, t_crossing: float, genuine: bool, missed: bool) 
         return
     interval = t_crossing - s[CROSSING_TIME]
     clean = genuine and s[GENUINE] > 0.0  # both ends seen: the rotor's own 60°
+    if genuine and (s[INTERVAL_CLEAN] == 0.0 or not clean or (
+            s[INTERVAL] / PATTERN_RATIO <= interval <= PATTERN_RATIO * s[INTERVAL])):
+        s[GOOD_TIME] = t_crossing
     if clean and interval > 0.0:
         speed = fp.SECTOR_WIDTH / interval  # the interval's mean: the speed at its middle
         acceleration = 0.0
@@ -505,6 +522,13 @@ def _measured_speed(s) -> float:
 
 
 @njit(cache=True, inline=INLINE)
+def confirmation_delay(params) -> float:
+    """The longest a crossing can precede its confirmation, s: half a period to the
+    sample that stands for it, its confirming samples, and the filter's lag."""
+    return (params.confirm_samples + 0.5) * params.control_period + params.filter_lag
+
+
+@njit(cache=True, inline=INLINE)
 def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: float
                     ) -> None:
     """The EMF speed from a sample past the blanking where the expected shape is large."""
@@ -540,6 +564,8 @@ def start(params, state, theta_e, speed) -> None:
     s[INTERVAL_CLEAN] = 0.0
     s[GOOD_STREAK] = 0.0
     s[BAD_STREAK] = 0.0
+    s[OVERDUE] = 0.0
+    s[GOOD_TIME] = s[LAST_TIME]
     s[SPEED_EMF] = abs(speed)
     s[SPEED_AT_CROSSING] = speed_e
     s[INTERVAL_SPEED] = speed_e
@@ -586,10 +612,16 @@ def locked(params, state, direction) -> bool:
 
 
 @njit(cache=True, inline=INLINE)
-def lost(params, state) -> bool:
-    """``desync_crossings`` unconfirmed or missed crossings in a row."""
+def lost(params, state) -> int:
+    """Why the detector no longer follows the rotor (a ``SYNC_LOSS_*`` code, 0 while it does):
+    ``desync_crossings`` unconfirmed or missed crossings in a row, or, while the drive runs, no
+    crossing in pattern for a rotor at the slowest speed's interval (module docstring)."""
     s = state.crossing
-    return s[TRACKING] > 0.0 and s[BAD_STREAK] >= params.desync_crossings
+    if s[TRACKING] == 0.0:
+        return SYNC_LOSS_NONE
+    if s[BAD_STREAK] >= params.desync_crossings:
+        return SYNC_LOSS_CROSSINGS
+    return SYNC_LOSS_OVERDUE if s[OVERDUE] > 0.0 else SYNC_LOSS_NONE
 
 
 FUNCTIONS = {"estimate": estimate, "correct": correct, "start": start, "stop": stop,
