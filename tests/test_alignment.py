@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.build import GO_REACH_MARGIN, START_TORQUE_SHARE, controller_params, fixed_go_reach
 from bldcsim.signals import GO, RUNNING
 
 ANGLES_DEG = [30.0 * k for k in range(12)]  # mechanical, as `bldcsim compare` tries them
@@ -17,12 +18,16 @@ def _after_the_alignment(preset: str, angle_deg: float, sense: float, load_nm: f
     """``(most electrical degrees turned against the reference after the go began, hand-over
     time [s])`` of a start from rest."""
     base = bldcsim.load_config(preset)
-    frame = bldcsim.simulate(bldcsim.load_config(preset, {
+    return _after_the_go(bldcsim.simulate(bldcsim.load_config(preset, {
         "simulation.initial_angle_deg": angle_deg, "reference.kind": "step",
         "reference.time": 0.0, "reference.initial_speed_rpm": 0.0,
         "reference.speed_rpm": sense * base.motor.rated_speed_rpm, "load.kind": "constant",
         "load.torque": sense * load_nm, "simulation.duration": duration_s,
-        "simulation.log_period": 1e-4})).frame
+        "simulation.log_period": 1e-4})).frame, sense)
+
+
+def _after_the_go(frame, sense: float) -> tuple[float, float]:
+    """As :func:`_after_the_alignment`, of a run's record."""
     mode = frame["mode"].to_numpy()
     go = int(np.flatnonzero(mode == GO)[0])
     running = np.flatnonzero(mode == RUNNING)
@@ -61,3 +66,58 @@ def test_the_ec45_flat_rotor_still_swings_at_the_go():
             for k in range(24) for sense in (1.0, -1.0)]
     assert max(backwards for backwards, _ in runs) == pytest.approx(149.6, abs=0.6)
     assert max(handover for _, handover in runs) < 0.22
+
+
+PRESETS = ["paper", "maxon_ec45_flat_24v", "maxon_ec4pole32_48v", "maxon_ec13_12v",
+           "maxon_ecmax22_12v", "maxon_ec87_flat_uav_24v", "maxon_ec90_flat_48v",
+           "faulhaber_3564b_48v", "am32_vimdrones_1404", "am32_vimdrones_nano_2216"]
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_preset_keeps_the_papers_fixed_go(preset):
+    """The fixed vector brings each preset's rotor to 1.5 times its hand-over speed or more
+    (the EC 45 flat's 1.6 the closest), so none ramps its go."""
+    settings = bldcsim.load_config(preset, {"control.sensorless": True})
+    startup = controller_params(settings).startup
+    reach = fixed_go_reach(settings.motor, startup.go_torque)
+    assert reach >= GO_REACH_MARGIN * startup.handover_speed
+    assert startup.go_acceleration == 0.0
+
+
+# The paper drive with a go of 5 % of its torque limit: the fixed vector brings the rotor to
+# 1.1 times the hand-over speed at most, short of the margin, so the go's angle ramps.
+WEAK_GO = {"startup.go_torque_fraction": 0.05, "load.kind": "none",
+           "simulation.log_period": 1e-4}
+
+
+def test_a_fixed_go_that_cannot_reach_the_hand_over_speed_ramps_its_angle():
+    settings = bldcsim.load_config("paper", WEAK_GO)
+    startup = controller_params(settings).startup
+    reach = fixed_go_reach(settings.motor, startup.go_torque)
+    assert reach == pytest.approx(1.10 * startup.handover_speed, abs=0.01 * reach)
+    motor = settings.motor  # half the torque the go leaves over the friction, on the rotor
+    spare = startup.go_torque - motor.damping * startup.handover_speed
+    assert startup.go_acceleration == pytest.approx(
+        START_TORQUE_SHARE * spare / motor.inertia * motor.poles / 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_the_ramped_go_starts_from_every_angle_and_hands_over(sense):
+    """The rotor follows the ramped angle a load angle behind and hands over before the
+    alignment and the ramp to the hand-over speed are over. Measured: every start ok, handed
+    over by 0.61 s (0.36 s of alignment, 0.34 s of ramp), at most 18.5° back: the swing the
+    alignment leaves, which a go of 0.4 N·m does not stop at once (the full go's 8 N·m
+    leaves 1.1°, ``test_the_paper_drive_goes_forward_from_every_angle``)."""
+    rated = bldcsim.load_config("paper").motor.rated_speed_rpm
+    startup = controller_params(bldcsim.load_config("paper", WEAK_GO)).startup
+    pole_pairs = bldcsim.load_config("paper").motor.poles / 2
+    ramp_s = startup.handover_speed * pole_pairs / startup.go_acceleration
+    assert ramp_s == pytest.approx(0.34, abs=0.005)
+    for angle_deg in ANGLES_DEG:
+        result = bldcsim.simulate(bldcsim.load_config("paper", WEAK_GO | {
+            "reference.speed_rpm": sense * rated, "simulation.initial_angle_deg": angle_deg}))
+        backwards, handover_s = _after_the_go(result.frame, sense)
+        assert result.status == "ok", (angle_deg, result.reason)
+        assert result.metrics["final_speed_rpm"] == pytest.approx(sense * rated, rel=0.01)
+        assert backwards < 20.0, angle_deg
+        assert handover_s < 0.36 + ramp_s, angle_deg

@@ -114,7 +114,7 @@ def test_a_detection_that_cannot_work_is_refused_naming_the_setting(overrides, m
 
 def test_the_detection_finds_random_motors_without_moving_them():
     # Eight motors of a seeded family (2–16 poles, 12–300 V, L/R 0.1–10 ms), four rotor angles
-    # each, the knee at the alignment current. Measured: within 0.62°, turned at most 0.47°.
+    # each, the knee at the alignment current. Measured: within 1.31°, turned at most 0.20°.
     for overrides in random_family(seed=7, count=8):
         base = bldcsim.load_config("paper", overrides)
         knee = ALIGN_CURRENT_SHARE * base.control.torque_limit / (2.0 * base.motor.ke)

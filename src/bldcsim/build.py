@@ -45,6 +45,9 @@ STILL_SWING_RAD = math.radians(5.0)  # a rotor swinging less than this (electric
 STILL_CURRENT_SHARE = 0.5  # of the parking pair's steady current: no longer creeping
 STILL_WAIT_SWINGS = 20.0  # periods of the swing a start from rest's timeout allows it to settle
 START_TORQUE_SHARE = 0.5  # of the torque the go leaves over the load: a start from rest's
+GO_LEAD_WORK = 1.5  # ∫ sin δ dδ from the go's 120° lead to alignment: its work / (T_go/p)
+GO_REACH_MARGIN = 1.5  # the fixed go must reach this many times the hand-over speed
+GO_RAMP_TOP = 2.0  # a ramped go stops accelerating at this many times the hand-over speed
 ALIGN_RIPPLE_SHARE = 0.125  # identification ripple p-p, share of the alignment current
 ALIGN_PWM_MIN_STEPS = 4
 ALIGN_PWM_MAX_STEPS = 50
@@ -237,8 +240,14 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         # and the wait for the swing about the parking angle to die out
         go_time = (math.sqrt(2.0 * angle / acceleration)
                    + STILL_WAIT_SWINGS * 2.0 * math.pi / swing_frequency)
-    else:
+        go_acceleration = 0.0
+    elif fixed_go_reach(nominal, go_torque) >= GO_REACH_MARGIN * handover_speed:
         go_time = nominal.inertia * handover_speed / go_torque + st.handover_hold_time
+        go_acceleration = 0.0
+    else:  # the fixed vector cannot bring the rotor to the hand-over speed: ramp its angle
+        acceleration, _ = start_acceleration(settings, nominal, handover_speed, go_torque)
+        go_time = handover_speed / acceleration + st.handover_hold_time
+        go_acceleration = acceleration * pole_pairs
     if from_rest and st.method == "ipd":
         raise ConfigError(
             f"startup.method: 'ipd' goes from the detected angle on the go's torque until the "
@@ -261,6 +270,8 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         handover_speed=handover_speed,
         handover_hold_steps=max(1, int(round(st.handover_hold_time / tc))),
         go_torque=go_torque,
+        go_acceleration=go_acceleration,
+        go_top_speed=GO_RAMP_TOP * handover_speed * pole_pairs,
         from_rest=from_rest,
         start_torque=start_torque,
         park_shift=park_shift,
@@ -275,6 +286,13 @@ def startup_params(settings: Settings, nominal: MotorSettings, from_rest: bool =
         pulse_steps=pulse_steps,
         pulse_wait_steps=pulse_steps + WAIT_MARGIN_STEPS,
     )
+
+
+def fixed_go_reach(nominal: MotorSettings, go_torque: float) -> float:
+    """The fastest the paper's go, a fixed vector at the go torque, turns the parked rotor,
+    mechanical rad/s: its work from the 120° lead to alignment, ``1.5·T_go/p`` (a sinusoidal
+    torque-angle curve, :data:`GO_LEAD_WORK`), all kinetic, ``√(2·1.5·T_go/(p·J))``."""
+    return math.sqrt(2.0 * GO_LEAD_WORK * go_torque / (nominal.poles / 2.0 * nominal.inertia))
 
 
 def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: float,

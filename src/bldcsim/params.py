@@ -114,6 +114,8 @@ class StartupParams(NamedTuple):
     handover_speed: float  # mechanical rad/s at which the EMF reaches handover_emf
     handover_hold_steps: int  # control periods the EMF must stay above the hand-over level
     go_torque: float  # N·m
+    go_acceleration: float  # electrical rad/s² the go's angle ramps at (0: the fixed go)
+    go_top_speed: float  # electrical rad/s at which that ramp stops accelerating
     from_rest: bool  # the source commutates from the parked rotor on (a crossing detector)
     start_torque: float  # N·m, the torque reference of such a start
     park_shift: float  # electrical rad the load at t = 0 holds the parked rotor off (forward +)

@@ -300,7 +300,8 @@ def _sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, f
 
 @njit(cache=True, inline=INLINE)
 def _go(meas, params, state, estimate, direction, legs_out):
-    """The paper's go: Θ1's torque vector at the go torque until the source sees the EMF.
+    """The paper's go: Θ1's torque vector at the go torque until the source sees the EMF (its
+    angle ramped where the fixed vector cannot reach the hand-over speed, :func:`su.go_angle`).
 
     Returns
     -------
@@ -308,11 +309,13 @@ def _go(meas, params, state, estimate, direction, legs_out):
     """
     startup = params.startup
     state.speed_loop[TORQUE_REF] = direction * startup.go_torque
-    # The go's fixed angle; its sense is the commanded direction's (a speed of ±1 rad/s).
+    angle, speed_e = su.go_angle(state.startup, direction, startup.go_acceleration,
+                                 startup.go_top_speed, params.control_period)
+    # The fixed go's sense is the commanded direction's (a speed of ±1 rad/s).
+    speed = direction * max(speed_e / params.motor.pole_pairs, 1.0)
     vector, sector, torque_est, first, second, third = commutation_step(
-        params.commutation, state.commutation, su.go_angle(state.startup, direction),
-        float(direction), meas, state.speed_loop[TORQUE_REF], legs_out, state.later_legs,
-        state.timer)
+        params.commutation, state.commutation, angle, speed, meas,
+        state.speed_loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
     handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)

@@ -321,11 +321,24 @@ def detect(state, currents, directions: int, pulse_steps: int, wait_steps: int,
 
 
 @njit(cache=True)
-def go_angle(state, direction: int) -> float:
-    """The fixed angle the go commutates on (electrical rad): Θ1's middle after the
-    alignment, whose rotor is parked at its start; a detected angle a sector's half ahead
-    in the sense of rotation, the same lead."""
-    if state[DETECTED] != 0.0:
-        return state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD
-    return GO_ANGLE_RAD
+def go_angle(state, direction: int, acceleration: float, top_speed: float,
+             period: float) -> tuple[float, float]:
+    """The angle the go commutates on (electrical rad) and its speed (electrical rad/s, ≥ 0).
+
+    The paper's go holds Θ1's middle after the alignment, whose rotor is parked at its start
+    (a detected angle a sector's half ahead in the sense of rotation, the same lead). Where
+    that fixed vector cannot bring the rotor to the hand-over speed (``acceleration > 0``,
+    :func:`bldcsim.build.startup_params`), the angle ramps from there in the sense of
+    rotation at ``acceleration`` up to ``top_speed``, and the rotor follows it a load angle
+    behind, as a synchronous machine follows its field.
+    """
+    start = (state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD if state[DETECTED] != 0.0
+             else GO_ANGLE_RAD)
+    if acceleration <= 0.0:
+        return start, 0.0
+    t = state[MODE_STEPS] * period
+    rise = top_speed / acceleration
+    if t <= rise:
+        return start + direction * 0.5 * acceleration * t * t, acceleration * t
+    return start + direction * top_speed * (t - 0.5 * rise), top_speed
 

@@ -1,0 +1,85 @@
+"""The sensorless methods on a seeded family of random motors (:mod:`bldcsim.motors.family`),
+nothing tuned per motor: each motor's scenario (the paper's: rated speed from rest, a load
+step to half the torque limit's torque) forward and reverse, with the zero-crossing and
+integration sources on the six-step stage and the sliding-mode observer on the DTC, as
+``bldcsim compare`` sets them. A run passes with verdict ok and its final speed within 1 % of
+the reference; the failures are listed with the verdict's reason.
+
+    python benchmarks/bench_family_drives.py [--seed N] [--count N] [--workers N]
+        [--methods zero_crossing,integration,smo]
+"""
+
+import argparse
+import subprocess
+import time
+import warnings
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from datetime import date
+
+import bldcsim
+from bldcsim.analysis.reach import ReachWarning
+from bldcsim.motors.family import random_family
+from bldcsim.tuning.compare import method_overrides
+
+SPEED_BAND = 0.01  # the final speed, share of the reference
+METHODS = ("zero_crossing", "integration", "smo")
+
+
+def run(task: tuple[int, dict[str, object], str, float]) -> tuple[int, str, float, str, str]:
+    """``(motor, method, sense, status, reason)``; status ``ok`` only within the band."""
+    k, overrides, method, sense = task
+    warnings.simplefilter("ignore", ReachWarning)  # a reference out of reach: in the verdict
+    base = bldcsim.load_config("paper", overrides)
+    values = overrides | method_overrides(base, method) | {
+        "reference.speed_rpm": sense * overrides["reference.speed_rpm"],
+        "load.torque": sense * overrides["load.torque"], "simulation.log_period": 1e-3}
+    try:
+        result = bldcsim.simulate(bldcsim.load_config("paper", values))
+    except bldcsim.ConfigError as error:
+        return k, method, sense, "refused", str(error)
+    final = result.metrics["final_speed_rpm"]
+    reference = values["reference.speed_rpm"]
+    if result.status == "ok" and abs(final - reference) > SPEED_BAND * abs(reference):
+        return k, method, sense, "off_speed", f"final {final:.0f} rpm against {reference:.0f}"
+    return k, method, sense, result.status, result.reason
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--count", type=int, default=40)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--methods", default=",".join(METHODS))
+    args = parser.parse_args()
+    methods = args.methods.split(",")
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    print(f"commit {commit}, {date.today()}, seed {args.seed}, {args.count} motors, "
+          f"methods {', '.join(methods)}")
+    family = random_family(args.seed, args.count)
+    tasks = [(k, overrides, method, sense) for k, overrides in enumerate(family)
+             for method in methods for sense in (1.0, -1.0)]
+    started = time.perf_counter()
+    statuses: dict[str, Counter] = {method: Counter() for method in methods}
+    with ProcessPoolExecutor(args.workers) as pool:
+        for k, method, sense, status, reason in pool.map(run, tasks):
+            statuses[method][status] += 1
+            if status != "ok":
+                motor = family[k]
+                tau_e = 1e3 * motor["motor.inductance"] / motor["motor.resistance"]
+                print(f"{k:3d} {method:13s} {'fwd' if sense > 0 else 'rev'} "
+                      f"poles {motor['motor.poles']:2d} {motor['inverter.dc_voltage']:5.0f} V "
+                      f"L/R {tau_e:5.2f} ms {motor['motor.rated_speed_rpm']:6.0f} rpm: "
+                      f"{status}: {reason[:160]}", flush=True)
+    for method in methods:
+        counts = statuses[method]
+        total = sum(counts.values())
+        print(f"{method}: {counts['ok']}/{total} pass ({100.0 * counts['ok'] / total:.1f} %); "
+              + ", ".join(f"{status} {n}" for status, n in counts.most_common()
+                          if status != "ok"))
+    print(f"({time.perf_counter() - started:.0f} s on {args.workers} workers)")
+
+
+if __name__ == "__main__":
+    main()
