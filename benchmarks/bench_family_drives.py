@@ -1,4 +1,4 @@
-"""The sensorless methods on a seeded family of random motors (:mod:`bldcsim.motors.family`),
+"""The sensorless methods on a seeded family of random motors (:mod:`bldcsim.tuning.family`),
 nothing tuned per motor: each motor's scenario (the paper's: rated speed from rest, a load
 step to half the torque limit's torque) forward and reverse, with the zero-crossing and
 integration sources on the six-step stage and the sliding-mode observer on the DTC, as
@@ -19,8 +19,8 @@ from datetime import date
 
 import bldcsim
 from bldcsim.analysis.reach import ReachWarning
-from bldcsim.motors.family import random_family
 from bldcsim.tuning.compare import method_overrides
+from bldcsim.tuning.family import random_family
 
 SPEED_BAND = 0.01  # the final speed, share of the reference
 METHODS = ("zero_crossing", "integration", "smo")

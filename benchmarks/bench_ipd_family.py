@@ -1,5 +1,5 @@
 """The initial position detection on a seeded family of random motors
-(:mod:`bldcsim.motors.family`), each with the magnet's saturation law at a 10 % swing and its
+(:mod:`bldcsim.tuning.family`), each with the magnet's saturation law at a 10 % swing and its
 knee at the alignment current: the worst detection error and the most the pulses turned the
 rotor, over twelve rotor angles each.
 
@@ -16,8 +16,8 @@ import numpy as np
 
 import bldcsim
 from bldcsim.build import ALIGN_CURRENT_SHARE
-from bldcsim.motors.family import random_family
 from bldcsim.signals import GO
+from bldcsim.tuning.family import random_family
 
 SWING = 0.1
 ANGLES_DEG = [7.5 + 30.0 * k for k in range(12)]  # electrical

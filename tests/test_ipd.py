@@ -10,8 +10,8 @@ import pytest
 import bldcsim
 from bldcsim.build import ALIGN_CURRENT_SHARE
 from bldcsim.config import ConfigError
-from bldcsim.motors.family import random_family
 from bldcsim.signals import ALIGN_FIRST, DETECTING, GO, RUNNING
+from bldcsim.tuning.family import random_family
 
 SWING = 0.1  # the inductance on the magnet's axis 10 % below or above L − M far past the knee
 ANGLES_DEG = [7.5 + 15.0 * k for k in range(24)]  # electrical, none on a detection's boundary

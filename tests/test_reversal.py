@@ -124,20 +124,29 @@ def test_a_zero_reference_never_starts():
 
 @pytest.mark.parametrize("retries", [0, 2])
 def test_a_start_up_that_cannot_hand_over_trips_after_the_retries(retries):
-    # 400 poles: the go vector moves the rotor by 0.3° and no EMF ever builds up.
+    # 400 poles: a fixed go vector would move the rotor by 0.3°, so the go ramps its angle
+    # (twice the fixed go's time to the hand-over speed in the timeout), but at the
+    # ramp's electrical frequencies the inductance keeps the current, and the rotor falls
+    # out of step at 56 rpm, far from the 150 rpm whose EMF the hand-over waits for.
     settings = bldcsim.load_config("paper", {"motor.poles": 400, "load.kind": "none",
                                              "startup.retries": retries,
-                                             "simulation.duration": 0.5})
+                                             "simulation.duration": 0.6})
     timeout = startup_params(settings, settings.motor).timeout_steps * TC
-    assert timeout == pytest.approx(0.10, abs=0.006)
+    assert timeout == pytest.approx(0.125, abs=0.006)
     frame = bldcsim.simulate(settings).frame
     tripped = frame[frame.protection == PROTECTION_STARTUP]
     assert tripped.t.iloc[0] == pytest.approx((retries + 1) * timeout, abs=2 * TC)
     if retries == 2:
-        assert tripped.t.iloc[0] == pytest.approx(0.30, abs=0.006)
-        # The legs open: the currents freewheel to zero 0.9 ms after the trip.
+        assert tripped.t.iloc[0] == pytest.approx(0.375, abs=0.006)
+        # The legs open: the currents freewheel to zero through the diodes against the link,
+        # within the time it takes a pair's 2·L_s to shed the largest of them,
+        # 2·L_s·I/Vdc (measured 0.16 ms of 0.20 ms: the third phase's share dies first).
         flowing = tripped.t[tripped[["i_a", "i_b", "i_c"]].abs().max(axis=1) > 0.0]
-        assert flowing.iloc[-1] + TC - tripped.t.iloc[0] == pytest.approx(0.9e-3, abs=0.06e-3)
+        largest = float(tripped[["i_a", "i_b", "i_c"]].abs().iloc[0].max())
+        motor = settings.motor
+        shed = (2.0 * (motor.inductance - motor.mutual_inductance) * largest
+                / settings.inverter.dc_voltage)
+        assert 0.5 * shed < flowing.iloc[-1] + TC - tripped.t.iloc[0] <= shed + TC
     assert tripped.t.iloc[-1] == frame.t.iloc[-1]  # for good
     assert (tripped["mode"] == su.TRIPPED).all() and (tripped.vector == 0).all()
     assert len(_entries(frame, su.ALIGN_FIRST)) == retries  # begun again after each timeout

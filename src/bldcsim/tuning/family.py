@@ -26,6 +26,10 @@ import math
 
 import numpy as np
 
+from bldcsim.analysis.reach import reachable_speed_rpm
+from bldcsim.build import STARTUP_TIMEOUT_FACTOR, controller_params
+from bldcsim.scenarios import load_config
+
 BOUNDS = {
     "poles": (2, 16),
     "dc_voltage": (12.0, 300.0),  # V
@@ -93,9 +97,6 @@ def random_motor(rng: np.random.Generator) -> dict[str, object]:
 
 def _reachable_rpm(overrides: dict[str, object]) -> float:
     """The speed the link drives the motor's load at, rpm (the load on from t = 0)."""
-    from bldcsim.analysis.reach import reachable_speed_rpm
-    from bldcsim.scenarios import load_config
-
     settings = load_config("paper", overrides | {"load.kind": "constant"})
     return reachable_speed_rpm(settings, 1.0, 0.0)
 
@@ -107,9 +108,6 @@ def scenario_times(overrides: dict[str, object]) -> dict[str, float]:
     :data:`RUN_UP_MARGIN` times the unloaded run-up to rated speed at the torque limit,
     ``J·ω_r/T_max``, but not before the preset's; the run goes on for as many run-ups, at
     least the preset's half second."""
-    from bldcsim.build import STARTUP_TIMEOUT_FACTOR, controller_params
-    from bldcsim.scenarios import load_config
-
     settings = load_config("paper", overrides | {"control.sensorless": True})
     startup = controller_params(settings).startup
     start_s = (startup.timeout_steps * settings.control.control_period
