@@ -8,6 +8,7 @@ import pytest
 
 import bldcsim
 from bldcsim.build import GO_REACH_MARGIN, START_TORQUE_SHARE, controller_params, fixed_go_reach
+from bldcsim.control import startup as su
 from bldcsim.signals import GO, RUNNING
 
 ANGLES_DEG = [30.0 * k for k in range(12)]  # mechanical, as `bldcsim compare` tries them
@@ -121,3 +122,19 @@ def test_the_ramped_go_starts_from_every_angle_and_hands_over(sense):
         assert result.metrics["final_speed_rpm"] == pytest.approx(sense * rated, rel=0.01)
         assert backwards < 20.0, angle_deg
         assert handover_s < 0.36 + ramp_s, angle_deg
+
+
+def test_the_ramped_go_angle_accelerates_then_holds_its_top_speed():
+    state = su.new_startup_state(False)
+    acceleration, top, period = 100.0, 50.0, 1e-3  # electrical rad/s², rad/s; s
+    angles, speeds = [], []
+    for steps in range(1001):
+        state[su.MODE_STEPS] = float(steps)
+        angle, speed = su.go_angle(state, -1, acceleration, top, period)
+        angles.append(angle)
+        speeds.append(speed)
+    turned = np.unwrap(angles) - angles[0]
+    assert speeds[250] == pytest.approx(25.0) and speeds[1000] == top
+    assert turned[500] == pytest.approx(-0.5 * acceleration * 0.5**2)  # reverse: backwards
+    assert turned[1000] == pytest.approx(-(0.5 * top * 0.5 + top * 0.5))
+    assert su.go_angle(state, 1, 0.0, top, period) == (su.GO_ANGLE_RAD, 0.0)  # the fixed go

@@ -49,6 +49,7 @@ from numba import njit
 from bldcsim.control import ipd
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
+from bldcsim.emf_shapes import wrap_angle
 from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING …
     ALIGN_FIRST,
     ALIGN_SECOND,
@@ -339,6 +340,6 @@ def go_angle(state, direction: int, acceleration: float, top_speed: float,
     t = state[MODE_STEPS] * period
     rise = top_speed / acceleration
     if t <= rise:
-        return start + direction * 0.5 * acceleration * t * t, acceleration * t
-    return start + direction * top_speed * (t - 0.5 * rise), top_speed
+        return wrap_angle(start + direction * 0.5 * acceleration * t * t), acceleration * t
+    return wrap_angle(start + direction * top_speed * (t - 0.5 * rise)), top_speed
 
