@@ -15,9 +15,7 @@ rated speed (:func:`bldcsim.analysis.reach.reachable_speed_rpm`: the resistance'
 inductance's drops), the rated speed is lowered to a :data:`REACH_MARGIN`-th of what it
 reaches, so that the rated point is one the motor can hold. The drive is the paper preset's,
 with its control period (and a six-step stage's PWM period) a twentieth of ``L_s/R`` (between
-1 µs and the preset's 20 µs), its speed period 1 ms, and its torque hysteresis band the
-paper's share of the torque limit (:data:`TORQUE_BAND_SHARE`: the preset's 0.1 N·m would be
-wider than the whole limit of a small motor). The scenario's times follow the motor
+1 µs and the preset's 20 µs) and its speed period 1 ms. The scenario's times follow the motor
 (:func:`scenario_times`): a heavy rotor takes seconds to park and to reach its rated speed,
 where the preset's 1 s suits the paper's.
 """
@@ -47,7 +45,6 @@ RATED_DROP_SHARE = 0.1
 LONGEST_CONTROL_PERIOD = 2e-5  # s, the paper preset's
 SHORTEST_CONTROL_PERIOD = 1e-6  # s
 SPEED_PERIOD = 1e-3  # s
-TORQUE_BAND_SHARE = 0.1 / 8.0  # the DTC's half-band, share of the torque limit (the paper's)
 PRESET_LOAD_TIME = 1.0  # s, the paper preset's load step
 PRESET_HOLD = 0.5  # s, and how long the preset runs after it
 START_MARGIN = 2.0  # the load step after this many start-up times ...
@@ -86,7 +83,6 @@ def random_motor(rng: np.random.Generator) -> dict[str, object]:
         "motor.rated_speed_rpm": rated_speed * 30.0 / math.pi,
         "inverter.dc_voltage": v_dc,
         "control.torque_limit": torque_limit,
-        "control.torque_band": TORQUE_BAND_SHARE * torque_limit,
         "control.control_period": control_period,
         "control.pwm.frequency": 1.0 / control_period,
         "control.speed_period": control_period * round(SPEED_PERIOD / control_period),
