@@ -3,7 +3,8 @@ nothing tuned per motor: each motor's scenario (the paper's: rated speed from re
 step to half the torque limit's torque) forward and reverse, with the zero-crossing and
 integration sources on the six-step stage and the sliding-mode observer on the DTC, as
 ``bldcsim compare`` sets them. A run passes with verdict ok and its final speed within 1 % of
-the reference; the failures are listed with the verdict's reason.
+the reference; the failures are listed with the verdict's reason, and the failed starts
+counted by the mode the drive was in when the run ended.
 
     python benchmarks/bench_family_drives.py [--seed N] [--count N] [--workers N]
         [--methods zero_crossing,integration,smo]
@@ -18,6 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 from datetime import date
 
 import bldcsim
+from bldcsim.analysis.paper_figures import MODE_NAMES, OCCASIONAL_MODE_NAMES
 from bldcsim.analysis.reach import ReachWarning
 from bldcsim.tuning.compare import method_overrides
 from bldcsim.tuning.family import random_family
@@ -26,8 +28,10 @@ SPEED_BAND = 0.01  # the final speed, share of the reference
 METHODS = ("zero_crossing", "integration", "smo")
 
 
-def run(task: tuple[int, dict[str, object], str, float]) -> tuple[int, str, float, str, str]:
-    """``(motor, method, sense, status, reason)``; status ``ok`` only within the band."""
+def run(task: tuple[int, dict[str, object], str, float]
+        ) -> tuple[int, str, float, str, str, str]:
+    """``(motor, method, sense, status, reason, the mode at the end)``; status ``ok`` only
+    within the band."""
     k, overrides, method, sense = task
     warnings.simplefilter("ignore", ReachWarning)  # a reference out of reach: in the verdict
     base = bldcsim.load_config("paper", overrides)
@@ -37,12 +41,15 @@ def run(task: tuple[int, dict[str, object], str, float]) -> tuple[int, str, floa
     try:
         result = bldcsim.simulate(bldcsim.load_config("paper", values))
     except bldcsim.ConfigError as error:
-        return k, method, sense, "refused", str(error)
+        return k, method, sense, "refused", str(error), ""
     final = result.metrics["final_speed_rpm"]
     reference = values["reference.speed_rpm"]
+    mode = int(result.frame["mode"].iloc[-1])
+    ended_in = (MODE_NAMES | OCCASIONAL_MODE_NAMES).get(mode, str(mode))
     if result.status == "ok" and abs(final - reference) > SPEED_BAND * abs(reference):
-        return k, method, sense, "off_speed", f"final {final:.0f} rpm against {reference:.0f}"
-    return k, method, sense, result.status, result.reason
+        return (k, method, sense, "off_speed", f"final {final:.0f} rpm against {reference:.0f}",
+                ended_in)
+    return k, method, sense, result.status, result.reason, ended_in
 
 
 def main() -> None:
@@ -62,15 +69,19 @@ def main() -> None:
              for method in methods for sense in (1.0, -1.0)]
     started = time.perf_counter()
     statuses: dict[str, Counter] = {method: Counter() for method in methods}
+    failed_starts_ended: dict[str, Counter] = {method: Counter() for method in methods}
     with ProcessPoolExecutor(args.workers) as pool:
-        for k, method, sense, status, reason in pool.map(run, tasks):
+        for k, method, sense, status, reason, ended_in in pool.map(run, tasks):
             statuses[method][status] += 1
+            if status == "start_failed":
+                failed_starts_ended[method][ended_in] += 1
             if status != "ok":
                 motor = family[k]
                 tau_e = 1e3 * motor["motor.inductance"] / motor["motor.resistance"]
                 print(f"{k:3d} {method:13s} {'fwd' if sense > 0 else 'rev'} "
                       f"poles {motor['motor.poles']:2d} {motor['inverter.dc_voltage']:5.0f} V "
-                      f"L/R {tau_e:5.2f} ms {motor['motor.rated_speed_rpm']:6.0f} rpm: "
+                      f"L/R {tau_e:5.2f} ms {motor['motor.rated_speed_rpm']:6.0f} rpm "
+                      f"T_max {motor['control.torque_limit']:8.3f} N·m: "
                       f"{status}: {reason[:160]}", flush=True)
     for method in methods:
         counts = statuses[method]
@@ -78,6 +89,9 @@ def main() -> None:
         print(f"{method}: {counts['ok']}/{total} pass ({100.0 * counts['ok'] / total:.1f} %); "
               + ", ".join(f"{status} {n}" for status, n in counts.most_common()
                           if status != "ok"))
+        if failed_starts_ended[method]:
+            print("  failed starts ended in: " + ", ".join(
+                f"{mode} {n}" for mode, n in failed_starts_ended[method].most_common()))
     print(f"({time.perf_counter() - started:.0f} s on {args.workers} workers)")
 
 

@@ -77,12 +77,24 @@ PRESETS = ["paper", "maxon_ec45_flat_24v", "maxon_ec4pole32_48v", "maxon_ec13_12
 @pytest.mark.parametrize("preset", PRESETS)
 def test_every_preset_keeps_the_papers_fixed_go(preset):
     """The fixed vector brings each preset's rotor to 1.5 times its hand-over speed or more
-    (the EC 45 flat's 1.6 the closest), so none ramps its go."""
+    (the AM32 Nano 2216's 1.54 the closest), so none ramps its go."""
     settings = bldcsim.load_config(preset, {"control.sensorless": True})
     startup = controller_params(settings).startup
     reach = fixed_go_reach(settings.motor, startup.go_torque)
     assert reach >= GO_REACH_MARGIN * startup.handover_speed
     assert startup.go_acceleration == 0.0
+
+
+def test_the_am32_nano_s_fixed_go_has_the_least_margin_of_the_presets():
+    def margin(preset):
+        startup = controller_params(bldcsim.load_config(preset, {"control.sensorless": True})
+                                    ).startup
+        return (fixed_go_reach(bldcsim.load_config(preset).motor, startup.go_torque)
+                / startup.handover_speed)
+    margins = {preset: margin(preset) for preset in PRESETS}
+    assert min(margins, key=margins.get) == "am32_vimdrones_nano_2216"
+    assert margins["am32_vimdrones_nano_2216"] == pytest.approx(1.54, abs=0.005)
+    assert margins["maxon_ec45_flat_24v"] == pytest.approx(1.60, abs=0.005)
 
 
 # The paper drive with a go of 5 % of its torque limit: the fixed vector brings the rotor to

@@ -46,6 +46,15 @@ def test_each_motor_lies_within_the_bounds_and_can_hold_its_rated_point(k):
     assert settings.load.torque == pytest.approx(0.5 * settings.control.torque_limit)
 
 
+def test_29_of_the_40_motors_ramp_their_go():
+    """The figure the docs quote: the fixed go vector brings 29 of the seed's 40 rotors to less
+    than 1.5 times the hand-over speed."""
+    ramped = [controller_params(bldcsim.load_config(
+        "paper", motor | {"control.sensorless": True})).startup.go_acceleration > 0.0
+        for motor in FAMILY]
+    assert sum(ramped) == 29
+
+
 # Four motors the sliding-mode drive holds: two whose go ramps (12 and 4 poles), two whose fixed
 # go suffices (2 and 14 poles).
 HELD = {4: True, 21: True, 8: False, 2: False}

@@ -127,13 +127,15 @@ def test_a_start_up_that_cannot_hand_over_trips_after_the_retries(retries):
     # 400 poles: a fixed go vector would move the rotor by 0.3°, so the go ramps its angle
     # (twice the fixed go's time to the hand-over speed in the timeout), but at the
     # ramp's electrical frequencies the inductance keeps the current, and the rotor falls
-    # out of step at 56 rpm, far from the 150 rpm whose EMF the hand-over waits for.
+    # out of step below 60 rpm (54-56 rpm), far from the 150 rpm whose EMF the hand-over
+    # waits for.
     settings = bldcsim.load_config("paper", {"motor.poles": 400, "load.kind": "none",
                                              "startup.retries": retries,
                                              "simulation.duration": 0.6})
     timeout = startup_params(settings, settings.motor).timeout_steps * TC
     assert timeout == pytest.approx(0.125, abs=0.006)
     frame = bldcsim.simulate(settings).frame
+    assert frame.speed_rpm.abs().max() < 60.0  # out of step, far from the hand-over speed
     tripped = frame[frame.protection == PROTECTION_STARTUP]
     assert tripped.t.iloc[0] == pytest.approx((retries + 1) * timeout, abs=2 * TC)
     if retries == 2:

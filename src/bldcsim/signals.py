@@ -136,7 +136,8 @@ class Signal(IntEnum):
     ANGLE_DETECTED = 44  # drive: electrical rad in [0, 2π), the rotor angle the initial position
     # detection found (NaN until one has, bldcsim.control.ipd)
     SYNC_LOSS = 45  # drive: what made the sensorless drive last see the synchronism lost, a
-    # code of bldcsim.control.loss_of_sync.SYNC_LOSS_NAMES (0 until it has; NaN sensored)
+    # code of bldcsim.control.loss_of_sync.SYNC_LOSS_NAMES (0 until it has; NaN for a drive
+    # without that supervision: a sensored one, the ESC's comparator source, see DESYNCS)
 
 
 COLUMNS = tuple(signal.name.lower() for signal in Signal)

@@ -158,7 +158,8 @@ def _sync_cause(frame: pd.DataFrame, code: int) -> str:
     causes = causes[np.isfinite(causes) & (causes != SYNC_LOSS_NONE)]
     if not causes.size:
         return ""
-    return f"; the last loss: {SYNC_LOSS_NAMES[int(causes[-1])]}"
+    cause = int(causes[-1])
+    return f"; the last loss: {SYNC_LOSS_NAMES.get(cause, f'cause {cause}')}"
 
 
 def held_stretches(settings: Settings, end_s: float) -> list[HeldStretch]:
