@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.control import floating_phase as fp
 from bldcsim.control import startup as su
@@ -47,28 +48,62 @@ def test_starts_and_holds_rated_speed_through_the_load_step(preset, sense, posit
 
 
 @pytest.mark.parametrize(("position", "reference", "rms_deg", "peak_deg"), [
-    ("zero_crossing", "virtual_neutral", 0.20, 0.32),
-    ("integration", "virtual_neutral", 0.27, 0.46),
-    ("zero_crossing", "half_dc", 0.20, 0.32)])
+    ("zero_crossing", "virtual_neutral", 0.026, 0.043),
+    ("integration", "virtual_neutral", 0.273, 0.465),
+    ("zero_crossing", "half_dc", 0.029, 0.047)])
 def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive(position, reference,
                                                                     rms_deg, peak_deg):
     """Paper motor at 1500 rpm under the 3 N·m load: the true rotor angle at each commutation
-    (a change of the drive's sector, logged at every control instant) against the sector's
-    start."""
+    the inverter made (its legs logged every 5 µs, 0.045° at this speed; a complementary PWM,
+    whose floating leg is open throughout) against the sector's border. Zero-crossing
+    detection commutates at its timer's instant, 30° after the crossing, within the period;
+    the EMF's integral at the first control instant past its threshold, up to a period late
+    (0.45°)."""
     result = bldcsim.simulate(bldcsim.load_config("paper", ZERO_CROSSING | _pwm(20e3) | {
         "control.position": position, "observer.zero_crossing.reference": reference,
-        "simulation.log_period": 1.0 / 20e3}))
+        "control.pwm.mode": "complementary", "simulation.duration": 1.4,
+        "simulation.log_period": 5e-6, "simulation.max_record_mb": 400.0}))
+    assert result.status == "ok", result.reason
+    late = commutation_timing_errors(result.frame, 0.0, 1.2)  # settled after the load step
+    assert late.size == pytest.approx(0.2 * 25 * 6, abs=1)  # 25 rev/s, 6 a turn
+    period_deg = 360.0 * 25 / 20e3
+    if position == "zero_crossing":
+        assert np.abs(late).max() < 0.2 * period_deg
+    else:
+        assert np.all(late > -0.05) and np.all(late < period_deg + 0.05)
+    assert math.sqrt(np.mean(late**2)) == pytest.approx(rms_deg, abs=0.0006)
+    assert np.abs(late).max() == pytest.approx(peak_deg, abs=0.0006)
+
+
+def test_the_zero_crossing_drive_commutates_at_its_timer_on_the_ec45_flat():
+    # At its rated 5170 rpm on 8 pole pairs a 50 kHz period is 5° electrical: commutated at
+    # the control instants the drive came 2.9° RMS late (up to 5°); its timer commutates
+    # within the period, 30° after each crossing (the legs logged every 2 µs, 0.5°).
+    result = bldcsim.simulate(bldcsim.load_config("maxon_ec45_flat_24v", ZERO_CROSSING | _pwm(
+        50e3) | {"control.pwm.mode": "complementary", "load.time": 0.9,
+                 "simulation.duration": 1.1, "simulation.log_period": 2e-6,
+                 "simulation.max_record_mb": 400.0}))
+    assert result.status == "ok", result.reason
     frame = result.frame
-    sector = frame["sector_est"].to_numpy()
-    changed = np.flatnonzero((np.diff(sector) != 0) & (sector[1:] > 0) & (sector[:-1] > 0)) + 1
-    changed = changed[frame.t.to_numpy()[changed] > 1.2]  # settled after the load step
-    boundary = np.radians(150.0 + 60.0 * (sector[changed] - 1))
-    error = np.degrees((frame.theta_e.to_numpy()[changed] - boundary + math.pi) % (2 * math.pi)
-                       - math.pi)
-    assert len(error) > 30
-    assert np.abs(error).max() < 1.0  # 0.45° is one control period at 1500 rpm
-    assert math.sqrt(np.mean(error**2)) == pytest.approx(rms_deg, abs=0.006)
-    assert np.abs(error).max() == pytest.approx(peak_deg, abs=0.006)
+    late = commutation_timing_errors(frame, 0.0, 0.95)
+    assert frame.speed_rpm[frame.t > 0.95].mean() == pytest.approx(5170.0, rel=1e-3)
+    assert late.size == pytest.approx(0.15 * 5170 / 60 * 8 * 6, rel=0.02)
+    assert math.sqrt(np.mean(late**2)) < 0.3
+    assert np.abs(late).max() < 0.6
+
+
+def test_the_emf_speed_is_read_at_the_sample_s_own_angle():
+    # The floating phase's EMF over the shape expected at the sample's angle: taken at the
+    # angle one period before, it read the EC 45 flat at 5170 rpm 16 % fast unloaded and 18 %
+    # under the load (measured now: 0.8 % slow and 0.05 %).
+    overrides = MOTORS["maxon_ec45_flat_24v"][0]
+    result = bldcsim.simulate(bldcsim.load_config("maxon_ec45_flat_24v", ZERO_CROSSING | overrides
+                                                  | {"simulation.log_period": 1e-4}))
+    assert result.status == "ok", result.reason
+    frame = result.frame
+    for start, end in ((0.8, 1.0), (1.1, 1.5)):
+        window = frame[(frame.t > start) & (frame.t < end)]
+        assert window.speed_emf_rpm.mean() == pytest.approx(window.speed_rpm.mean(), rel=0.01)
 
 
 @pytest.mark.parametrize("position", ["zero_crossing", "integration"])

@@ -16,7 +16,7 @@ from bldcsim.control.motor_model import (
     rated_emf,
     shape_kind,
 )
-from bldcsim.control.parts import find, names
+from bldcsim.control.parts import controller_parts, find, names
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.model.faults import FaultParams, no_faults
 from bldcsim.model.saturation import SATURATION_KINDS
@@ -376,19 +376,6 @@ def loss_of_sync_params(settings: Settings, nominal: MotorSettings) -> LossOfSyn
         coast_steps=max(1, int(round(coast_time / tc))),
         retries=pr.sync_retries,
     )
-
-
-def controller_parts(settings: Settings) -> dict[str, str]:
-    """The parts the settings choose, by kind (:mod:`bldcsim.control.parts`).
-
-    ``control.position`` left out is ``"smo"`` for a sensorless drive, ``"sensor"`` else;
-    ``control.shaft_estimator`` left out is ``"rls"`` unless ``observer.rls.enabled`` is off.
-    """
-    c = settings.control
-    position = c.position or ("smo" if c.sensorless else "sensor")
-    shaft = c.shaft_estimator or ("rls" if settings.observer.rls.enabled else "none")
-    return {"commutation": c.commutation, "position": position,
-            "speed_law": c.speed_controller, "shaft": shaft}
 
 
 def _check_sense_of_source(settings: Settings, source_sensorless: bool) -> None:

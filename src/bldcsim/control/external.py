@@ -46,9 +46,8 @@ from bldcsim.control.six_step import (
     COMPLEMENTARY,
     SixStepParams,
     build_six_step,
-    commutation_share,
     held_pair,
-    pwm_period,
+    timed_pwm_period,
 )
 from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
 from bldcsim.control.torque import torque_estimate
@@ -343,12 +342,8 @@ def external_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out
     six = params.six_step
     sense = math.copysign(1.0, duty)
     vector, sector, up, down, ahead = held_pair(state, theta_e, sense, six.advance_rad)
-    share = 1.0
-    if six.timed_commutation and not ahead:
-        share = commutation_share(theta_e, six.advance_rad, sense, speed * six.pole_pairs,
-                                  six.period)
-    first, second, third = pwm_period(six.mode, state, sector, sense, abs(duty), share,
-                                      legs_out, later_legs_out)
+    first, second, third = timed_pwm_period(six, state, theta_e, speed, sector, sense,
+                                            abs(duty), ahead, legs_out, later_legs_out, timer)
     torque_est = torque_estimate(theta_e, meas.currents, six.ke, six.shape_kind,
                                  six.half_ramp_rad)
     return vector, sector, torque_est, first, second, third

@@ -78,7 +78,7 @@ from typing import Any, NamedTuple
 
 from numba.extending import overload
 
-from bldcsim.config import ConfigError
+from bldcsim.config import ConfigError, Settings
 from bldcsim.inlining import INLINE
 
 KINDS = {"commutation": "control.commutation", "position": "control.position",
@@ -144,6 +144,12 @@ class Part:
         measurements are taken through (:mod:`bldcsim.model.sensors`); such a source is
         sensorless in the settings' sense (``control.sensorless = true``) and starts the motor
         itself (``sensorless`` False: the drive runs no start-up for it).
+    timed_commutation : bool
+        For a position source: a commutation stage may commutate at the instant it predicts
+        from the source's angle and speed, within the control period (a sensor's edge, a
+        crossing's 30°), as a drive's commutation timer does; without it the stage commutates
+        at the control instants (a source that decides the commutation from what it reads at
+        each instant, as the EMF's integral does).
     """
 
     kind: str
@@ -158,6 +164,7 @@ class Part:
     settling_time: Callable[..., float] | None = None
     allocates: bool = False
     front_end: Callable[..., Any] | None = None
+    timed_commutation: bool = False
 
     @property
     def builtin(self) -> bool:
@@ -231,6 +238,19 @@ def find(kind: str, name: str) -> Part:
         known = ", ".join(sorted(n for k, n in _BY_NAME if k == kind))
         raise ConfigError(f"{KINDS[kind]}: unknown {KIND_NAMES[kind]} {name!r} (known: {known})")
     return part
+
+
+def controller_parts(settings: Settings) -> dict[str, str]:
+    """The parts the settings choose, by kind.
+
+    ``control.position`` left out is ``"smo"`` for a sensorless drive, ``"sensor"`` else;
+    ``control.shaft_estimator`` left out is ``"rls"`` unless ``observer.rls.enabled`` is off.
+    """
+    c = settings.control
+    position = c.position or ("smo" if c.sensorless else "sensor")
+    shaft = c.shaft_estimator or ("rls" if settings.observer.rls.enabled else "none")
+    return {"commutation": c.commutation, "position": position,
+            "speed_law": c.speed_controller, "shaft": shaft}
 
 
 def names(kind: str) -> list[str]:

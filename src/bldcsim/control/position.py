@@ -224,4 +224,5 @@ def hall_position(state, hall_code: int, t: float, edge_age: float) -> tuple[flo
 SENSOR = register(Part(
     kind="position", name="sensor", params_type=SensorSourceParams, build=build_sensor_source,
     new_state=new_position_state, functions={"estimate": sensor_estimate},
+    timed_commutation=True,
 ))

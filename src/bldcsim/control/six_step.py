@@ -24,17 +24,19 @@ driven by the EMF itself, in on- and off-time alike, and nothing but R would lim
 current reference of those modes is therefore never negative: the drive coasts instead of
 braking).
 
-The commutation falls at its instant, as a drive's commutation timer makes it, not at the next
+On a source with ``timed_commutation`` (a position sensor, zero-crossing detection) the
+commutation falls at its instant, as a drive's commutation timer makes it, not at the next
 control instant: from the position source's angle and speed at the control instant the stage
 predicts when the advanced angle reaches the next sector's border (:func:`commutation_share`)
 and, if that is within the period, switches to the next pair there (an edge of its own beside
-the PWM's two). The prediction assumes the speed holds over the period. A source that holds its
-angle at its sector's end because an edge is overdue (the Hall sensors of a slowing rotor) makes
-no prediction: that commutation waits for the edge, seen at the next control instant. Once
-commutated ahead of the source the stage stays in the new sector until the source reaches it.
-A sensorless source's drive still commutates at the control instants: the crossing sources
-time their commutation themselves, 30° after each crossing, and read the floating terminal
-over whole periods, which a commutation within one would cut in two.
+the PWM's two), and tells the source where in the period it did (the timer's
+``COMMUTED_SHARE``, :mod:`bldcsim.control.timer`). The prediction assumes the speed holds over
+the period. A source that holds its angle at its sector's end because an edge is overdue (the
+Hall sensors of a slowing rotor) makes no prediction: that commutation waits for the edge, seen
+at the next control instant. Once commutated ahead of the source the stage stays in the new
+sector until the source reaches it. The other sources' drives commutate at the control
+instants: the observer's, and the EMF's integral, which decides the commutation from each
+instant's reading, as its firmware does at each sample.
 
 Default gains cancel the pair's pole: ``Kp = 2·L_s·ω_c``, ``Ki = 2·R·ω_c`` with the bandwidth
 ``ω_c = 2π·f_pwm/20``, so that the loop is first order at ω_c, well below the PWM frequency.
@@ -49,8 +51,8 @@ from numba import njit
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
 from bldcsim.control.motor_model import inductance_s, shape_kind
-from bldcsim.control.parts import Part, register
-from bldcsim.control.timer import ROWS, SEGMENTS
+from bldcsim.control.parts import Part, controller_parts, find, register
+from bldcsim.control.timer import COMMUTED_SHARE, ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
 from bldcsim.inlining import INLINE
@@ -78,7 +80,7 @@ class SixStepParams(NamedTuple):
     dc_voltage: float  # V, nominal: the duty's scale
     period: float  # s, the PWM (and control) period
     pole_pairs: float  # nominal, for the electrical speed of the commutation's prediction
-    timed_commutation: bool  # commutate at the predicted instant (a sensor's source only)
+    timed_commutation: bool  # commutate at the predicted instant (the source's capability)
     ke: float  # nominal V·s/rad
     shape_kind: int
     half_ramp_rad: float
@@ -109,7 +111,8 @@ def build_six_step(settings: Settings, nominal: MotorSettings) -> SixStepParams:
         dc_voltage=settings.inverter.dc_voltage,
         period=c.control_period,
         pole_pairs=nominal.poles // 2,
-        timed_commutation=not c.sensorless,
+        timed_commutation=find("position", controller_parts(settings)["position"])
+        .timed_commutation,
         ke=nominal.ke,
         shape_kind=shape_kind(nominal),
         half_ramp_rad=half_ramp_rad(nominal.flat_top_deg),
@@ -145,13 +148,26 @@ def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
                  0.5 * (currents[up] - currents[down]))
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
+    first, second, third = timed_pwm_period(params, state, theta_e, speed, sector, sense, duty,
+                                            ahead, legs_out, later_legs_out, timer)
+    return vector, sector, torque_est, first, second, third
+
+
+@njit(cache=True, inline=INLINE)
+def timed_pwm_period(params, state, theta_e: float, speed: float, sector: int, sense: float,
+                     duty: float, ahead: bool, legs_out, later_legs_out,
+                     timer) -> tuple[float, float, float]:
+    """:func:`pwm_period` of ``duty`` on ``sector``'s pair, commutated at the instant
+    :func:`commutation_share` predicts (on a source with ``timed_commutation``, unless already
+    ahead of it), which the timer's ``COMMUTED_SHARE`` then holds for the source."""
     share = 1.0
     if params.timed_commutation and not ahead:
         share = commutation_share(theta_e, params.advance_rad, sense,
                                   speed * params.pole_pairs, params.period)
-    first, second, third = pwm_period(params.mode, state, sector, sense, duty, share,
-                                      legs_out, later_legs_out)
-    return vector, sector, torque_est, first, second, third
+    edges = pwm_period(params.mode, state, sector, sense, duty, share, legs_out,
+                       later_legs_out)
+    timer[COMMUTED_SHARE] = share if share < 1.0 else 0.0
+    return edges
 
 
 @njit(cache=True, inline=INLINE)

@@ -26,6 +26,11 @@ the commutation stage:
 - at the next control instant the source reads ``FIRED``, ``EDGE_AT`` and ``DONE``: the
   crossing, and whether the commutation was made. One that falls after the period's end is not
   carried over: the stage times it itself from the crossing.
+
+A stage that predicts its commutation itself (the six-step stage on a source with
+``timed_commutation``, :mod:`bldcsim.control.six_step`) arms nothing: it writes where in the
+period it commutated (``COMMUTED_SHARE``, a share of the period; 0 at its start, also when it
+did not commutate), from which the source takes the commutation's time at the next instant.
 """
 
 import math
@@ -36,7 +41,7 @@ from numba import njit
 from bldcsim.inlining import INLINE
 
 (ARMED, PHASE, LEVEL, FROM, FILTER, DELAY, DONE, EDGE_AT, FIRED, COMMUTE_AT, RINGS, CHAINED,
- ROWS) = range(13)
+ COMMUTED_SHARE, ROWS) = range(14)
 SEGMENTS = 4  # the period's segments: before its first PWM edge and after each of three
 TIMER_SLOTS = ROWS + 3 * SEGMENTS
 

@@ -26,12 +26,15 @@ neutral sits while the pair conducts; a period without on-time gives no sample):
 - the angle runs on from the crossing (the sector's middle) at the speed and acceleration of
   the last two crossing intervals whose ends were both confirmed (an interval with an
   unconfirmed or missed end only bounds the speed), so that the drive commutates 30° after it
-  also while the rotor accelerates; before the crossing it runs on from the commutation but
-  waits just short of the middle. The sector is the one whose pair the commutation stage
-  drives (read from the commanded legs, so a timing advance of the stage shifts the floating
-  phase with it). The speed the drive reads is the last interval's mean, not run on with that
-  acceleration: the difference of two interval speeds is noisy, and fed to the speed loop it
-  made the loop limit-cycle with a rotor lighter than the nominal one or with voltage noise.
+  also while the rotor accelerates: the six-step stage predicts that instant from the angle and
+  speed and commutates there within the period, as a commutation timer does (the source's
+  ``timed_commutation``); before the crossing the angle runs on from the commutation (its time
+  within the period from the timer's ``COMMUTED_SHARE``) but waits just short of the middle.
+  The sector is the one whose pair the commutation stage drives (read from the commanded legs,
+  so a timing advance of the stage shifts the floating phase with it). The speed the drive
+  reads is the last interval's mean, not run on with that acceleration: the difference of two
+  interval speeds is noisy, and fed to the speed loop it made the loop limit-cycle with a rotor
+  lighter than the nominal one or with voltage noise.
 
 The detector sees the synchronism lost itself (``lost``, with the reason's code of
 :mod:`bldcsim.control.loss_of_sync`) on ``desync_crossings`` unconfirmed or missed crossings in
@@ -79,6 +82,7 @@ from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.loss_of_sync import SYNC_LOSS_CROSSINGS, SYNC_LOSS_NONE, SYNC_LOSS_OVERDUE
 from bldcsim.control.motor_model import shape_kind, unit_emf_peak
 from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.control.timer import COMMUTED_SHARE
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
 from bldcsim.signals import RUNNING, Signal, clarke
@@ -257,7 +261,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     if s[TRACKING] == 0.0:
         return _idle_estimate(params, tables, s, turn, direction, signals)
     sense = s[SENSE]
-    _follow_commanded_sector(s, last_legs, sense, t - tc)
+    _follow_commanded_sector(s, last_legs, sense, t - tc + timer[COMMUTED_SHARE] * tc)
     sector = int(s[SECTOR])
     floating = fp.FLOATING_PHASE[sector]
     if params.half_dc:
@@ -290,10 +294,6 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     if mode == RUNNING and (t - s[GOOD_TIME] - confirmation_delay(params)
                             > fp.SECTOR_WIDTH / params.slowest_speed_e):
         s[OVERDUE] = 1.0
-    if _off_the_rails(v_floating, meas.dc_voltage):
-        # (A floating terminal at a rail carries a diode's current: its EMF is not seen. High-
-        # side PWM forward-biases the lower diode in the off-time late in a sector.)
-        _read_emf_speed(params, s, seen, floating, speed_e, t - sample_time)
     if s[CROSSED] == 0.0:
         s[OFFSET] = min(s[OFFSET] + speed_e * tc, -WAIT_MARGIN)
     elif s[REST_DISTANCE] == 0.0:
@@ -303,6 +303,10 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
             _integrated_offset(params, s)
     # (else a start from rest whose rotor was already past zero: the offset is at the sector's
     # end, and the drive commutates now)
+    if _off_the_rails(v_floating, meas.dc_voltage):
+        # (A floating terminal at a rail carries a diode's current: its EMF is not seen. High-
+        # side PWM forward-biases the lower diode in the off-time late in a sector.)
+        _read_emf_speed(params, s, seen, floating, speed_e, t - sample_time)
     if s[OFFSET] >= 0.5 * fp.SECTOR_WIDTH:  # 30° after the crossing: the next sector
         _enter_sector(s, fp.next_sector(sector, sense), s[OFFSET] - fp.SECTOR_WIDTH, t)
     theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
@@ -378,13 +382,23 @@ def _filtered(s, voltages, weight: float) -> tuple[float, float, float]:
 
 @njit(cache=True, inline=INLINE)
 def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> None:
-    """Take the sector of the pair the stage drove over the last period, where that differs
-    from the source's own (a timing advance, or the stage's first period on the source)."""
+    """Take the sector of the pair the stage drove at the end of the last period, where that
+    differs from the source's own: the stage commutated ahead of it (at its predicted instant
+    ``applied_at`` within the period, or at a timing advance), or it is the stage's first
+    period on the source.
+
+    Commutated on to the next sector, the angle of the last instant (which the period's run-on
+    then brings to now) lies before the new sector by the advance and by the share of the
+    period before the commutation: it is kept there, not moved to the sector's start."""
     commanded = fp.commanded_sector(last_legs, sense)
     if commanded == 0 or commanded == int(s[SECTOR]):
         return
     theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
-    _enter_sector(s, commanded, fp.offset_from_middle(theta_e, commanded, sense), applied_at)
+    offset = fp.offset_from_middle(theta_e, commanded, sense)
+    commutated_on = commanded == fp.next_sector(int(s[SECTOR]), sense)
+    _enter_sector(s, commanded, offset, applied_at)
+    if commutated_on:
+        s[OFFSET] = min(max(offset, -1.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
 
 
 @njit(cache=True, inline=INLINE)
@@ -531,7 +545,8 @@ def confirmation_delay(params) -> float:
 @njit(cache=True, inline=INLINE)
 def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: float
                     ) -> None:
-    """The EMF speed from a sample past the blanking where the expected shape is large."""
+    """The EMF speed from a sample past the blanking where the expected shape is large: the
+    angle now (``OFFSET``, run on to this instant) less the ``age`` (s) of the sample."""
     if s[CROSSED] == 0.0 and s[SEEN_BEFORE] == 0.0:
         return  # blanked, or no sample since the commutation shows the EMF yet
     theta_sample = (fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH
@@ -630,7 +645,7 @@ FUNCTIONS = {"estimate": estimate, "correct": correct, "start": start, "stop": s
 ZERO_CROSSING = register(Part(
     kind="position", name="zero_crossing", params_type=ZeroCrossingParams,
     build=build_zero_crossing, new_state=new_zero_crossing_state, sensorless=True,
-    startup="from_rest", functions=FUNCTIONS,
+    startup="from_rest", functions=FUNCTIONS, timed_commutation=True,
 ))
 
 INTEGRATION = register(Part(
