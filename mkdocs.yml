@@ -83,7 +83,7 @@ nav:
       - Tuning and sweeps: guide/tuning.md
       - Replay against a bench capture: guide/replay.md
       - The Gymnasium environment: guide/gymnasium.md
-      - Your own speed law in C: guide/c-controller.md
+      - Your own control code in C: guide/c-controller.md
       - FMU export: guide/fmu.md
       - Your own controller in Python: guide/python-controller.md
       - Long runs: guide/long-runs.md

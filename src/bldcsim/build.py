@@ -117,9 +117,8 @@ def load_params(settings: Settings) -> LoadParams:
 def sensor_params(settings: Settings) -> SensorParams:
     """The sensors' imperfections and the position sensor the controller reads: none for a
     sensorless position source, whatever the shaft carries, or the source's own front end
-    (the comparator's). The terminals are sampled at the control instants only for a crossing
-    detector that compares them with half the link (it costs the loop a plant evaluation a
-    period)."""
+    (the comparator's). The terminals are sampled at the control instants where the source
+    asks for them (``Part.samples_terminals``)."""
     s = settings.sensors
     source = find("position", controller_parts(settings)["position"])
     return SensorParams(
@@ -131,8 +130,8 @@ def sensor_params(settings: Settings) -> SensorParams:
                   else HallSensors(math.radians(s.hall_offset_deg)) if s.position == "hall"
                   else POSITION_SENSORS[s.position]),
         seed=s.seed,
-        terminal_samples=(source.name in ("zero_crossing", "integration")
-                          and settings.observer.zero_crossing.reference == "half_dc"),
+        terminal_samples=(source.samples_terminals is not None
+                          and source.samples_terminals(settings)),
     )
 
 

@@ -818,9 +818,10 @@ class ThrottleSettings(_Section):
 
 
 class CSettings(_Section):
-    """A speed law written in C (control.speed_controller = 'c'), against the header
-    bldcsim/include/bldcsim_controller.h: a C file that bldcsim compiles, or a prebuilt
-    shared library. A relative path in a scenario file is taken from that file's folder."""
+    """Controller parts written in C (control.speed_controller = 'c', control.commutation =
+    'c'), against the header bldcsim/include/bldcsim_controller.h: a C file that bldcsim
+    compiles, or a prebuilt shared library, defining the entry points of each part in C. A
+    relative path in a scenario file is taken from that file's folder."""
 
     source: str | None = Field(
         None, description="the controller's C file, compiled with the system C compiler and "
@@ -869,15 +870,16 @@ class ControlSettings(_Section):
         None, description="position source: 'sensor' (sensors.position), 'smo' (the sliding-mode "
         "EMF observer), 'zero_crossing' (back-EMF zero crossings, six-step only), "
         "'integration' (the EMF integrated from each crossing, six-step only), 'comparator' "
-        "(an ESC's comparator front end, control.comparator; ESC only) or a registered "
-        "one; None: 'smo' if sensorless, else 'sensor'"
+        "(an ESC's comparator front end, control.comparator; ESC only), 'c' (the position "
+        "the C commutation stage senses itself) or a registered one; None: 'smo' if "
+        "sensorless, else 'sensor'"
     )
     commutation: str = Field(
         "dtc", description="commutation stage: 'dtc' (torque hysteresis and Table I), "
         "'six_step' (120-degree conduction, PWM), 'esc' (a throttle-commanded six-step ESC, "
         "control.esc), 'external' / 'external_duty' (a Python "
-        "controller's vectors / six-step duty: bldcsim.simulate(controller=) or bldcsim.env) "
-        "or a registered one"
+        "controller's vectors / six-step duty: bldcsim.simulate(controller=) or bldcsim.env), "
+        "'c' (a stage written in C, control.c) or a registered one"
     )
     speed_controller: str = Field(
         "pi", description="speed law: 'pi', 'mmras', 'throttle' (no speed loop: the ESC stage "

@@ -50,6 +50,7 @@ from bldcsim.signals import (
     COASTING,
     DETECTING,
     GO,
+    OWN_START,
     RUNNING,
     TRIPPED,
     WAITING,
@@ -80,7 +81,7 @@ MODE_ROW_RATIO = 0.45
 MODE_NAMES = {ALIGN_FIRST: "align 1", ALIGN_SECOND: "align 2", GO: "go", RUNNING: "running"}
 """Name of each start-up mode (column ``mode``)."""
 OCCASIONAL_MODE_NAMES = {WAITING: "waiting", TRIPPED: "tripped", COASTING: "coasting",
-                         DETECTING: "detect"}
+                         DETECTING: "detect", OWN_START: "own start"}
 """Name of each mode not every start-up goes through, named on the mode axis only where it
 occurs: the legs off, or the initial position detection."""
 _MODE_COLOURS = {
@@ -92,6 +93,7 @@ _MODE_COLOURS = {
     TRIPPED: "tab:red",
     COASTING: "tab:brown",
     DETECTING: "tab:blue",
+    OWN_START: "tab:olive",
 }
 
 _REAL = {"color": "C0", "linewidth": 0.9}

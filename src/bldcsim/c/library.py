@@ -29,11 +29,14 @@ from bldcsim.jit_cache import cache_base
 INCLUDE_DIR = Path(__file__).resolve().parent.parent / "include"
 """The folder of ``bldcsim_controller.h``, for a controller's own build (``-I``)."""
 HEADER = INCLUDE_DIR / "bldcsim_controller.h"
-ABI_VERSION = 1
+ABI_VERSION = 2
 """The version of the header's structures this bldcsim calls (``BLDCSIM_CONTROLLER_ABI``)."""
-SPEED_LAW_ENTRY_POINTS = ("bldcsim_abi_version", "bldcsim_state_size", "bldcsim_init",
-                          "bldcsim_speed_law_reset", "bldcsim_speed_law_step")
+COMMON_ENTRY_POINTS = ("bldcsim_abi_version", "bldcsim_state_size", "bldcsim_init")
+SPEED_LAW_ENTRY_POINTS = COMMON_ENTRY_POINTS + ("bldcsim_speed_law_reset",
+                                                "bldcsim_speed_law_step")
 """What a C speed law defines."""
+COMMUTATION_ENTRY_POINTS = COMMON_ENTRY_POINTS + ("bldcsim_commutation_step",)
+"""What a C commutation stage defines."""
 SPEED_LAW_SETTLING_TIME = "bldcsim_speed_law_settling_time"
 """A C speed law's optional entry point: its settling time for the verdict."""
 COMPILE_TIMEOUT_S = 120.0
@@ -86,7 +89,7 @@ def interface() -> Any:
     try:
         import cffi
     except ImportError as error:
-        raise ConfigError("control.speed_controller: 'c' needs cffi (pip install "
+        raise ConfigError("control.c: a controller part in C needs cffi (pip install "
                           "'bldcsim[c]')") from error
     ffi = cffi.FFI()
     ffi.cdef(_declarations())
@@ -166,8 +169,9 @@ def compile_source(source: Path, compiler: str | None, flags: list[str]) -> Path
     return library
 
 
-def load(path: Path, setting: str, entry_points: tuple[str, ...]) -> Library:
-    """Open the shared library ``path`` and check it against the interface.
+def load(path: Path, setting: str, entry_points: tuple[str, ...], what: str) -> Library:
+    """Open the shared library ``path`` and check it against the interface, for the part
+    ``what`` (``"speed law"`` …).
 
     Raises
     ------
@@ -192,7 +196,7 @@ def load(path: Path, setting: str, entry_points: tuple[str, ...]) -> Library:
                           f"bldcsim calls ABI {ABI_VERSION} (rebuild it against "
                           f"{HEADER.name})")
     if missing:
-        raise ConfigError(f"{setting}: {path} lacks {', '.join(missing)} (a C speed law "
+        raise ConfigError(f"{setting}: {path} lacks {', '.join(missing)} (a C {what} "
                           f"defines {', '.join(entry_points)})")
     return Library(path, ffi, lib)
 

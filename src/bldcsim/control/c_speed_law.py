@@ -10,28 +10,20 @@ compiled PI gets (:class:`bldcsim.control.external.SpeedLawInputs`, as the heade
 held within the range the commutation stage can produce.
 
 The part's state is one float64 array: the inputs' slots, the output's slot, then the
-controller's opaque state (``bldcsim_state_size()`` bytes). ``bldcsim_init`` runs once, when
-the drive is built, on a zeroed state; each run starts from a copy of the state it left.
+controller's opaque state (:mod:`bldcsim.c.parts`).
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bldcsim.c.calls import call_reset, call_step
-from bldcsim.c.library import (
-    SPEED_LAW_ENTRY_POINTS,
-    SPEED_LAW_SETTLING_TIME,
-    Library,
-    compile_source,
-    interface,
-    load,
-)
+from bldcsim.c.library import SPEED_LAW_ENTRY_POINTS, SPEED_LAW_SETTLING_TIME, interface
+from bldcsim.c.parts import SLOT_BYTES, initialised_state, open_library
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.parts import Part, register
 
@@ -39,7 +31,7 @@ INPUTS_SLOT = 0  # bldcsim_speed_law_inputs: 8 doubles
 INPUT_COUNT = 8
 OUTPUTS_SLOT = 8  # bldcsim_speed_law_outputs: 1 double
 STATE_SLOT = 10  # the controller's own state, 16-byte aligned
-SLOT_BYTES = 8
+WHAT = "speed law"
 
 
 class CLawParams(NamedTuple):
@@ -51,37 +43,6 @@ class CLawParams(NamedTuple):
     initial_state: np.ndarray  # float64, the slots above then the controller's state
 
 
-_OPEN: dict[Path, Library] = {}
-"""The libraries opened in this process, kept open while their addresses may be called."""
-
-
-def open_library(settings: Settings) -> Library:
-    """The speed law's library from ``control.c``: compiled from ``source`` or as built.
-
-    Raises
-    ------
-    ConfigError
-        If neither or both of ``source`` and ``library`` are given, or the library cannot be
-        compiled, opened or checked.
-    """
-    c = settings.control.c
-    if (c.source is None) == (c.library is None):
-        raise ConfigError("control.c.source: control.speed_controller = 'c' needs the C file "
-                          "of the speed law in control.c.source or a built library in "
-                          "control.c.library (one of them)")
-    if c.source is not None:
-        path, setting = compile_source(Path(c.source), c.compiler, list(c.flags)), \
-            "control.c.source"
-    else:
-        path, setting = Path(c.library), "control.c.library"
-        if not path.is_file():
-            raise ConfigError(f"control.c.library: {path} not found")
-    path = path.resolve()
-    if path not in _OPEN:
-        _OPEN[path] = load(path, setting, SPEED_LAW_ENTRY_POINTS)
-    return _OPEN[path]
-
-
 def build_c_law(settings: Settings, nominal: MotorSettings) -> CLawParams:
     """Open the library, size its state and run its ``bldcsim_init`` on the controller's
     motor model and ``control.c.parameters``.
@@ -89,29 +50,11 @@ def build_c_law(settings: Settings, nominal: MotorSettings) -> CLawParams:
     Raises
     ------
     ConfigError
-        If the library is refused (:func:`open_library`) or its ``bldcsim_init`` fails.
+        If the library is refused (:func:`bldcsim.c.parts.open_library`) or its
+        ``bldcsim_init`` fails.
     """
-    library = open_library(settings)
-    ffi, lib = library.ffi, library.lib
-    state_bytes = int(lib.bldcsim_state_size())
-    state = np.zeros(STATE_SLOT + -(-state_bytes // SLOT_BYTES))
-    c = settings.control
-    parameters = ffi.new("double[]", max(len(c.c.parameters), 1))
-    for k, value in enumerate(c.c.parameters):
-        parameters[k] = value
-    config = ffi.new("bldcsim_config *", {
-        "speed_period_s": c.speed_period, "control_period_s": c.control_period,
-        "inertia_kg_m2": nominal.inertia, "damping_nm_s": nominal.damping,
-        "ke_v_s": nominal.ke, "resistance_ohm": nominal.resistance,
-        "inductance_h": nominal.inductance, "pole_pairs": nominal.poles / 2,
-        "torque_limit_nm": c.torque_limit, "dc_voltage_v": settings.inverter.dc_voltage,
-        "parameters": parameters, "parameter_count": len(c.c.parameters)})
-    own_state = ffi.cast("void *", state.ctypes.data + STATE_SLOT * SLOT_BYTES)
-    status = int(lib.bldcsim_init(own_state, config))
-    if status != 0:
-        raise ConfigError(f"control.c.parameters: the speed law's bldcsim_init refused "
-                          f"{list(c.c.parameters)} (it returned {status})")
-    state.flags.writeable = False
+    library = open_library(settings, "control.speed_controller", WHAT, SPEED_LAW_ENTRY_POINTS)
+    state = initialised_state(library, settings, nominal, STATE_SLOT, WHAT)
     settling = library.address(SPEED_LAW_SETTLING_TIME)
     if settling == 0 and settings.verdict.settling_time is None:
         raise ConfigError(f"verdict.settling_time: the C speed law defines no "

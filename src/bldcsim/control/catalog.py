@@ -1,6 +1,7 @@
 """The parts bldcsim ships: importing this module registers them (:mod:`bldcsim.control.parts`)."""
 
 from bldcsim.control import (  # noqa: F401
+    c_commutation,
     c_speed_law,
     comparator,
     dtc,

@@ -54,6 +54,7 @@ from bldcsim.signals import (
     COASTING,
     DETECTING,
     GO,
+    OWN_START,
     RUNNING,
     TRIPPED,
     WAITING,
@@ -129,7 +130,8 @@ def _period(k, meas, params, tables, state, legs_out) -> tuple[float, float, flo
     """The sensorless or the sensored period, by the position source (uncompiled runs)."""
     if is_sensorless(params.position):
         return _sensorless_step(k, meas, params, tables, state, legs_out)
-    return _sensored_step(k, meas, params, tables, state, legs_out)
+    starts_itself = part_of(params.position).front_end is not None
+    return _sensored_step(k, meas, params, tables, state, legs_out, starts_itself)
 
 
 @overload(_period, inline=INLINE)
@@ -138,16 +140,24 @@ def _period_compiled(k, meas, params, tables, state, legs_out):
     part = part_of_record_type(params.types[params.fields.index("position")])
     if part is None:
         return None
-    step = _sensorless_step if part.sensorless else _sensored_step
+    if part.sensorless:
+        def impl(k, meas, params, tables, state, legs_out):
+            return _sensorless_step(k, meas, params, tables, state, legs_out)
+        return impl
+    starts_itself = part.front_end is not None
 
-    def impl(k, meas, params, tables, state, legs_out):
-        return step(k, meas, params, tables, state, legs_out)
-    return impl
+    def impl_sensored(k, meas, params, tables, state, legs_out):
+        return _sensored_step(k, meas, params, tables, state, legs_out, starts_itself)
+    return impl_sensored
 
 
 @njit(cache=True, inline=INLINE)
-def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, float, float]:
-    """Position and speed from the sensor, then the speed loop and the commutation."""
+def _sensored_step(k, meas, params, tables, state, legs_out,
+                   starts_itself) -> tuple[float, float, float]:
+    """Position and speed from the sensor, then the speed loop and the commutation.
+
+    A source with a front end of its own (``starts_itself``) starts the motor itself: until
+    its estimate is valid the record's mode is ``OWN_START``, not ``RUNNING``."""
     t = k * params.control_period
     loop, signals = state.speed_loop, state.signals
     estimate = position_estimate(params.position, tables, state.position, k, meas,
@@ -165,7 +175,8 @@ def _sensored_step(k, meas, params, tables, state, legs_out) -> tuple[float, flo
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
         loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
-    _report(signals, vector, sector, estimate.theta_e, torque_est, loop, RUNNING,
+    mode = OWN_START if starts_itself and not estimate.valid else RUNNING
+    _report(signals, vector, sector, estimate.theta_e, torque_est, loop, mode,
             PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan

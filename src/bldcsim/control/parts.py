@@ -144,6 +144,10 @@ class Part:
         measurements are taken through (:mod:`bldcsim.model.sensors`); such a source is
         sensorless in the settings' sense (``control.sensorless = true``) and starts the motor
         itself (``sensorless`` False: the drive runs no start-up for it).
+    samples_terminals : callable, optional
+        For a position source: ``samples_terminals(settings) -> bool``, whether the drive
+        reads the terminal voltages sampled at the control instants too (the measurements'
+        ``terminal_samples``; they cost the loop a plant evaluation a period). Without it: no.
     timed_commutation : bool
         For a position source: a commutation stage may commutate at the instant it predicts
         from the source's angle and speed, within the control period (a sensor's edge, a
@@ -164,6 +168,7 @@ class Part:
     settling_time: Callable[..., float] | None = None
     allocates: bool = False
     front_end: Callable[..., Any] | None = None
+    samples_terminals: Callable[..., bool] | None = None
     timed_commutation: bool = False
 
     @property

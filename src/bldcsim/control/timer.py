@@ -31,6 +31,10 @@ A stage that predicts its commutation itself (the six-step stage on a source wit
 ``timed_commutation``, :mod:`bldcsim.control.six_step`) arms nothing: it writes where in the
 period it commutated (``COMMUTED_SHARE``, a share of the period; 0 at its start, also when it
 did not commutate), from which the source takes the commutation's time at the next instant.
+
+A stage that senses the position itself (the C stage, :mod:`bldcsim.control.c_commutation`)
+leaves its estimate there for the ``c`` position source to report at the next instant
+(``SENSED_ANGLE``, electrical rad; ``SENSED_SPEED``, mechanical rad/s; NaN: none yet).
 """
 
 import math
@@ -41,14 +45,17 @@ from numba import njit
 from bldcsim.inlining import INLINE
 
 (ARMED, PHASE, LEVEL, FROM, FILTER, DELAY, DONE, EDGE_AT, FIRED, COMMUTE_AT, RINGS, CHAINED,
- COMMUTED_SHARE, ROWS) = range(14)
+ COMMUTED_SHARE, SENSED_ANGLE, SENSED_SPEED, ROWS) = range(16)
 SEGMENTS = 4  # the period's segments: before its first PWM edge and after each of three
 TIMER_SLOTS = ROWS + 3 * SEGMENTS
 
 
 def new_timer() -> np.ndarray:
-    """Unarmed, nothing done."""
-    return np.zeros(TIMER_SLOTS)
+    """Unarmed, nothing done, nothing sensed."""
+    timer = np.zeros(TIMER_SLOTS)
+    timer[SENSED_ANGLE] = math.nan
+    timer[SENSED_SPEED] = math.nan
+    return timer
 
 
 @njit(cache=True, inline=INLINE)

@@ -639,17 +639,23 @@ def lost(params, state) -> int:
     return SYNC_LOSS_OVERDUE if s[OVERDUE] > 0.0 else SYNC_LOSS_NONE
 
 
+def samples_on_time(settings: Settings) -> bool:
+    """The ``half_dc`` reference reads the floating terminal sampled at the control instant."""
+    return settings.observer.zero_crossing.reference == "half_dc"
+
+
 FUNCTIONS = {"estimate": estimate, "correct": correct, "start": start, "stop": stop,
              "catch": catch, "locked": locked, "lost": lost}
 
 ZERO_CROSSING = register(Part(
     kind="position", name="zero_crossing", params_type=ZeroCrossingParams,
     build=build_zero_crossing, new_state=new_zero_crossing_state, sensorless=True,
-    startup="from_rest", functions=FUNCTIONS, timed_commutation=True,
+    startup="from_rest", functions=FUNCTIONS, samples_terminals=samples_on_time,
+    timed_commutation=True,
 ))
 
 INTEGRATION = register(Part(
     kind="position", name="integration", params_type=IntegrationParams,
     build=build_integration, new_state=new_zero_crossing_state, sensorless=True,
-    startup="from_rest", functions=FUNCTIONS,
+    startup="from_rest", functions=FUNCTIONS, samples_terminals=samples_on_time,
 ))

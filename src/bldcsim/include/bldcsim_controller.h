@@ -1,19 +1,29 @@
 /*
  * bldcsim_controller.h - the interface of a controller part written in C.
  *
- * A C speed law (control.speed_controller = "c", settings in [control.c]) is a shared
- * library, or a C file that bldcsim compiles into one, that defines the entry points below.
- * bldcsim calls bldcsim_init from Python when it builds the drive, and bldcsim_speed_law_reset
- * and bldcsim_speed_law_step from its compiled loop, through function pointers: no Python runs
- * between the loop and the C code.
+ * A controller part written in C is a shared library, or a C file that bldcsim compiles into
+ * one, that defines the entry points below (settings in [control.c]):
  *
- * State: the controller keeps everything it remembers in the opaque state bldcsim allocates
+ * - a speed law (control.speed_controller = "c"): bldcsim_speed_law_reset and
+ *   bldcsim_speed_law_step;
+ * - a commutation stage (control.commutation = "c"): bldcsim_commutation_step, called once
+ *   every control period; it sets the inverter's legs for the period and where in it they
+ *   change (its PWM and its commutation, timed within the period). With
+ *   control.position = "c" the stage senses the position itself (from the terminal voltages:
+ *   a sensorless drive that starts the motor itself) and reports its estimate, which the
+ *   speed loop runs on; with control.position = "sensor" it is given the sensor's.
+ *
+ * One library may define both. bldcsim calls bldcsim_init from Python when it builds the
+ * drive, once for each part that is in C, and the steps from its compiled loop, through
+ * function pointers: no Python runs between the loop and the C code.
+ *
+ * State: each part keeps everything it remembers in the opaque state bldcsim allocates for it
  * (bldcsim_state_size() bytes, 16-byte aligned, zeroed before bldcsim_init); every run starts
  * from a copy of the state bldcsim_init left. It must not keep mutable static variables (two
  * runs in one process would share them), pointers into its own state (the state is copied)
  * nor the config's parameters pointer (it lives for the call of bldcsim_init only).
  *
- * Units: SI throughout, speeds in mechanical rad/s, torques in N*m.
+ * Units: SI throughout, speeds in mechanical rad/s, angles in electrical rad, torques in N*m.
  * Return codes: 0 for success; any other value stops the run with an error naming it.
  */
 #ifndef BLDCSIM_CONTROLLER_H
@@ -26,7 +36,7 @@ extern "C" {
 #endif
 
 /* The version of the structures below; a library built against another one is refused. */
-#define BLDCSIM_CONTROLLER_ABI 1
+#define BLDCSIM_CONTROLLER_ABI 2
 
 /* BEGIN DECLARATIONS (read by bldcsim as they stand: plain C declarations only) */
 
@@ -63,6 +73,34 @@ typedef struct {
     double torque_reference_nm;     /* held within [torque_min_nm, torque_max_nm] by bldcsim */
 } bldcsim_speed_law_outputs;
 
+/* What a commutation stage knows at a control instant (the measurements are those of the
+ * period that ends there). */
+typedef struct {
+    double angle_e_rad;             /* the position sensor's electrical angle; with
+                                     * control.position = "c" the stage's own last estimate */
+    double speed_rad_s;             /* its speed, signed; NaN while unknown */
+    double currents_a[3];           /* measured phase currents a, b, c (into the motor) */
+    double terminal_means_v[3];     /* terminal voltages to the DC negative rail, each the mean
+                                     * over the period (as an RC-filtered ADC reads them) */
+    double terminal_samples_v[3];   /* the same at the instant itself */
+    double dc_voltage_v;            /* measured DC link */
+    double torque_reference_nm;     /* the speed law's; 0 until the speed is known */
+} bldcsim_commutation_inputs;
+
+/* What a commutation stage gives back for the period ahead. A leg is +1 (upper switch on),
+ * -1 (lower switch on) or 0 (both off: the phase floats, or conducts through a diode). */
+typedef struct {
+    double legs[3];                 /* from the period's start */
+    double edge_shares[3];          /* where in the period the legs change, shares of it in
+                                     * [0, 1) in increasing order; 1 for an edge not used */
+    double later_legs[3][3];        /* the legs from each edge on */
+    double torque_estimate_nm;      /* the stage's estimate of the motor's torque (recorded) */
+    double angle_e_rad;             /* the stage's own position estimate (control.position =
+                                     * "c"); NaN: none yet */
+    double speed_rad_s;             /* the stage's own speed estimate, signed; NaN: none yet
+                                     * (the speed loop waits for one) */
+} bldcsim_commutation_outputs;
+
 /* BLDCSIM_CONTROLLER_ABI, as the library was built (define it with BLDCSIM_EXPORT_ABI). */
 int bldcsim_abi_version(void);
 
@@ -85,6 +123,10 @@ int bldcsim_speed_law_step(void *state, const bldcsim_speed_law_inputs *inputs,
  * each change. Without it, verdict.settling_time must be set. */
 double bldcsim_speed_law_settling_time(const void *state, double inertia_kg_m2,
                                        double damping_nm_s, double tolerance_pct);
+
+/* One control period of the commutation stage. */
+int bldcsim_commutation_step(void *state, const bldcsim_commutation_inputs *inputs,
+                             bldcsim_commutation_outputs *outputs);
 
 /* END DECLARATIONS */
 
