@@ -107,7 +107,7 @@ def test_a_law_without_a_settling_time_needs_the_verdicts():
 
 def test_unknown_part_names_are_refused_naming_the_setting():
     with pytest.raises(ConfigError, match=r"^control\.commutation: unknown commutation stage 'x' "
-                                          r"\(known: dtc, esc, external, external_duty, "
+                                          r"\(known: c, dtc, esc, external, external_duty, "
                                           r"fixed_duty, six_step\)"):
         controller_params(bldcsim.load_config("paper", {"control.commutation": "x"}))
     with pytest.raises(ConfigError, match=r"^control\.position: 'smo' is a sensorless source"):

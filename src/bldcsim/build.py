@@ -121,12 +121,14 @@ def sensor_params(settings: Settings) -> SensorParams:
     asks for them (``Part.samples_terminals``)."""
     s = settings.sensors
     source = find("position", controller_parts(settings)["position"])
+    front_end = source.front_end(settings) if source.front_end is not None else None
     return SensorParams(
         current_noise=s.current_noise,
         current_offset=s.current_offset,
         voltage_noise=s.voltage_noise,
         position=(POSITION_SENSORS["none"] if source.sensorless
-                  else source.front_end(settings) if source.front_end is not None
+                  else front_end if front_end is not None
+                  else POSITION_SENSORS["none"] if source.front_end is not None
                   else HallSensors(math.radians(s.hall_offset_deg)) if s.position == "hall"
                   else POSITION_SENSORS[s.position]),
         seed=s.seed,

@@ -37,7 +37,6 @@ from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle
 from bldcsim.control.parts import Part, PositionEstimate, controller_parts, register
 from bldcsim.control.timer import SENSED_ANGLE, SENSED_SPEED
-from bldcsim.model.sensors import POSITION_SENSORS
 
 INPUTS_SLOT = 0  # bldcsim_commutation_inputs: 13 doubles
 (ANGLE_IN, SPEED_IN, CURRENTS_IN, MEANS_IN, SAMPLES_IN, DC_IN, TORQUE_REF_IN) = (
@@ -184,9 +183,9 @@ def c_sensed_estimate(params, tables, state, k, meas, last_legs, aligning, mode,
                             math.nan)
 
 
-def no_position_sensor(settings: Settings):
+def no_position_sensor(settings: Settings) -> None:
     """The C stage reads the terminals: the drive measures no position for it."""
-    return POSITION_SENSORS["none"]
+    return None
 
 
 def always(settings: Settings) -> bool:

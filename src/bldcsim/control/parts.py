@@ -141,7 +141,8 @@ class Part:
     front_end : callable, optional
         For a position source that reads a measurement front end of its own instead of a
         position sensor: ``front_end(settings) -> sensor``, the record the engine's
-        measurements are taken through (:mod:`bldcsim.model.sensors`); such a source is
+        measurements are taken through (:mod:`bldcsim.model.sensors`), or None for none (the
+        source reads the terminal voltages and currents only); such a source is
         sensorless in the settings' sense (``control.sensorless = true``) and starts the motor
         itself (``sensorless`` False: the drive runs no start-up for it).
     samples_terminals : callable, optional
