@@ -2,12 +2,14 @@
 nothing tuned per motor: each motor's scenario (the paper's: rated speed from rest, a load
 step to half the torque limit's torque) forward and reverse, with the zero-crossing and
 integration sources on the six-step stage and the sliding-mode observer on the DTC, as
-``bldcsim compare`` sets them. A run passes with verdict ok and its final speed within 1 % of
-the reference; the failures are listed with the verdict's reason, and the failed starts
-counted by the mode the drive was in when the run ended.
+``bldcsim compare`` sets them, and (``c_zero_crossing``) the zero-crossing drive in C of
+``examples/c/zero_crossing_stage.c``, which starts the motor itself, on the same PWM period. A
+run passes with verdict ok and its final speed within 1 % of the reference; the failures are
+listed with the verdict's reason, and the failed starts counted by the mode the drive was in
+when the run ended.
 
     python benchmarks/bench_family_drives.py [--seed N] [--count N] [--workers N]
-        [--methods zero_crossing,integration,smo]
+        [--methods zero_crossing,integration,smo,c_zero_crossing]
 """
 
 import argparse
@@ -17,6 +19,7 @@ import warnings
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from datetime import date
+from pathlib import Path
 
 import bldcsim
 from bldcsim.analysis.paper_figures import MODE_NAMES, OCCASIONAL_MODE_NAMES
@@ -25,7 +28,18 @@ from bldcsim.tuning.compare import method_overrides
 from bldcsim.tuning.family import random_family
 
 SPEED_BAND = 0.01  # the final speed, share of the reference
-METHODS = ("zero_crossing", "integration", "smo")
+METHODS = ("zero_crossing", "integration", "smo", "c_zero_crossing")
+C_STAGE = Path(__file__).resolve().parents[1] / "examples" / "c" / "zero_crossing_stage.c"
+
+
+def drive_overrides(base: bldcsim.Settings, method: str, sense: float) -> dict[str, object]:
+    """The settings of ``method``'s drive (the C one on the six-step stage's PWM period)."""
+    if method != "c_zero_crossing":
+        return method_overrides(base, method)
+    six_step = method_overrides(base, "zero_crossing")
+    return {"control.sensorless": True, "control.position": "c", "control.commutation": "c",
+            "control.c.source": str(C_STAGE), "control.c.parameters": [sense],
+            "control.control_period": six_step["control.control_period"]}
 
 
 def run(task: tuple[int, dict[str, object], str, float]
@@ -35,7 +49,7 @@ def run(task: tuple[int, dict[str, object], str, float]
     k, overrides, method, sense = task
     warnings.simplefilter("ignore", ReachWarning)  # a reference out of reach: in the verdict
     base = bldcsim.load_config("paper", overrides)
-    values = overrides | method_overrides(base, method) | {
+    values = overrides | drive_overrides(base, method, sense) | {
         "reference.speed_rpm": sense * overrides["reference.speed_rpm"],
         "load.torque": sense * overrides["load.torque"], "simulation.log_period": 1e-3}
     try:
