@@ -13,11 +13,10 @@ Run: ``python benchmarks/bench_c_controller.py [--repeat 5]``
 
 import argparse
 import importlib.util
-import subprocess
 import time
 from pathlib import Path
 
-from bench_long_run import calibration_rate
+from bench_long_run import calibration_rate, stamp_line
 
 import bldcsim
 from bldcsim.build import controller_params
@@ -73,10 +72,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip()
-    print(f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration before: "
-          f"{calibration_rate():.1f} M iterations per s", flush=True)
+    print(stamp_line(), flush=True)
     for period in SPEED_PERIODS_S:
         measured = rates(period, args.repeat)
         for law, (rate, final) in measured.items():

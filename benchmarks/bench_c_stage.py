@@ -13,11 +13,10 @@ Run: ``python benchmarks/bench_c_stage.py [--repeat 5]``
 """
 
 import argparse
-import subprocess
 import time
 from pathlib import Path
 
-from bench_long_run import calibration_rate
+from bench_long_run import calibration_rate, stamp_line
 
 import bldcsim
 
@@ -55,10 +54,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip()
-    print(f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration before: "
-          f"{calibration_rate():.1f} M iterations per s", flush=True)
+    print(stamp_line(), flush=True)
     measured = rates(args.repeat)
     for name, (rate, status, final) in measured.items():
         print(f"{name:9s} {rate:6.2f} sim-s/s  {status}  final {final:.3f} rpm", flush=True)

@@ -56,6 +56,15 @@ def calibration_rate() -> float:
     return best
 
 
+def stamp_line() -> str:
+    """``commit …, date; calibration before: …``: the line a benchmark's output opens with."""
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"],
+                            cwd=Path(__file__).resolve().parent, capture_output=True,
+                            text=True).stdout.strip()
+    return (f"commit {commit or '?'}, {time.strftime('%Y-%m-%d')}; calibration before: "
+            f"{calibration_rate():.1f} M iterations per s")
+
+
 def run_case(preset: str, overrides: dict, folder: Path) -> dict:
     """``bldcsim run`` of one case (PI) in a fresh process; its wall time, peak memory and
     outcome."""
