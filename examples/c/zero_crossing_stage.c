@@ -11,8 +11,9 @@
  *   interpolated between the samples on each side;
  * - commutation by a timer: 30 electrical degrees after the crossing, half the last
  *   crossing-to-crossing interval, at that instant within the PWM period (an edge of its own);
- * - a current PI on the conducting pair, the torque reference over 2*Ke its reference, its
- *   output the duty of a centre-aligned complementary PWM;
+ * - a current PI on the conducting pair, the torque reference over the pair's torque
+ *   constant (from Ke and the EMF's shape) its reference, its output the duty of a
+ *   centre-aligned complementary PWM;
  * - its own start: the rotor parked by a pair at a fixed duty, then driven from rest by the
  *   pair 120 degrees ahead until the first crossing, 30 degrees on, gives the uniform
  *   acceleration the next commutation is timed on; after START_CROSSINGS good crossings in a
@@ -140,7 +141,7 @@ static void restart(drive *d)
 int bldcsim_init(void *state, const bldcsim_config *config)
 {
     drive *d = state;
-    double current_of_limit = config->torque_limit_nm / (2.0 * config->ke_v_s);
+    double current_of_limit = config->torque_limit_nm / config->pair_torque_constant_nm_a;
     double bandwidth = BANDWIDTH_PWM_SHARE * 2.0 * PI_ / config->control_period_s;
     double align_current, stiffness, damping, inertia, slowest, disc;
     d->sense = parameter(config, 0, 1.0) < 0.0 ? -1 : 1;
@@ -152,7 +153,7 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     d->ki = 2.0 * config->resistance_ohm * bandwidth;
     d->pole_pairs = config->pole_pairs;
     d->dc_voltage = config->dc_voltage_v;
-    d->torque_per_amp = 2.0 * config->ke_v_s;
+    d->torque_per_amp = config->pair_torque_constant_nm_a;
     d->start_current = parameter(config, 1, 0.5) * current_of_limit;
     align_current = parameter(config, 2, 0.5) * current_of_limit;
     if (d->period_ticks == 0 || d->start_current <= 0.0 || align_current <= 0.0)

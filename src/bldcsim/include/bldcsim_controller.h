@@ -47,6 +47,10 @@ typedef struct {
     double inertia_kg_m2;           /* the controller's model of the motor: J */
     double damping_nm_s;            /* B, N*m*s/rad */
     double ke_v_s;                  /* phase back-EMF constant, V*s/rad (mechanical) */
+    double pair_torque_constant_nm_a; /* the conducting pair's mean torque per ampere over
+                                     * six-step's 60-degree sectors, from Ke and the EMF's
+                                     * shape: 2 Ke on 120-degree flat tops, 1.654 Ke for a
+                                     * sine */
     double resistance_ohm;          /* phase resistance */
     double inductance_h;            /* phase self inductance */
     double pole_pairs;
