@@ -13,6 +13,7 @@ from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
 from bldcsim.signals import OWN_START, RUNNING
+from bldcsim.tuning.family import random_family
 
 ZCD = Path(__file__).parents[1] / "examples" / "c" / "zero_crossing_stage.c"
 ENTRY = '#include "bldcsim_controller.h"\nBLDCSIM_EXPORT_ABI\n'
@@ -76,6 +77,24 @@ def test_it_commutates_at_its_timer_as_the_compiled_zero_crossing_drive_does():
     for result in (c, compiled):
         window = result.frame[result.frame.t > 1.2]
         assert window.speed_rpm.mean() == pytest.approx(1500.0, rel=1e-4)
+
+
+def test_the_c_zero_crossing_drive_runs_motors_nobody_tuned_it_for():
+    # Eight random motors (bldcsim.tuning.family, seed 7), each on its own scenario and PWM
+    # period, forward, nothing tuned: measured 7 of 8 ok (motor 2 ends at its reference but
+    # runs up slower than the verdict allows); the whole family is a benchmark
+    # (benchmarks/bench_family_drives.py --methods c_zero_crossing).
+    passed = 0
+    for overrides in random_family(seed=7, count=8):
+        base = bldcsim.load_config("paper", overrides)
+        settings = bldcsim.load_config("paper", overrides | C_DRIVE | {
+            "control.control_period": 1.0 / base.control.pwm.frequency,
+            "simulation.log_period": 1e-3})
+        result = bldcsim.simulate(settings)
+        final = result.metrics["final_speed_rpm"]
+        passed += result.status == "ok" and final == pytest.approx(
+            overrides["reference.speed_rpm"], rel=0.01)
+    assert passed >= 7
 
 
 def _stage(tmp_path: Path, body: str, **overrides: object) -> bldcsim.Settings:
