@@ -14,6 +14,7 @@ from bldcsim.analysis.verdict import STATUSES
 from bldcsim.build import check_buildable
 from bldcsim.cli import EXIT_BAD_INPUT, main
 from bldcsim.config import ConfigError
+from bldcsim.control.parts import names
 
 SETTING_LINE = re.compile(r"^[a-z][a-z0-9_.]*[a-z0-9]: \S")
 
@@ -69,14 +70,17 @@ CHOICES = ["load.kind", "reference.kind", "control.speed_controller", "sensors.p
            "motor.backemf"]
 
 
+VALID_CHOICES = {"none", "step", "ramp", "table", "fan", "hall", "encoder", "locked",
+                 "constant", "trapezoidal", "sinusoidal"} | set(names("speed_law"))
+"""Every value one of :data:`CHOICES` may take (the speed laws from the parts registry)."""
+
+
 def _invalid_setting():
     not_positive = st.tuples(st.sampled_from(POSITIVE),
                              st.one_of(st.floats(-1e6, 0.0), st.just("nan"), st.just("-inf")))
     not_a_choice = st.tuples(st.sampled_from(CHOICES),
                              st.text("abcdefghijklmnopqrstuvwxyz", min_size=1, max_size=12)
-                             .filter(lambda s: s not in ("none", "step", "ramp", "pi",
-                                                         "table", "fan", "hall", "encoder",
-                                                         "locked", "constant", "mmras")))
+                             .filter(lambda s: s not in VALID_CHOICES))
     odd_poles = st.tuples(st.just("motor.poles"), st.integers(0, 401).filter(lambda p: p % 2))
     return st.one_of(not_positive, not_a_choice, odd_poles)
 
