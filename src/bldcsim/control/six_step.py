@@ -4,9 +4,11 @@
 In each sector Θk of the (advanced) angle the stage drives the pair that motors in the sense
 of rotation: Table I's V(k+1) turning forward, V(k+4) backward (the third phase floats; the
 sense is the position source's speed's, the torque reference's at standstill). The pair's
-current ``i = (i_up − i_down)/2`` is held at ``±T*/(2·Ke)``, positive motoring (the flat-top
-torque of two conducting phases is ``2·Ke·i``), by a PI whose output voltage sets the duty
-``D = v*/Vdc``, saturated to [0, 1] with conditional integration.
+current ``i = (i_up − i_down)/2`` is held at ``±T*/k_M``, positive motoring, ``k_M`` the pair's
+mean torque per ampere over its sector (Theory, "The pair constant": ``2·Ke`` on flat tops of
+at least 120°, the flat-top torque of two conducting phases; ``1.654·Ke`` for a sine), by a PI
+whose output voltage sets the duty ``D = v*/Vdc``, saturated to [0, 1] with conditional
+integration.
 
 The stage runs once per PWM period and its control instant is the PWM period's centre, where a
 centre-aligned PWM's current equals its period's mean: the period runs from one centre to the
@@ -54,7 +56,7 @@ from bldcsim.control.motor_model import inductance_s, shape_kind
 from bldcsim.control.parts import Part, controller_parts, find, register
 from bldcsim.control.timer import COMMUTED_SHARE, ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
-from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
+from bldcsim.emf_shapes import half_ramp_rad, pair_constant, wrap_angle
 from bldcsim.inlining import INLINE
 
 HIGH_SIDE, LOW_SIDE, COMPLEMENTARY = range(3)
@@ -84,6 +86,7 @@ class SixStepParams(NamedTuple):
     ke: float  # nominal V·s/rad
     shape_kind: int
     half_ramp_rad: float
+    torque_per_current: float  # N·m/A, k_M: the pair's mean torque per ampere
 
 
 def build_six_step(settings: Settings, nominal: MotorSettings) -> SixStepParams:
@@ -116,6 +119,8 @@ def build_six_step(settings: Settings, nominal: MotorSettings) -> SixStepParams:
         ke=nominal.ke,
         shape_kind=shape_kind(nominal),
         half_ramp_rad=half_ramp_rad(nominal.flat_top_deg),
+        torque_per_current=nominal.ke * pair_constant(shape_kind(nominal),
+                                                      half_ramp_rad(nominal.flat_top_deg)),
     )
 
 
@@ -144,7 +149,7 @@ def six_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     motoring = sense * torque_ref
     if params.mode != COMPLEMENTARY:
         motoring = max(motoring, 0.0)
-    duty = _duty(params, state, motoring / (2.0 * params.ke),
+    duty = _duty(params, state, motoring / params.torque_per_current,
                  0.5 * (currents[up] - currents[down]))
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
