@@ -9,15 +9,20 @@
  *   the three), blanked after each commutation until the outgoing phase's diode no longer
  *   clamps it to a rail, two samples past zero confirming a crossing, its instant
  *   interpolated between the samples on each side;
- * - commutation by a timer: 30 electrical degrees after the crossing, half the last
- *   crossing-to-crossing interval, at that instant within the PWM period (an edge of its own);
+ * - commutation by a timer: 30 electrical degrees after the crossing at the speed and
+ *   acceleration of the last two crossing-to-crossing intervals, at that instant within the
+ *   PWM period (an edge of its own);
  * - a current PI on the conducting pair, the torque reference over the pair's torque
  *   constant (from Ke and the EMF's shape) its reference, its output the duty of a
  *   centre-aligned complementary PWM;
- * - its own start: the rotor parked by a pair at a fixed duty, then driven from rest by the
- *   pair 120 degrees ahead until the first crossing, 30 degrees on, gives the uniform
- *   acceleration the next commutation is timed on; after START_CROSSINGS good crossings in a
- *   row it reports its speed, and the speed loop runs on it.
+ * - its own start: the rotor parked at sector 3's middle by phase b against a and c at a
+ *   fixed duty (every phase connected, which damps its swing), for four time constants of
+ *   the parked rotor's slowest mode and until the current its swing drives between a and c
+ *   shows it still; then driven from rest by the pair whose crossing lies 60 degrees ahead,
+ *   commutated at that first crossing, and timed from the crossing intervals after it; after
+ *   START_CROSSINGS good crossings in a row it reports its speed, and the speed loop runs on
+ *   it. DESYNC_CROSSINGS bad crossings in a row (or no crossing within START_TIMEOUT_S of a
+ *   start) open every leg for COAST_S and start again.
  *
  * Time is an unsigned 32-bit count of TIMER_HZ ticks, as a firmware timer keeps it: intervals
  * are differences of counts, which wrap around without harm.
@@ -66,9 +71,9 @@ typedef struct {
     /* settings, from bldcsim_init */
     int sense;                  /* +1 forward, -1 backward */
     uint32_t period_ticks;
-    double period_s, ke, resistance, kp, ki, pole_pairs, dc_voltage, torque_per_amp;
+    double period_s, resistance, kp, ki, pole_pairs, dc_voltage, torque_per_amp;
     double start_current, align_duty;
-    double still_emf;           /* V: the floating phase's EMF of a rotor still enough */
+    double still_emf;           /* V: the EMF between a and c of a rotor still enough */
     uint32_t align_ticks, still_ticks, still_wait_ticks, coast_ticks;
     uint32_t still_since;
     /* the drive */
@@ -92,7 +97,7 @@ typedef struct {
     double mean_interval_s;     /* that interval (0: after the first crossing from rest) */
     double crossing_middle;     /* rad, where the last crossing was seen: its sector's middle */
     int have_interval, from_rest;
-    int good_streak, bad_streak, reported;
+    int good_streak, bad_streak;
 } drive;
 
 size_t bldcsim_state_size(void) { return sizeof(drive); }
@@ -133,7 +138,6 @@ static void restart(drive *d)
 {
     enter(d, COASTING);
     d->good_streak = d->bad_streak = 0;
-    d->reported = 0;
     d->have_interval = 0;
     d->integral = 0.0;
 }
@@ -147,7 +151,6 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     d->sense = parameter(config, 0, 1.0) < 0.0 ? -1 : 1;
     d->period_s = config->control_period_s;
     d->period_ticks = (uint32_t)(config->control_period_s * TIMER_HZ + 0.5);
-    d->ke = config->ke_v_s;
     d->resistance = config->resistance_ohm;
     d->kp = 2.0 * config->inductance_h * bandwidth;
     d->ki = 2.0 * config->resistance_ohm * bandwidth;
@@ -161,9 +164,9 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     /* b against a and c in parallel: 1.5 R */
     d->align_duty = fmin(align_current * 1.5 * config->resistance_ohm / config->dc_voltage_v,
                          1.0);
-    /* The parked rotor's swing: J s^2 + (B + (2 Ke)^2 / (2 R)) s + K, with the stiffness of
-     * the pair's torque at its 120-degree trapezoid's ramp; park for four time constants of
-     * its slowest root. */
+    /* The parked rotor's swing, J s^2 + (B + (2 Ke)^2 / (2 R)) s + K, its stiffness and
+     * electrical damping taken as a pair's at its 120-degree trapezoid's ramp (about those of
+     * the three-phase park); park for four time constants of its slowest root. */
     inertia = config->inertia_kg_m2;
     stiffness = config->pole_pairs * config->ke_v_s * align_current * 6.0 / PI_;
     damping = config->damping_nm_s + 4.0 * config->ke_v_s * config->ke_v_s
@@ -172,9 +175,9 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     slowest = disc > 0.0 ? (damping - sqrt(disc)) / (2.0 * inertia) : damping / (2.0 * inertia);
     d->align_ticks = (uint32_t)(fmin(ALIGN_TIME_CONSTANTS / slowest, ALIGN_TIME_MAX_S)
                                 * TIMER_HZ);
-    /* Then wait until the parked rotor's swing has died out: the floating phase's EMF (its
-     * shape is 2 at the parking angle) below that of STILL_SWING_RAD of the swing's
-     * frequency, for half a swing. */
+    /* Then wait until the parked rotor's swing has died out: the EMF between a and c (their
+     * shapes part by about 2 at the parking angle) below that of a swing of STILL_SWING_RAD at
+     * its frequency, for half a swing. */
     d->still_emf = 2.0 * config->ke_v_s * STILL_SWING_RAD * sqrt(stiffness / inertia)
         / config->pole_pairs;
     d->still_ticks = (uint32_t)(PI_ / sqrt(stiffness / inertia) * TIMER_HZ);
