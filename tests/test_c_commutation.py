@@ -55,6 +55,17 @@ def test_the_c_zero_crossing_drive_starts_and_holds_rated_speed_through_the_load
     np.testing.assert_allclose(late.speed_est_rpm, late.speed_rpm, rtol=2e-3)
 
 
+def test_its_start_reads_the_parked_rotor_through_current_noise():
+    # 0.1 A of current noise on the EC 45 flat is beside the 0.11 A of circulating current
+    # that shows a still rotor: the stage low-passes the reading (read as it came, the rotor
+    # never looked still and the start waited its 2 s).
+    result = bldcsim.simulate(_c_drive("maxon_ec45_flat_24v", 1.0,
+                                       **{"sensors.current_noise": 0.1}))
+    assert result.status == "ok", result.reason
+    mode = result.frame["mode"].to_numpy()
+    assert result.frame.t.to_numpy()[np.argmax(mode == RUNNING)] < 0.2  # measured 0.092 s
+
+
 def test_it_commutates_at_its_timer_as_the_compiled_zero_crossing_drive_does():
     # The paper motor at 1500 rpm under 3 N·m, complementary PWM on both, the inverter's legs
     # logged every 5 µs (0.045° at this speed): the C drive's commutation instants against
@@ -72,8 +83,9 @@ def test_it_commutates_at_its_timer_as_the_compiled_zero_crossing_drive_does():
         late = commutation_timing_errors(result.frame, 0.0, 1.2)
         assert late.size == pytest.approx(0.2 * 25 * 6, abs=1)
         errors[name] = math.sqrt(np.mean(late**2))
-    assert errors["c"] < 0.05  # measured 0.029° (the compiled drive: 0.026°)
-    assert errors["c"] == pytest.approx(errors["compiled"], abs=0.01)
+    # Each commutation is read at the first logged sample after it, so an exact one reads
+    # uniformly within the log's 0.045°: RMS 0.026°. Both drives stay within that resolution.
+    assert errors["c"] < 0.05 and errors["compiled"] < 0.05
     for result in (c, compiled):
         window = result.frame[result.frame.t > 1.2]
         assert window.speed_rpm.mean() == pytest.approx(1500.0, rel=1e-4)

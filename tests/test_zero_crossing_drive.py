@@ -56,9 +56,10 @@ def test_commutates_within_a_degree_of_the_ideal_angle_in_the_drive(position, re
     """Paper motor at 1500 rpm under the 3 N·m load: the true rotor angle at each commutation
     the inverter made (its legs logged every 5 µs, 0.045° at this speed; a complementary PWM,
     whose floating leg is open throughout) against the sector's border. Zero-crossing
-    detection commutates at its timer's instant, 30° after the crossing, within the period;
-    the EMF's integral at the first control instant past its threshold, up to a period late
-    (0.45°)."""
+    detection commutates at its timer's instant, 30° after the crossing, within the period:
+    each commutation is read at the first sample after it, so an exact one reads within the
+    log's 0.045° (RMS 0.026° if uniform), which is what it shows. The EMF's integral commutates
+    at the first control instant past its threshold, up to a period late (0.45°)."""
     result = bldcsim.simulate(bldcsim.load_config("paper", ZERO_CROSSING | _pwm(20e3) | {
         "control.position": position, "observer.zero_crossing.reference": reference,
         "control.pwm.mode": "complementary", "simulation.duration": 1.4,

@@ -24,8 +24,9 @@
  *   it. DESYNC_CROSSINGS bad crossings in a row (or no crossing within START_TIMEOUT_S of a
  *   start) open every leg for COAST_S and start again.
  *
- * Time is an unsigned 32-bit count of TIMER_HZ ticks, as a firmware timer keeps it: intervals
- * are differences of counts, which wrap around without harm.
+ * Time is an unsigned 32-bit count of ticks of about TIMER_HZ (exactly a whole number of
+ * them to the PWM period), as a firmware timer keeps it: intervals are differences of counts,
+ * which wrap around without harm.
  *
  * Parameters ([control.c] parameters, all optional, in this order):
  *   0: the sense of rotation, +1 or -1 (default +1);
@@ -39,7 +40,8 @@
 
 BLDCSIM_EXPORT_ABI
 
-#define TIMER_HZ 10000000.0     /* 0.1 us ticks */
+#define TIMER_HZ 10000000.0     /* 0.1 us ticks, rounded to a whole number in a PWM period */
+#define STILL_FILTER_S 1e-3     /* the low-pass of the current that shows the swing */
 #define CONFIRM_SAMPLES 2
 #define START_CROSSINGS 6       /* good crossings in a row before the speed is reported */
 #define DESYNC_CROSSINGS 6      /* bad ones in a row: stop and start again */
@@ -74,6 +76,9 @@ typedef struct {
     double period_s, resistance, kp, ki, pole_pairs, dc_voltage, torque_per_amp;
     double start_current, align_duty;
     double still_emf;           /* V: the EMF between a and c of a rotor still enough */
+    double tick_hz;             /* the timer's ticks per second */
+    double still_weight;        /* the swing current's low-pass, per period */
+    double swing_current;       /* A, i_a - i_c low-passed */
     uint32_t align_ticks, still_ticks, still_wait_ticks, coast_ticks;
     uint32_t still_since;
     /* the drive */
@@ -151,6 +156,8 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     d->sense = parameter(config, 0, 1.0) < 0.0 ? -1 : 1;
     d->period_s = config->control_period_s;
     d->period_ticks = (uint32_t)(config->control_period_s * TIMER_HZ + 0.5);
+    d->tick_hz = d->period_ticks / config->control_period_s;
+    d->still_weight = fmin(config->control_period_s / STILL_FILTER_S, 1.0);
     d->resistance = config->resistance_ohm;
     d->kp = 2.0 * config->inductance_h * bandwidth;
     d->ki = 2.0 * config->resistance_ohm * bandwidth;
@@ -174,15 +181,15 @@ int bldcsim_init(void *state, const bldcsim_config *config)
     disc = damping * damping - 4.0 * inertia * stiffness;
     slowest = disc > 0.0 ? (damping - sqrt(disc)) / (2.0 * inertia) : damping / (2.0 * inertia);
     d->align_ticks = (uint32_t)(fmin(ALIGN_TIME_CONSTANTS / slowest, ALIGN_TIME_MAX_S)
-                                * TIMER_HZ);
+                                * d->tick_hz);
     /* Then wait until the parked rotor's swing has died out: the EMF between a and c (their
      * shapes part by about 2 at the parking angle) below that of a swing of STILL_SWING_RAD at
      * its frequency, for half a swing. */
     d->still_emf = 2.0 * config->ke_v_s * STILL_SWING_RAD * sqrt(stiffness / inertia)
         / config->pole_pairs;
-    d->still_ticks = (uint32_t)(PI_ / sqrt(stiffness / inertia) * TIMER_HZ);
-    d->still_wait_ticks = (uint32_t)(STILL_WAIT_MAX_S * TIMER_HZ);
-    d->coast_ticks = (uint32_t)(COAST_S * TIMER_HZ);
+    d->still_ticks = (uint32_t)(PI_ / sqrt(stiffness / inertia) * d->tick_hz);
+    d->still_wait_ticks = (uint32_t)(STILL_WAIT_MAX_S * d->tick_hz);
+    d->coast_ticks = (uint32_t)(COAST_S * d->tick_hz);
     d->now = 0;
     enter(d, ALIGNING);
     d->sector = PARKED_SECTOR;
@@ -222,10 +229,13 @@ static void align_period(double duty, bldcsim_commutation_outputs *out)
 }
 
 /* The parked rotor is still: the current its EMF drives between phases a and c, whose EMFs
- * move apart as it turns, below that of a still rotor's EMF. */
-static int still(const drive *d, const bldcsim_commutation_inputs *in)
+ * move apart as it turns, low-passed (a noisy reading averages out, a swing does not), below
+ * that of a still rotor's EMF. */
+static int still(drive *d, const bldcsim_commutation_inputs *in)
 {
-    return fabs(in->currents_a[0] - in->currents_a[2]) * d->resistance < d->still_emf;
+    d->swing_current += d->still_weight
+        * (in->currents_a[0] - in->currents_a[2] - d->swing_current);
+    return fabs(d->swing_current) * d->resistance < d->still_emf;
 }
 
 /* The timer's delay from a crossing at the electrical speed `speed` (rad/s) and the
@@ -239,8 +249,8 @@ static void time_to_commutation(drive *d, double speed, double acceleration)
     else
         tau = (sqrt(fmax(speed * speed + 2.0 * acceleration * angle, 0.0)) - speed)
             / acceleration;
-    d->commute_delay = (uint32_t)(tau * TIMER_HZ + 0.5);
-    d->interval = (uint32_t)(PI_ / 3.0 / speed * TIMER_HZ + 0.5);
+    d->commute_delay = (uint32_t)(tau * d->tick_hz + 0.5);
+    d->interval = (uint32_t)(PI_ / 3.0 / speed * d->tick_hz + 0.5);
 }
 
 /* The detector over the period that ended: a crossing found, confirmed or not. */
@@ -281,7 +291,8 @@ static void detect(drive *d, const bldcsim_commutation_inputs *in)
         return;
     d->crossed = 1;
     if (d->seen_before) {
-        double share = -d->before_value / (d->after_value - d->before_value);
+        double share = fmin(fmax(-d->before_value / (d->after_value - d->before_value), 0.0),
+                            1.0);
         double speed, acceleration, limit, mean, interval;
         uint32_t crossing = d->before_at
             + (uint32_t)(share * (double)(uint32_t)(d->after_at - d->before_at) + 0.5);
@@ -292,14 +303,14 @@ static void detect(drive *d, const bldcsim_commutation_inputs *in)
              * is twice the mean. It is not (the pair's torque grows as the rotor turns into
              * its sector), so the 30 degrees on cannot be timed from it: commutate now, 30
              * degrees early, and time the next from the next interval. */
-            double rise = (double)(uint32_t)(crossing - d->mode_since) / TIMER_HZ;
+            double rise = (double)(uint32_t)(crossing - d->mode_since) / d->tick_hz;
             d->mean_speed_e = 2.0 * (PI_ / 3.0) / rise;
             d->mean_interval_s = 0.0;
             d->from_rest = 0;
             d->commute_delay = 0;
-            d->interval = (uint32_t)(rise / 2.0 * TIMER_HZ + 0.5);
+            d->interval = (uint32_t)(rise / 2.0 * d->tick_hz + 0.5);
         } else {
-            interval = (double)(uint32_t)(crossing - d->crossing_at) / TIMER_HZ;
+            interval = (double)(uint32_t)(crossing - d->crossing_at) / d->tick_hz;
             mean = PI_ / 3.0 / interval;
             limit = ACCELERATION_LIMIT * mean / interval;
             acceleration = (mean - d->mean_speed_e) / (0.5 * (interval + d->mean_interval_s));
@@ -392,8 +403,10 @@ int bldcsim_commutation_step(void *state, const bldcsim_commutation_inputs *in,
             out->legs[x] = 0.0;
         for (int j = 0; j < 3; j++)
             out->edge_shares[j] = 1.0;
-        if ((uint32_t)(d->now - d->mode_since) >= d->coast_ticks)
+        if ((uint32_t)(d->now - d->mode_since) >= d->coast_ticks) {
             enter(d, ALIGNING);
+            d->swing_current = 0.0;
+        }
         return 0;
     case ALIGNING:
         align_period(d->align_duty, out);
@@ -415,7 +428,7 @@ int bldcsim_commutation_step(void *state, const bldcsim_commutation_inputs *in,
     }
     detect(d, in);
     if (d->bad_streak >= DESYNC_CROSSINGS || (d->mode == STARTING && !d->have_interval
-            && (uint32_t)(d->now - d->mode_since) > (uint32_t)(START_TIMEOUT_S * TIMER_HZ))) {
+            && (uint32_t)(d->now - d->mode_since) > (uint32_t)(START_TIMEOUT_S * d->tick_hz))) {
         restart(d);
         for (int x = 0; x < 3; x++)
             out->legs[x] = 0.0;
@@ -431,7 +444,7 @@ int bldcsim_commutation_step(void *state, const bldcsim_commutation_inputs *in,
         if (d->mode == RUNNING) {
             out->speed_rad_s = d->sense * omega_e / d->pole_pairs;
             out->angle_e_rad = d->crossing_middle
-                + d->sense * fmin(omega_e * since_crossing / TIMER_HZ, PI_ / 3.0);
+                + d->sense * fmin(omega_e * since_crossing / d->tick_hz, PI_ / 3.0);
         }
         /* No crossing for two intervals: take one now, a bad one. */
         if (!d->crossed && d->interval > 0

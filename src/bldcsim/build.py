@@ -117,10 +117,11 @@ def load_params(settings: Settings) -> LoadParams:
 def sensor_params(settings: Settings) -> SensorParams:
     """The sensors' imperfections and the position sensor the controller reads: none for a
     sensorless position source, whatever the shaft carries, or the source's own front end
-    (the comparator's). The terminals are sampled at the control instants where the source
-    asks for them (``Part.samples_terminals``)."""
+    (the comparator's). The terminals are sampled at the control instants where the position
+    source or the commutation stage asks for them (``Part.samples_terminals``)."""
     s = settings.sensors
-    source = find("position", controller_parts(settings)["position"])
+    chosen = controller_parts(settings)
+    source, stage = find("position", chosen["position"]), find("commutation", chosen["commutation"])
     front_end = source.front_end(settings) if source.front_end is not None else None
     return SensorParams(
         current_noise=s.current_noise,
@@ -132,8 +133,8 @@ def sensor_params(settings: Settings) -> SensorParams:
                   else HallSensors(math.radians(s.hall_offset_deg)) if s.position == "hall"
                   else POSITION_SENSORS[s.position]),
         seed=s.seed,
-        terminal_samples=(source.samples_terminals is not None
-                          and source.samples_terminals(settings)),
+        terminal_samples=any(part.samples_terminals is not None
+                             and part.samples_terminals(settings) for part in (source, stage)),
     )
 
 

@@ -140,9 +140,14 @@ def _vector(legs) -> int:
     return 0
 
 
+def always(settings: Settings) -> bool:
+    """The C stage may read the terminals sampled at the instant, on any position source."""
+    return True
+
+
 C_STAGE = register(Part(
     kind="commutation", name="c", params_type=CStageParams, build=build_c_stage,
-    new_state=new_c_stage_state, functions={"step": c_stage_step},
+    new_state=new_c_stage_state, functions={"step": c_stage_step}, samples_terminals=always,
 ))
 
 
@@ -188,13 +193,8 @@ def no_position_sensor(settings: Settings) -> None:
     return None
 
 
-def always(settings: Settings) -> bool:
-    """The C stage may read the terminals sampled at the instant."""
-    return True
-
-
 C_SENSED = register(Part(
     kind="position", name="c", params_type=CSensedParams, build=build_c_sensed,
     new_state=new_c_sensed_state, functions={"estimate": c_sensed_estimate},
-    front_end=no_position_sensor, samples_terminals=always,
+    front_end=no_position_sensor,
 ))

@@ -157,12 +157,17 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
     """Position and speed from the sensor, then the speed loop and the commutation.
 
     A source with a front end of its own (``starts_itself``) starts the motor itself: until
-    its estimate is valid the record's mode is ``OWN_START``, not ``RUNNING``."""
+    its estimate is valid (again, after a restart of its own) the record's mode is
+    ``OWN_START``, not ``RUNNING``, the torque reference 0, and the speed law starts afresh
+    from the speed it then gives."""
     t = k * params.control_period
     loop, signals = state.speed_loop, state.signals
     estimate = position_estimate(params.position, tables, state.position, k, meas,
                                  state.last_legs, False, RUNNING, 1, signals, state.timer)
     loop[SPEED_EST] = estimate.speed
+    if starts_itself and not estimate.valid:
+        loop[SPEED_VALID] = 0.0
+        loop[TORQUE_REF] = 0.0
     if k % params.speed_steps == 0:
         # The speed loop starts once a speed is known (with the encoder: at the second
         # speed instant), the speed law from that speed.

@@ -146,7 +146,8 @@ class Part:
         sensorless in the settings' sense (``control.sensorless = true``) and starts the motor
         itself (``sensorless`` False: the drive runs no start-up for it).
     samples_terminals : callable, optional
-        For a position source: ``samples_terminals(settings) -> bool``, whether the drive
+        For a position source or a commutation stage: ``samples_terminals(settings) -> bool``,
+        whether the drive
         reads the terminal voltages sampled at the control instants too (the measurements'
         ``terminal_samples``; they cost the loop a plant evaluation a period). Without it: no.
     timed_commutation : bool

@@ -13,9 +13,10 @@
  *   a sensorless drive that starts the motor itself) and reports its estimate, which the
  *   speed loop runs on; with control.position = "sensor" it is given the sensor's.
  *
- * One library may define both. bldcsim calls bldcsim_init from Python when it builds the
- * drive, once for each part that is in C, and the steps from its compiled loop, through
- * function pointers: no Python runs between the loop and the C code.
+ * One library may define both (they share [control.c], its parameters included). bldcsim
+ * calls bldcsim_init from Python when it builds the drive, once for each part that is in C,
+ * on that part's own state (it is not told which part), and the steps from its compiled loop,
+ * through function pointers: no Python runs between the loop and the C code.
  *
  * State: each part keeps everything it remembers in the opaque state bldcsim allocates for it
  * (bldcsim_state_size() bytes, 16-byte aligned, zeroed before bldcsim_init); every run starts
