@@ -27,8 +27,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from bldcsim.analysis.figures import save_figures
-from bldcsim.analysis.reach import ReachWarning, pair_torque_constant
+from bldcsim.analysis.reach import ReachWarning
 from bldcsim.config import ConfigError, Settings
+from bldcsim.control.motor_model import pair_torque_constant
 from bldcsim.files import write_text_atomic
 from bldcsim.simulation import simulate
 from bldcsim.tuning.values import with_values

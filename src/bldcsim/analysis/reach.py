@@ -28,9 +28,8 @@ import warnings
 from scipy.optimize import brentq
 
 from bldcsim.build import load_params
-from bldcsim.config import MotorSettings, Settings, SettingsWarning
-from bldcsim.control.motor_model import RPM_TO_RAD_S, shape_kind
-from bldcsim.emf_shapes import half_ramp_rad, pair_constant
+from bldcsim.config import Settings, SettingsWarning
+from bldcsim.control.motor_model import RPM_TO_RAD_S, pair_torque_constant
 from bldcsim.model.mechanics import load_torque
 
 WARN_BEYOND = 1.1
@@ -39,12 +38,6 @@ WARN_BEYOND = 1.1
 
 class ReachWarning(SettingsWarning):
     """A speed reference beyond what the motor can reach at its DC-link voltage."""
-
-
-def pair_torque_constant(motor: MotorSettings) -> float:
-    """``k_M``, the torque per current of the pair six-step conduction drives (the pair
-    constant times ``ke``), N·m/A."""
-    return pair_constant(shape_kind(motor), half_ramp_rad(motor.flat_top_deg)) * motor.ke
 
 
 def reachable_speed_rpm(settings: Settings, sense: float, t: float) -> float:

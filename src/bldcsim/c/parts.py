@@ -16,8 +16,7 @@ import numpy as np
 
 from bldcsim.c.library import Library, compile_source, load
 from bldcsim.config import ConfigError, MotorSettings, Settings
-from bldcsim.control.motor_model import shape_kind
-from bldcsim.emf_shapes import half_ramp_rad, pair_constant
+from bldcsim.control.motor_model import pair_torque_constant
 
 SLOT_BYTES = 8
 
@@ -80,8 +79,7 @@ def initialised_state(library: Library, settings: Settings, nominal: MotorSettin
         "speed_period_s": c.speed_period, "control_period_s": c.control_period,
         "inertia_kg_m2": nominal.inertia, "damping_nm_s": nominal.damping,
         "ke_v_s": nominal.ke, "resistance_ohm": nominal.resistance,
-        "pair_torque_constant_nm_a": nominal.ke * pair_constant(
-            shape_kind(nominal), half_ramp_rad(nominal.flat_top_deg)),
+        "pair_torque_constant_nm_a": pair_torque_constant(nominal),
         "inductance_h": nominal.inductance, "pole_pairs": nominal.poles / 2,
         "torque_limit_nm": c.torque_limit, "dc_voltage_v": settings.inverter.dc_voltage,
         "parameters": parameters, "parameter_count": len(c.c.parameters)})

@@ -11,7 +11,7 @@ import numpy as np
 
 from bldcsim.config import MotorSettings
 from bldcsim.control.emf_position import unit_emf_magnitude
-from bldcsim.emf_shapes import half_ramp_rad, shape_code
+from bldcsim.emf_shapes import half_ramp_rad, pair_constant, shape_code
 
 RPM_TO_RAD_S = math.pi / 30.0
 
@@ -20,6 +20,12 @@ def shape_kind(motor: MotorSettings) -> int:
     """The :mod:`bldcsim.emf_shapes` code of the motor's back-EMF shape (a delta's: its
     equivalent star's)."""
     return shape_code(motor.backemf, motor.winding)
+
+
+def pair_torque_constant(motor: MotorSettings) -> float:
+    """``k_M``, the torque per current of the pair six-step conduction drives (the pair
+    constant times ``ke``; Theory, "The pair constant"), N·m/A."""
+    return pair_constant(shape_kind(motor), half_ramp_rad(motor.flat_top_deg)) * motor.ke
 
 
 def inductance_s(motor: MotorSettings) -> float:

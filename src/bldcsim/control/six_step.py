@@ -52,11 +52,11 @@ from numba import njit
 
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
-from bldcsim.control.motor_model import inductance_s, shape_kind
+from bldcsim.control.motor_model import inductance_s, pair_torque_constant, shape_kind
 from bldcsim.control.parts import Part, controller_parts, find, register
 from bldcsim.control.timer import COMMUTED_SHARE, ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
-from bldcsim.emf_shapes import half_ramp_rad, pair_constant, wrap_angle
+from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
 from bldcsim.inlining import INLINE
 
 HIGH_SIDE, LOW_SIDE, COMPLEMENTARY = range(3)
@@ -119,8 +119,7 @@ def build_six_step(settings: Settings, nominal: MotorSettings) -> SixStepParams:
         ke=nominal.ke,
         shape_kind=shape_kind(nominal),
         half_ramp_rad=half_ramp_rad(nominal.flat_top_deg),
-        torque_per_current=nominal.ke * pair_constant(shape_kind(nominal),
-                                                      half_ramp_rad(nominal.flat_top_deg)),
+        torque_per_current=pair_torque_constant(nominal),
     )
 
 
