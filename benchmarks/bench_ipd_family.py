@@ -15,8 +15,8 @@ from datetime import date
 import numpy as np
 
 import bldcsim
-from bldcsim.build import ALIGN_CURRENT_SHARE
-from bldcsim.signals import GO
+from bldcsim.control.supervisor import GO
+from bldcsim.control.supervisor_design import ALIGN_CURRENT_SHARE
 from bldcsim.tuning.family import random_family
 
 SWING = 0.1

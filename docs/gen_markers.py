@@ -1,8 +1,9 @@
 """Tables generated from the code into hand-written pages, at ``<!-- bldcsim:NAME -->``.
 
 The paper's criteria (:mod:`bldcsim.analysis.criteria`) and the departures from the printed
-paper (:mod:`bldcsim.analysis.departures`) are the report's own lists; the pages show the
-same, so they cannot say otherwise than the code.
+paper (:mod:`bldcsim.analysis.departures`) are the report's own lists, the supervisor's states
+its own table (:mod:`bldcsim.control.supervisor`); the pages show the same, so they cannot say
+otherwise than the code.
 """
 
 from __future__ import annotations
@@ -93,8 +94,26 @@ def motor_library() -> str:
     return "\n".join(lines)
 
 
+def supervisor() -> str:
+    """The supervisor's modes and its transitions (:mod:`bldcsim.control.supervisor`) as two
+    Markdown tables; the transitions that share an event and a target on one row."""
+    from bldcsim.control.supervisor import TRANSITIONS, Mode
+
+    lines = ["| `mode` | name | what the drive does |", "|---|---|---|"]
+    lines += [f"| {mode.value} | `{mode.name}` | {mode.meaning} |" for mode in Mode]
+    rows: dict[tuple, list] = {}
+    for before, event, after in TRANSITIONS:
+        rows.setdefault((event, after), []).append(before)
+    lines += ["", "| from | on | to |", "|---|---|---|"]
+    for (event, after), befores in rows.items():
+        sources = ", ".join(f"`{before.name}`" for before in befores)
+        lines.append(f"| {sources} | `{event.name}`: {event.meaning} | `{after.name}` |")
+    return "\n".join(lines)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {"criteria": criteria, "departures": departures,
-                                            "motor_library": motor_library}
+                                            "motor_library": motor_library,
+                                            "supervisor": supervisor}
 
 
 def expand(markdown: str) -> str:

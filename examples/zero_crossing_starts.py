@@ -20,7 +20,7 @@ import argparse
 import numpy as np
 
 import bldcsim
-from bldcsim.signals import RUNNING
+from bldcsim.control.supervisor import RUNNING
 
 # preset: (PWM frequency [Hz], PWM mode, rated speed [rpm], load [N·m], run [s])
 MOTORS = {

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import bldcsim
-from bldcsim.build import GO_REACH_MARGIN, START_TORQUE_SHARE, controller_params, fixed_go_reach
+from bldcsim.build import controller_params
 from bldcsim.control import startup as su
-from bldcsim.signals import GO, RUNNING
+from bldcsim.control.supervisor import GO, RUNNING
+from bldcsim.control.supervisor_design import GO_REACH_MARGIN, START_TORQUE_SHARE, fixed_go_reach
 
 ANGLES_DEG = [30.0 * k for k in range(12)]  # mechanical, as `bldcsim compare` tries them
 

@@ -12,7 +12,7 @@ import bldcsim
 from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
-from bldcsim.signals import OWN_START, RUNNING
+from bldcsim.control.supervisor import OWN_START, RUNNING
 from bldcsim.tuning.family import random_family
 
 ZCD = Path(__file__).parents[1] / "examples" / "c" / "zero_crossing_stage.c"

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import bldcsim
-from bldcsim.build import ALIGN_CURRENT_SHARE
 from bldcsim.config import ConfigError
-from bldcsim.signals import ALIGN_FIRST, DETECTING, GO, RUNNING
+from bldcsim.control.supervisor import ALIGN_FIRST, DETECTING, GO, RUNNING
+from bldcsim.control.supervisor_design import ALIGN_CURRENT_SHARE
 from bldcsim.tuning.family import random_family
 
 SWING = 0.1  # the inductance on the magnet's axis 10 % below or above L − M far past the knee

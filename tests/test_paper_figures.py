@@ -22,7 +22,7 @@ from bldcsim.analysis.paper_figures import (
     zoom_load_step,
     zoom_startup,
 )
-from bldcsim.signals import DETECTING, GO
+from bldcsim.control.supervisor import DETECTING, GO
 
 DT = 2e-4
 N = 3000  # 0.6 s

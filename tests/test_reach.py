@@ -17,7 +17,7 @@ from bldcsim.analysis.reach import (
 )
 from bldcsim.analysis.verdict import NOT_TRACKING, START_FAILED, held_stretches, judge
 from bldcsim.control.protection import PROTECTION_NONE
-from bldcsim.signals import RUNNING
+from bldcsim.control.supervisor import RUNNING
 
 BEYOND = 4500.0  # rpm: three times the paper motor's rated speed
 

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 import bldcsim
-from bldcsim.build import check_buildable, startup_params
+from bldcsim.build import check_buildable
 from bldcsim.config import ConfigError
 from bldcsim.control import startup as su
 from bldcsim.control.protection import PROTECTION_STARTUP
+from bldcsim.control.supervisor_design import startup_params
 
 RATED = 1500.0  # rpm
 BAND = 0.01  # the speed must be within 1 % of the reference ...

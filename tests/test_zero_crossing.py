@@ -19,9 +19,10 @@ from bldcsim.config import ConfigError
 from bldcsim.control import floating_phase as fp
 from bldcsim.control import zero_crossing as zc
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.control.timer import new_timer
 from bldcsim.emf_shapes import phase_shapes
-from bldcsim.signals import RUNNING, Measurements, NoPositionReading, new_signal_array
+from bldcsim.signals import Measurements, NoPositionReading, new_signal_array
 
 PWM_HZ = 20e3
 ZERO_CROSSING = {"control.sensorless": True, "control.position": "zero_crossing",

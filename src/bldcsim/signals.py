@@ -20,14 +20,6 @@ from numba import njit
 RAD_S_TO_RPM = 30.0 / math.pi
 INV_SQRT3 = 1.0 / math.sqrt(3.0)
 
-# The drive's modes: the start-up's, in order, then legs off waiting for a reference, tripped,
-# legs off coasting after a loss of synchronism (bldcsim.control.loss_of_sync), the
-# start-up's initial position detection (bldcsim.control.ipd), which comes before the go, and
-# a position source that starts the motor itself before its estimate is valid (the C stage's).
-(ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING, DETECTING,
- OWN_START) = range(9)
-
-
 class EncoderReading(NamedTuple):
     """An encoder's reading."""
 
@@ -122,7 +114,7 @@ class Signal(IntEnum):
     DAMPING_EST = 31  # drive: N·m·s/rad, identified (NaN until it runs)
     MMRAS_THETA1 = 32  # drive: MMRAS θ₁ (NaN otherwise)
     MMRAS_THETA2 = 33  # drive: MMRAS θ₂ (NaN otherwise)
-    MODE = 34  # drive: ALIGN_FIRST … OWN_START
+    MODE = 34  # drive: the supervisor's mode (bldcsim.control.supervisor.Mode)
     PROTECTION = 35  # drive: the latched protection code (bldcsim.control.protection)
     V_DC = 36  # plant: V, the DC link
     I_DC = 37  # plant: A, mean positive-rail current from the sample to the next

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from bldcsim.signals import COASTING
+from bldcsim.control.supervisor import COASTING
 
 # A commutation this far from its border is a desync (Theory, "Scoring the methods").
 DESYNC_DEG = 60.0

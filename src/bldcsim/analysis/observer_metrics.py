@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from bldcsim.analysis.metrics import ScenarioTiming, steady_window, time_to_stay_within
-from bldcsim.signals import RUNNING
+from bldcsim.control.supervisor import RUNNING
 
 OBSERVER_METRIC_NAMES: tuple[str, ...] = (
     "emf_q_peak_v",

@@ -44,7 +44,7 @@ from bldcsim.analysis.metrics import (
     steady_window,
 )
 from bldcsim.analysis.observer_metrics import _startup_time
-from bldcsim.signals import (
+from bldcsim.control.supervisor import (
     ALIGN_FIRST,
     ALIGN_SECOND,
     COASTING,

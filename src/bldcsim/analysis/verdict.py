@@ -56,8 +56,8 @@ from bldcsim.control.protection import (
     PROTECTION_NONE,
     PROTECTION_STARTUP,
 )
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.params import ControllerParams
-from bldcsim.signals import RUNNING
 
 OK = "ok"
 NOT_TRACKING = "not_tracking"

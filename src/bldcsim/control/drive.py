@@ -23,6 +23,7 @@ from numba.extending import overload
 
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control import startup as su
+from bldcsim.control import supervisor as sv
 from bldcsim.control.parts import (
     commutation_step,
     is_sensorless,
@@ -42,13 +43,7 @@ from bldcsim.control.parts import (
     speed_law_step,
 )
 from bldcsim.control.protection import PROTECTION_NONE, open_all_legs
-from bldcsim.control.timer import new_timer
-from bldcsim.control.torque import torque_estimate
-from bldcsim.emf_shapes import wrap_angle
-from bldcsim.inlining import INLINE
-from bldcsim.params import ControllerParams, ControllerTables
-from bldcsim.profiles import profile_value
-from bldcsim.signals import (
+from bldcsim.control.supervisor import (
     ALIGN_FIRST,
     ALIGN_SECOND,
     COASTING,
@@ -58,10 +53,15 @@ from bldcsim.signals import (
     RUNNING,
     TRIPPED,
     WAITING,
-    Measurements,
-    Signal,
-    new_signal_array,
+    transition,
 )
+from bldcsim.control.timer import new_timer
+from bldcsim.control.torque import torque_estimate
+from bldcsim.emf_shapes import wrap_angle
+from bldcsim.inlining import INLINE
+from bldcsim.params import ControllerParams, ControllerTables
+from bldcsim.profiles import profile_value
+from bldcsim.signals import Measurements, Signal, new_signal_array
 
 MAX_EDGES = 3  # edges a commutation stage may put within a control period
 
@@ -88,15 +88,20 @@ class ControllerState(NamedTuple):
 
 
 def new_controller_state(params: ControllerParams) -> ControllerState:
-    """Controller state at power-up: every part at rest, the signals NaN until written."""
+    """Controller state at power-up: every part at rest, the signals NaN until written; the
+    supervisor waiting for a reference (sensorless), starting on its source (a source that
+    starts the motor itself) or running (on a sensor)."""
     signals = new_signal_array()
+    source = part_of(params.position)
+    first_mode = (WAITING if source.sensorless
+                  else OWN_START if source.front_end is not None else RUNNING)
     return ControllerState(
         part_of(params.commutation).new_state(params.commutation, signals),
         part_of(params.position).new_state(params.position, signals),
         part_of(params.speed_law).new_state(params.speed_law, signals),
         np.zeros(9),
         part_of(params.shaft).new_state(params.shaft, signals),
-        su.new_startup_state(params.startup.detect), ls.new_loss_of_sync_state(),
+        su.new_startup_state(params.startup.detect, first_mode), ls.new_loss_of_sync_state(),
         np.zeros(3, np.int64), np.zeros((MAX_EDGES, 3), np.int64), new_timer(), signals,
     )
 
@@ -180,14 +185,26 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
         loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
-    mode = OWN_START if starts_itself and not estimate.valid else RUNNING
-    _report(signals, vector, sector, estimate.theta_e, torque_est, loop, mode,
-            PROTECTION_NONE)
+    if starts_itself:
+        _follow_own_start(state.startup, estimate.valid)
+    _report(signals, vector, sector, estimate.theta_e, torque_est, loop,
+            int(state.startup[su.MODE]), PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan
     signals[Signal.DAMPING_EST] = math.nan
     signals[Signal.LOAD_TORQUE_EST] = math.nan
     return first, second, third
+
+
+@njit(cache=True, inline=INLINE)
+def _follow_own_start(startup_state, valid: bool) -> None:
+    """A source that starts the motor itself runs once its estimate is valid and starts again
+    once it is not."""
+    starting = startup_state[su.MODE] == OWN_START
+    if valid and starting:
+        transition(startup_state, su.MODE, sv.OWN_ESTIMATE_VALID)
+    elif not valid and not starting:
+        transition(startup_state, su.MODE, sv.OWN_ESTIMATE_LOST)
 
 
 @njit(cache=True, inline=INLINE)
@@ -389,7 +406,7 @@ def _hand_back(params, state) -> None:
     power-up) and the shaft estimator waits for the lock again; the hand-over itself restarts
     the source and the speed law.
     """
-    su.hand_back(state.startup)
+    transition(state.startup, su.MODE, sv.HANDED_BACK)
     position_stop(params.position, state.position)
     shaft_restart(params.shaft, state.shaft)
     state.speed_loop[SPEED_EST] = 0.0
@@ -412,9 +429,9 @@ def _lose_sync(params, state, legs_out, cause: int) -> None:
     """
     open_all_legs(legs_out)
     if ls.react(state.loss_of_sync, params.loss_of_sync.retries, cause):
-        su.begin_coast(state.startup)
+        transition(state.startup, su.MODE, sv.SYNC_LOST)
     else:
-        su.trip(state.startup)
+        transition(state.startup, su.MODE, sv.SYNC_LOST_FOR_GOOD)
     position_stop(params.position, state.position)
     state.speed_loop[SPEED_EST] = 0.0
 
@@ -442,7 +459,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     state.speed_loop[SPEED_EST] = speed
     speed_law_reset(params.speed_law, state.speed_law, speed, state.signals)
     ls.restart_detection(state.loss_of_sync)
-    su.resume(state.startup)
+    transition(state.startup, su.MODE, sv.CAUGHT)
 
 
 @njit(cache=True, inline=INLINE)

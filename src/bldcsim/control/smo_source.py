@@ -22,9 +22,10 @@ from bldcsim.control import smo
 from bldcsim.control import speed_observer as so
 from bldcsim.control.motor_model import inductance_s, rated_emf, shape_kind
 from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
-from bldcsim.signals import RUNNING, Signal, clarke
+from bldcsim.signals import Signal, clarke
 
 DEFAULT_BANDWIDTH_TC = 0.2  # ω_o·Tc: k1·Tc/Φ = 2ζ·ω_o·Tc = 0.4 < 1 (discrete limit)
 OVERSPEED = 1.2  # the observer's reaching condition holds up to this share of rated speed

@@ -47,10 +47,10 @@ import numpy as np
 from numba import njit
 
 from bldcsim.control import ipd
+from bldcsim.control import supervisor as sv
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
-from bldcsim.emf_shapes import wrap_angle
-from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING …
+from bldcsim.control.supervisor import (  # noqa: F401  the modes, also read as su.RUNNING …
     ALIGN_FIRST,
     ALIGN_SECOND,
     COASTING,
@@ -59,7 +59,9 @@ from bldcsim.signals import (  # noqa: F401  the modes, also read as su.RUNNING 
     RUNNING,
     TRIPPED,
     WAITING,
+    transition,
 )
+from bldcsim.emf_shapes import wrap_angle
 
 # Layout of the start-up state array.
 (MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED,
@@ -76,11 +78,12 @@ FORWARD_VECTORS = (1, 6)  # V1 parks at 210°, V6 at 150°
 REVERSE_VECTORS = (6, 1)
 
 
-def new_startup_state(detect: bool = False) -> np.ndarray:
+def new_startup_state(detect: bool = False, mode: int = WAITING) -> np.ndarray:
     """Waiting for a reference (:func:`follow_reference` begins the start-up), forward; with
-    ``detect`` the first start begins with the initial position detection."""
+    ``detect`` the first start begins with the initial position detection. A drive that does
+    not start from the alignment begins in its own first ``mode``."""
     state = np.zeros(STARTUP_STATE_SIZE)
-    state[MODE] = WAITING
+    state[MODE] = mode
     state[DIRECTION] = 1.0
     state[DETECTION_ALLOWED] = 1.0 if detect else 0.0
     return state
@@ -114,35 +117,11 @@ def follow_reference(state, demand: int) -> None:
     if demand == own:
         return
     if demand == 0:
-        state[MODE] = WAITING
+        transition(state, MODE, sv.REFERENCE_GONE)
         return
     state[DIRECTION] = demand
     state[RETRIES_USED] = 0.0
     _begin(state)
-
-
-@njit(cache=True)
-def hand_back(state) -> None:
-    """From running back to waiting: :func:`follow_reference` begins the start-up again."""
-    state[MODE] = WAITING
-
-
-@njit(cache=True)
-def begin_coast(state) -> None:
-    """From running to coasting with the legs off, after a loss of synchronism."""
-    state[MODE] = COASTING
-
-
-@njit(cache=True)
-def resume(state) -> None:
-    """From coasting back to running: the spinning rotor has been caught."""
-    state[MODE] = RUNNING
-
-
-@njit(cache=True)
-def trip(state) -> None:
-    """Legs off for good."""
-    state[MODE] = TRIPPED
 
 
 @njit(cache=True)
@@ -164,7 +143,7 @@ def retry(state, retries: int) -> None:
         state[RETRIES_USED] += 1.0
         _begin(state)
     else:
-        trip(state)
+        transition(state, MODE, sv.GAVE_UP)
 
 
 @njit(cache=True)
@@ -177,7 +156,7 @@ def protection(state) -> int:
 def _begin(state) -> None:
     """Enter the initial position detection, while it is allowed, else the first alignment
     step, with the hand-over test and the attempt timer at zero."""
-    state[MODE] = DETECTING if state[DETECTION_ALLOWED] != 0.0 else ALIGN_FIRST
+    transition(state, MODE, sv.DETECT if state[DETECTION_ALLOWED] != 0.0 else sv.ALIGN)
     state[DETECTED] = 0.0
     state[PULSE] = 0.0
     state[PULSE_STEPS] = 0.0
@@ -280,11 +259,16 @@ def advance_mode(state, first_steps: int, second_steps: int, handover: bool,
     alignment step also waits for ``still``)."""
     state[MODE_STEPS] += 1.0
     mode = int(state[MODE])
-    if (mode == ALIGN_FIRST and state[MODE_STEPS] >= first_steps) or (
-        mode == ALIGN_SECOND and state[MODE_STEPS] >= second_steps and still
-    ) or (mode == GO and handover):
-        state[MODE] = mode + 1
-        state[MODE_STEPS] = 0.0
+    if mode == ALIGN_FIRST and state[MODE_STEPS] >= first_steps:
+        event = sv.FIRST_STEP_DONE
+    elif mode == ALIGN_SECOND and state[MODE_STEPS] >= second_steps and still:
+        event = sv.PARKED
+    elif mode == GO and handover:
+        event = sv.HANDED_OVER
+    else:
+        return
+    transition(state, MODE, event)
+    state[MODE_STEPS] = 0.0
 
 
 @njit(cache=True)
@@ -316,9 +300,9 @@ def detect(state, currents, directions: int, pulse_steps: int, wait_steps: int,
     if contrast >= ipd.MIN_CONTRAST:
         state[DETECTED] = 1.0
         state[DETECTED_ANGLE] = angle
-        state[MODE] = GO
+        transition(state, MODE, sv.DETECTED)
     else:
-        state[MODE] = ALIGN_FIRST
+        transition(state, MODE, sv.NOT_DETECTED)
 
 
 @njit(cache=True)
@@ -329,7 +313,7 @@ def go_angle(state, direction: int, acceleration: float, top_speed: float,
     The paper's go holds Θ1's middle after the alignment, whose rotor is parked at its start
     (a detected angle a sector's half ahead in the sense of rotation, the same lead). Where
     that fixed vector cannot bring the rotor to the hand-over speed (``acceleration > 0``,
-    :func:`bldcsim.build.startup_params`), the angle ramps from there in the sense of
+    :func:`bldcsim.control.supervisor_design.startup_params`), the angle ramps from there in the sense of
     rotation at ``acceleration`` up to ``top_speed``, and the rotor follows it a load angle
     behind, as a synchronous machine follows its field.
     """

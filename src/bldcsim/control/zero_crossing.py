@@ -82,10 +82,11 @@ from bldcsim.control.dtc import sector_from_angle
 from bldcsim.control.loss_of_sync import SYNC_LOSS_CROSSINGS, SYNC_LOSS_NONE, SYNC_LOSS_OVERDUE
 from bldcsim.control.motor_model import shape_kind, unit_emf_peak
 from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.control.timer import COMMUTED_SHARE
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
-from bldcsim.signals import RUNNING, Signal, clarke
+from bldcsim.signals import Signal, clarke
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
 PARKED_SHAPE = 2.0  # |f_x − (f_y + f_z)/2| of the floating phase at a parking angle

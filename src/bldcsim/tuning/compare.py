@@ -38,7 +38,7 @@ import pandas as pd
 
 from bldcsim.analysis.commutation import commutation_errors, desyncs
 from bldcsim.config import ConfigError, Settings
-from bldcsim.signals import RUNNING
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.simulation import simulate
 from bldcsim.tuning.execution import error_reason
 from bldcsim.tuning.robustness import controller_pins, study_cases

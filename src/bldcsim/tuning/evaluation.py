@@ -23,8 +23,8 @@ import numpy as np
 
 from bldcsim.analysis.metrics import steady_window
 from bldcsim.config import Settings
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.results import Result
-from bldcsim.signals import RUNNING
 from bldcsim.simulation import scenario_timing, simulate
 from bldcsim.tuning.execution import error_reason
 from bldcsim.tuning.gains import ObserverGains

@@ -27,7 +27,8 @@ import math
 import numpy as np
 
 from bldcsim.analysis.reach import reachable_speed_rpm
-from bldcsim.build import STARTUP_TIMEOUT_FACTOR, controller_params
+from bldcsim.build import controller_params
+from bldcsim.control.supervisor_design import STARTUP_TIMEOUT_FACTOR
 from bldcsim.scenarios import load_config
 
 BOUNDS = {
