@@ -313,9 +313,9 @@ def go_angle(state, direction: int, acceleration: float, top_speed: float,
     The paper's go holds Θ1's middle after the alignment, whose rotor is parked at its start
     (a detected angle a sector's half ahead in the sense of rotation, the same lead). Where
     that fixed vector cannot bring the rotor to the hand-over speed (``acceleration > 0``,
-    :func:`bldcsim.control.supervisor_design.startup_params`), the angle ramps from there in the sense of
-    rotation at ``acceleration`` up to ``top_speed``, and the rotor follows it a load angle
-    behind, as a synchronous machine follows its field.
+    :func:`bldcsim.control.supervisor_design.startup_params`), the angle ramps from there in
+    the sense of rotation at ``acceleration`` up to ``top_speed``, and the rotor follows it a
+    load angle behind, as a synchronous machine follows its field.
     """
     start = (state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD if state[DETECTED] != 0.0
              else GO_ANGLE_RAD)
