@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 import bldcsim
+import bldcsim.build
 
 try:
     from bldcsim.scenarios import preset_names
@@ -32,9 +33,13 @@ TIMING_METRICS = {"wall_time_s", "sim_s_per_wall_s", "realtime_factor"}
 
 
 def cases() -> list[tuple[str, dict]]:
-    """(name, overrides) of every preset × speed law × position source."""
+    """(name, overrides) of every preset as it is and, where its speed law can be chosen, ×
+    speed law × position source."""
     found = []
     for preset in preset_names():
+        found.append((f"{preset}-as-is", {}))
+        if bldcsim.load_config(preset).control.speed_controller == "throttle":
+            continue  # an ESC: throttle-commanded, on its own front end
         for law in ("pi", "mmras"):
             for sensorless in (True, False):
                 name = f"{preset}-{law}-{'sensorless' if sensorless else 'sensored'}"
@@ -51,10 +56,18 @@ def cases() -> list[tuple[str, dict]]:
 
 
 def save(folder: Path) -> None:
+    """Run every case; a case the settings refuse is kept as its error."""
     folder.mkdir(parents=True, exist_ok=True)
     snapshot = {}
     for name, overrides in cases():
-        result = bldcsim.simulate(bldcsim.load_config(name.split("-")[0], overrides))
+        try:
+            settings = bldcsim.load_config(name.split("-")[0], overrides)
+            bldcsim.build.check_buildable(settings)
+        except bldcsim.ConfigError as error:
+            snapshot[name] = {"status": "refused", "reason": str(error), "metrics": {}}
+            print(name, "refused", flush=True)
+            continue
+        result = bldcsim.simulate(settings)
         snapshot[name] = {"status": result.status, "reason": result.reason,
                           "metrics": {k: v for k, v in result.metrics.items()
                                       if k not in TIMING_METRICS}}
@@ -90,6 +103,8 @@ def compare(before: Path, after: Path) -> int:
             if _differs(va, vb):
                 print(f"{name}: {metric} {va!r} -> {vb!r}")
                 failures += 1
+        if a["status"] == "refused":
+            continue
         frame_a = pd.read_parquet(before / f"{name}.parquet")
         frame_b = pd.read_parquet(after / f"{name}.parquet")
         if list(frame_a.columns) != list(frame_b.columns) or len(frame_a) != len(frame_b):
