@@ -142,7 +142,7 @@ def test_the_ramped_go_angle_accelerates_then_holds_its_top_speed():
     acceleration, top, period = 100.0, 50.0, 1e-3  # electrical rad/s², rad/s; s
     angles, speeds = [], []
     for steps in range(1001):
-        state[su.MODE_STEPS] = float(steps)
+        state.ints[su.Ints.MODE_STEPS] = steps
         angle, speed = su.go_angle(state, -1, acceleration, top, period)
         angles.append(angle)
         speeds.append(speed)

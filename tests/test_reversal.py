@@ -11,6 +11,7 @@ from bldcsim.config import ConfigError
 from bldcsim.control import startup as su
 from bldcsim.control.protection import PROTECTION_STARTUP
 from bldcsim.control.supervisor_design import startup_params
+from bldcsim.state_layout import view
 
 RATED = 1500.0  # rpm
 BAND = 0.01  # the speed must be within 1 % of the reference ...
@@ -175,30 +176,33 @@ def test_a_timeout_shorter_than_the_alignment_is_refused():
 
 def test_supervision_begins_the_alignment_again_then_trips():
     state = su.new_startup_state()
+    ints = state.ints
     su.follow_reference(state, 1)
     for attempt in range(3):
-        state[su.MODE] = su.GO
+        ints[su.Ints.MODE] = su.GO
         for _ in range(9):
             su.supervise(state, 10, 2)
-        assert state[su.MODE] == su.GO
+        assert ints[su.Ints.MODE] == su.GO
         su.supervise(state, 10, 2)
-        assert state[su.MODE] == (su.ALIGN_FIRST if attempt < 2 else su.TRIPPED)
+        assert ints[su.Ints.MODE] == (su.ALIGN_FIRST if attempt < 2 else su.TRIPPED)
     assert su.protection(state) == PROTECTION_STARTUP
     su.follow_reference(state, -1)  # tripped for good: a new reference changes nothing
-    assert state[su.MODE] == su.TRIPPED
+    assert ints[su.Ints.MODE] == su.TRIPPED
+    assert view(ints, su.Ints)["RETRIES_USED"] == 2
 
 
 def test_the_start_up_follows_the_reference():
     state = su.new_startup_state()
+    ints = state.ints
     su.follow_reference(state, 0)
-    assert state[su.MODE] == su.WAITING
+    assert ints[su.Ints.MODE] == su.WAITING
     su.follow_reference(state, -1)
-    assert (state[su.MODE], state[su.DIRECTION]) == (su.ALIGN_FIRST, -1.0)
-    state[su.MODE] = su.GO
+    assert (ints[su.Ints.MODE], ints[su.Ints.DIRECTION]) == (su.ALIGN_FIRST, -1)
+    ints[su.Ints.MODE] = su.GO
     su.follow_reference(state, 1)  # turned round: aligned again, forward
-    assert (state[su.MODE], state[su.DIRECTION], state[su.MODE_STEPS]) == (su.ALIGN_FIRST, 1.0,
-                                                                           0.0)
+    assert (ints[su.Ints.MODE], ints[su.Ints.DIRECTION], ints[su.Ints.MODE_STEPS]) == (
+        su.ALIGN_FIRST, 1, 0)
     su.follow_reference(state, 0)
-    assert state[su.MODE] == su.WAITING
+    assert ints[su.Ints.MODE] == su.WAITING
     assert su.demanded_direction(-15.0, 15.7) == 0
     assert su.demanded_direction(-16.0, 15.7) == -1

@@ -60,7 +60,7 @@ class ControllerState(NamedTuple):
     speed_law: Any  # the speed law's state
     speed_loop: np.ndarray  # see bldcsim.control.speed_loop
     shaft: Any  # the shaft estimator's state
-    startup: np.ndarray  # see bldcsim.control.startup
+    startup: su.StartupState  # the start-up's and the supervisor's
     loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
     last_legs: np.ndarray  # (3,) int, legs commanded for the end of the previous period (after
     # its last edge: a commutation within it included)
@@ -170,7 +170,7 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
     if starts_itself:
         _follow_own_start(state.startup, estimate.valid)
     report(signals, vector, sector, estimate.theta_e, torque_est, loop,
-            int(state.startup[su.MODE]), PROTECTION_NONE)
+            state.startup.ints[su.Ints.MODE], PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan
     signals[Signal.DAMPING_EST] = math.nan
@@ -182,10 +182,10 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
 def _follow_own_start(startup_state, valid: bool) -> None:
     """A source that starts the motor itself runs once its estimate is valid and starts again
     once it is not."""
-    starting = startup_state[su.MODE] == OWN_START
+    starting = startup_state.ints[su.Ints.MODE] == OWN_START
     if valid and starting:
-        transition(startup_state, su.MODE, sv.OWN_ESTIMATE_VALID)
+        transition(startup_state.ints, su.Ints.MODE, sv.OWN_ESTIMATE_VALID)
     elif not valid and not starting:
-        transition(startup_state, su.MODE, sv.OWN_ESTIMATE_LOST)
+        transition(startup_state.ints, su.Ints.MODE, sv.OWN_ESTIMATE_LOST)
 
 

@@ -56,6 +56,7 @@ DIRECTION_LEGS = np.array([
 """Leg commands of the direction ``α_k = k·30°`` (phase A's axis at 0°, B's at 120°)."""
 
 DIRECTION_STEP_RAD = math.pi / 6.0
+MOST_DIRECTIONS = 12  # a detection pulses in twelve directions, or six
 
 
 @njit(cache=True)

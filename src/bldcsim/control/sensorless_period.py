@@ -71,13 +71,13 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     loop, startup_state, signals = state.speed_loop, state.startup, state.signals
     sync = state.loss_of_sync
     # The source identifies the machine while the alignment's open-loop pattern drives it.
-    aligning = (startup_state[su.MODE] == ALIGN_FIRST
-                or startup_state[su.MODE] == ALIGN_SECOND)
-    if startup_state[su.MODE] != RUNNING:
+    aligning = (startup_state.ints[su.Ints.MODE] == ALIGN_FIRST
+                or startup_state.ints[su.Ints.MODE] == ALIGN_SECOND)
+    if startup_state.ints[su.Ints.MODE] != RUNNING:
         su.follow_reference(startup_state, su.demanded_direction(
             speed_reference(t, params, tables), startup.handover_speed))
-    mode = int(startup_state[su.MODE])
-    direction = int(startup_state[su.DIRECTION])
+    mode = startup_state.ints[su.Ints.MODE]
+    direction = startup_state.ints[su.Ints.DIRECTION]
     estimate = position_estimate(params.position, tables, state.position, k, meas,
                                  state.last_legs, aligning, mode, direction, signals,
                                  state.timer)
@@ -139,8 +139,8 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
         elif mode == DETECTING:
             su.detect(startup_state, meas.currents, startup.detection_directions,
                       startup.pulse_steps, startup.pulse_wait_steps, legs_out)
-            if startup_state[su.DETECTED] != 0.0:
-                signals[Signal.ANGLE_DETECTED] = startup_state[su.DETECTED_ANGLE]
+            if startup_state.ints[su.Ints.DETECTED] != 0:
+                signals[Signal.ANGLE_DETECTED] = startup_state.floats[su.Floats.DETECTED_ANGLE]
             su.supervise(startup_state, startup.timeout_steps, startup.retries)
             vector = 0
         else:
@@ -218,8 +218,8 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     """
     startup, startup_state, loop = params.startup, state.startup, state.speed_loop
     theta_e, speed = estimate.theta_e, estimate.speed
-    if startup_state[su.SOURCE_STARTED] == 0.0:
-        startup_state[su.SOURCE_STARTED] = 1.0
+    if startup_state.ints[su.Ints.SOURCE_STARTED] == 0:
+        startup_state.ints[su.Ints.SOURCE_STARTED] = 1
         position_start(params.position, state.position,
                        su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD + startup.park_shift,
                        0.0)
@@ -244,7 +244,7 @@ def _hand_back(params, state) -> None:
     power-up) and the shaft estimator waits for the lock again; the hand-over itself restarts
     the source and the speed law.
     """
-    transition(state.startup, su.MODE, sv.HANDED_BACK)
+    transition(state.startup.ints, su.Ints.MODE, sv.HANDED_BACK)
     position_stop(params.position, state.position)
     shaft_restart(params.shaft, state.shaft)
     state.speed_loop[SPEED_EST] = 0.0
@@ -269,9 +269,9 @@ def _lose_sync(params, state, legs_out, cause: int) -> None:
     """
     open_all_legs(legs_out)
     if ls.react(state.loss_of_sync, params.loss_of_sync.retries, cause):
-        transition(state.startup, su.MODE, sv.SYNC_LOST)
+        transition(state.startup.ints, su.Ints.MODE, sv.SYNC_LOST)
     else:
-        transition(state.startup, su.MODE, sv.SYNC_LOST_FOR_GOOD)
+        transition(state.startup.ints, su.Ints.MODE, sv.SYNC_LOST_FOR_GOOD)
     position_stop(params.position, state.position)
     state.speed_loop[SPEED_EST] = 0.0
 
@@ -291,7 +291,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     """
     speed = state.loss_of_sync[ls.CATCH_SPEED]
     if (speed <= params.startup.handover_speed or sense == 0.0
-            or sense != state.startup[su.DIRECTION]):
+            or sense != state.startup.ints[su.Ints.DIRECTION]):
         _hand_back(params, state)
         return
     speed = sense * speed
@@ -300,4 +300,4 @@ def _after_coast(params, tables, state, sense: float) -> None:
     state.speed_loop[SPEED_EST] = speed
     speed_law_reset(params.speed_law, state.speed_law, speed, state.signals)
     ls.restart_detection(state.loss_of_sync)
-    transition(state.startup, su.MODE, sv.CAUGHT)
+    transition(state.startup.ints, su.Ints.MODE, sv.CAUGHT)

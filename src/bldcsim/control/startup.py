@@ -42,6 +42,7 @@ good, protection code :data:`~bldcsim.control.protection.PROTECTION_STARTUP`.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -62,13 +63,23 @@ from bldcsim.control.supervisor import (  # noqa: F401  the modes, also read as 
     transition,
 )
 from bldcsim.emf_shapes import wrap_angle
+from bldcsim.state_layout import slots
 
-# Layout of the start-up state array.
-(MODE, MODE_STEPS, EMF_FILTERED, HANDOVER_HOLD, DIRECTION, ATTEMPT_STEPS, RETRIES_USED,
- SOURCE_STARTED, STILL_FILTERED, STILL_CURRENT, STILL_HOLD, DETECTION_ALLOWED, DETECTED,
- DETECTED_ANGLE, PULSE, PULSE_STEPS) = range(16)
-READINGS = 16  # the detection's readings, one slot per direction
-STARTUP_STATE_SIZE = READINGS + 12
+# The start-up state: its real numbers, and its counts, flags and mode.
+Floats, FLOAT_SLOTS = slots("Floats", __name__, "EMF_FILTERED STILL_FILTERED STILL_CURRENT "
+                            "DETECTED_ANGLE READINGS", {"READINGS": ipd.MOST_DIRECTIONS})
+Ints, INT_SLOTS = slots("Ints", __name__, "MODE MODE_STEPS HANDOVER_HOLD DIRECTION "
+                        "ATTEMPT_STEPS RETRIES_USED SOURCE_STARTED STILL_HOLD "
+                        "DETECTION_ALLOWED DETECTED PULSE PULSE_STEPS")
+
+
+class StartupState(NamedTuple):
+    """The start-up's and the supervisor's state (:data:`Floats`, :data:`Ints`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray  # int64
+
+
 EMF_FILTER_TIME_CONSTANT_S = 1e-3
 
 GO_ANGLE_RAD = math.pi  # the middle of Θ1, used for the torque estimate while going
@@ -78,14 +89,14 @@ FORWARD_VECTORS = (1, 6)  # V1 parks at 210°, V6 at 150°
 REVERSE_VECTORS = (6, 1)
 
 
-def new_startup_state(detect: bool = False, mode: int = WAITING) -> np.ndarray:
+def new_startup_state(detect: bool = False, mode: int = WAITING) -> StartupState:
     """Waiting for a reference (:func:`follow_reference` begins the start-up), forward; with
     ``detect`` the first start begins with the initial position detection. A drive that does
     not start from the alignment begins in its own first ``mode``."""
-    state = np.zeros(STARTUP_STATE_SIZE)
-    state[MODE] = mode
-    state[DIRECTION] = 1.0
-    state[DETECTION_ALLOWED] = 1.0 if detect else 0.0
+    state = StartupState(np.zeros(FLOAT_SLOTS), np.zeros(INT_SLOTS, np.int64))
+    state.ints[Ints.MODE] = mode
+    state.ints[Ints.DIRECTION] = 1
+    state.ints[Ints.DETECTION_ALLOWED] = 1 if detect else 0
     return state
 
 
@@ -110,17 +121,17 @@ def follow_reference(state, demand: int) -> None:
     demand : int
         :func:`demanded_direction` of the reference now.
     """
-    mode = int(state[MODE])
+    mode = state.ints[Ints.MODE]
     if mode in (RUNNING, TRIPPED, COASTING):
         return
-    own = 0 if mode == WAITING else int(state[DIRECTION])
+    own = 0 if mode == WAITING else state.ints[Ints.DIRECTION]
     if demand == own:
         return
     if demand == 0:
-        transition(state, MODE, sv.REFERENCE_GONE)
+        transition(state.ints, Ints.MODE, sv.REFERENCE_GONE)
         return
-    state[DIRECTION] = demand
-    state[RETRIES_USED] = 0.0
+    state.ints[Ints.DIRECTION] = demand
+    state.ints[Ints.RETRIES_USED] = 0
     _begin(state)
 
 
@@ -128,10 +139,10 @@ def follow_reference(state, demand: int) -> None:
 def supervise(state, timeout_steps: int, retries: int) -> None:
     """Count the periods of this attempt; past ``timeout_steps`` without a hand-over begin the
     alignment again, or trip once ``retries`` attempts have been repeated."""
-    if state[MODE] == RUNNING:
+    if state.ints[Ints.MODE] == RUNNING:
         return
-    state[ATTEMPT_STEPS] += 1.0
-    if state[ATTEMPT_STEPS] >= timeout_steps:
+    state.ints[Ints.ATTEMPT_STEPS] += 1
+    if state.ints[Ints.ATTEMPT_STEPS] >= timeout_steps:
         retry(state, retries)
 
 
@@ -139,35 +150,36 @@ def supervise(state, timeout_steps: int, retries: int) -> None:
 def retry(state, retries: int) -> None:
     """This attempt has failed: begin the alignment again, or trip once ``retries`` attempts
     have been repeated."""
-    if state[RETRIES_USED] < retries:
-        state[RETRIES_USED] += 1.0
+    if state.ints[Ints.RETRIES_USED] < retries:
+        state.ints[Ints.RETRIES_USED] += 1
         _begin(state)
     else:
-        transition(state, MODE, sv.GAVE_UP)
+        transition(state.ints, Ints.MODE, sv.GAVE_UP)
 
 
 @njit(cache=True)
 def protection(state) -> int:
     """The protection code of the start-up: ``PROTECTION_STARTUP`` once tripped, else none."""
-    return PROTECTION_STARTUP if state[MODE] == TRIPPED else PROTECTION_NONE
+    return PROTECTION_STARTUP if state.ints[Ints.MODE] == TRIPPED else PROTECTION_NONE
 
 
 @njit(cache=True)
 def _begin(state) -> None:
     """Enter the initial position detection, while it is allowed, else the first alignment
     step, with the hand-over test and the attempt timer at zero."""
-    transition(state, MODE, sv.DETECT if state[DETECTION_ALLOWED] != 0.0 else sv.ALIGN)
-    state[DETECTED] = 0.0
-    state[PULSE] = 0.0
-    state[PULSE_STEPS] = 0.0
-    state[MODE_STEPS] = 0.0
-    state[EMF_FILTERED] = 0.0
-    state[HANDOVER_HOLD] = 0.0
-    state[ATTEMPT_STEPS] = 0.0
-    state[SOURCE_STARTED] = 0.0
-    state[STILL_FILTERED] = 0.0
-    state[STILL_CURRENT] = 0.0
-    state[STILL_HOLD] = 0.0
+    transition(state.ints, Ints.MODE,
+               sv.DETECT if state.ints[Ints.DETECTION_ALLOWED] != 0 else sv.ALIGN)
+    state.ints[Ints.DETECTED] = 0
+    state.ints[Ints.PULSE] = 0
+    state.ints[Ints.PULSE_STEPS] = 0
+    state.ints[Ints.MODE_STEPS] = 0
+    state.floats[Floats.EMF_FILTERED] = 0.0
+    state.ints[Ints.HANDOVER_HOLD] = 0
+    state.ints[Ints.ATTEMPT_STEPS] = 0
+    state.ints[Ints.SOURCE_STARTED] = 0
+    state.floats[Floats.STILL_FILTERED] = 0.0
+    state.floats[Floats.STILL_CURRENT] = 0.0
+    state.ints[Ints.STILL_HOLD] = 0
 
 
 @njit(cache=True)
@@ -175,8 +187,8 @@ def ready_to_hand_over(state, emf: float, sense: float, direction: int, threshol
                        hold_steps: int, period: float) -> bool:
     """True once the low-passed ``|ê|`` has exceeded ``threshold`` for ``hold_steps`` periods
     while ê turns in ``direction``: a noise burst of the observer does not end the start-up."""
-    filtered = _low_pass(state, EMF_FILTERED, emf, period)
-    return _held(state, HANDOVER_HOLD, filtered > threshold and sense == direction,
+    filtered = _low_pass(state.floats, Floats.EMF_FILTERED, emf, period)
+    return _held(state.ints, Ints.HANDOVER_HOLD, filtered > threshold and sense == direction,
                  hold_steps)
 
 
@@ -197,10 +209,10 @@ def alignment_legs(state, direction: int, pwm_steps: int, pwm_on_steps: int,
     rotor's rest).
     """
     vectors = FORWARD_VECTORS if direction > 0 else REVERSE_VECTORS
-    vector = vectors[0] if state[MODE] == ALIGN_FIRST else vectors[1]
-    phase = int(state[MODE_STEPS]) % pwm_steps
-    identifying = (state[MODE] == ALIGN_FIRST
-                   or state[MODE_STEPS] < RIPPLE_SECOND_SHARE * second_steps)
+    vector = vectors[0] if state.ints[Ints.MODE] == ALIGN_FIRST else vectors[1]
+    phase = state.ints[Ints.MODE_STEPS] % pwm_steps
+    identifying = (state.ints[Ints.MODE] == ALIGN_FIRST
+                   or state.ints[Ints.MODE_STEPS] < RIPPLE_SECOND_SHARE * second_steps)
     off = phase - pwm_on_steps
     if off < 0:
         sign = 1
@@ -231,25 +243,26 @@ def rotor_still(state, speed_magnitude: float, current: float, speed_threshold: 
     EMF holds off the alignment's voltage, and whose floating phase's EMF may read nothing
     where that phase's shape crosses zero.
     """
-    speed = _low_pass(state, STILL_FILTERED, speed_magnitude, period)
-    pair = _low_pass(state, STILL_CURRENT, current, period)
-    return _held(state, STILL_HOLD, speed < speed_threshold and pair > current_threshold,
+    speed = _low_pass(state.floats, Floats.STILL_FILTERED, speed_magnitude, period)
+    pair = _low_pass(state.floats, Floats.STILL_CURRENT, current, period)
+    return _held(state.ints, Ints.STILL_HOLD,
+                 speed < speed_threshold and pair > current_threshold,
                  hold_steps)
 
 
 @njit(cache=True)
-def _low_pass(state, slot: int, value: float, period: float) -> float:
-    """``state[slot]`` low-passed towards ``value`` over :data:`EMF_FILTER_TIME_CONSTANT_S`."""
-    state[slot] += min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0) * (value - state[slot])
-    return state[slot]
+def _low_pass(floats, slot: int, value: float, period: float) -> float:
+    """``floats[slot]`` low-passed towards ``value`` over :data:`EMF_FILTER_TIME_CONSTANT_S`."""
+    floats[slot] += min(period / EMF_FILTER_TIME_CONSTANT_S, 1.0) * (value - floats[slot])
+    return floats[slot]
 
 
 @njit(cache=True)
-def _held(state, slot: int, condition: bool, hold_steps: int) -> bool:
-    """Count the periods ``condition`` has held in a row in ``state[slot]``; True from
+def _held(ints, slot: int, condition: bool, hold_steps: int) -> bool:
+    """Count the periods ``condition`` has held in a row in ``ints[slot]``; True from
     ``hold_steps`` on."""
-    state[slot] = state[slot] + 1.0 if condition else 0.0
-    return state[slot] >= hold_steps
+    ints[slot] = ints[slot] + 1 if condition else 0
+    return ints[slot] >= hold_steps
 
 
 @njit(cache=True)
@@ -257,18 +270,18 @@ def advance_mode(state, first_steps: int, second_steps: int, handover: bool,
                  still: bool = True) -> None:
     """Count control periods in the present mode and move on when it is over (the second
     alignment step also waits for ``still``)."""
-    state[MODE_STEPS] += 1.0
-    mode = int(state[MODE])
-    if mode == ALIGN_FIRST and state[MODE_STEPS] >= first_steps:
+    state.ints[Ints.MODE_STEPS] += 1
+    mode = state.ints[Ints.MODE]
+    if mode == ALIGN_FIRST and state.ints[Ints.MODE_STEPS] >= first_steps:
         event = sv.FIRST_STEP_DONE
-    elif mode == ALIGN_SECOND and state[MODE_STEPS] >= second_steps and still:
+    elif mode == ALIGN_SECOND and state.ints[Ints.MODE_STEPS] >= second_steps and still:
         event = sv.PARKED
     elif mode == GO and handover:
         event = sv.HANDED_OVER
     else:
         return
-    transition(state, MODE, event)
-    state[MODE_STEPS] = 0.0
+    transition(state.ints, Ints.MODE, event)
+    state.ints[Ints.MODE_STEPS] = 0
 
 
 @njit(cache=True)
@@ -281,28 +294,29 @@ def detect(state, currents, directions: int, pulse_steps: int, wait_steps: int,
     The detection runs once, at the first start: it needs the rotor at rest, which a retry
     or a start after a hand-back cannot count on; those align.
     """
-    pulse = int(state[PULSE])
-    step = int(state[PULSE_STEPS])
+    pulse = state.ints[Ints.PULSE]
+    step = state.ints[Ints.PULSE_STEPS]
     if step == pulse_steps:
-        state[READINGS + pulse] = ipd.reading(pulse, directions, currents)
+        state.floats[Floats.READINGS + pulse] = ipd.reading(pulse, directions, currents)
     ipd.detection_legs(pulse, step, directions, pulse_steps, legs_out)
     step += 1
     if step >= pulse_steps + wait_steps:
         step = 0
         pulse += 1
-    state[PULSE] = pulse
-    state[PULSE_STEPS] = step
+    state.ints[Ints.PULSE] = pulse
+    state.ints[Ints.PULSE_STEPS] = step
     if pulse < directions:
         return
-    angle, contrast = ipd.rotor_angle(state[READINGS:READINGS + directions], directions)
-    state[DETECTION_ALLOWED] = 0.0
-    state[MODE_STEPS] = 0.0
+    angle, contrast = ipd.rotor_angle(state.floats[Floats.READINGS:Floats.READINGS + directions],
+                                      directions)
+    state.ints[Ints.DETECTION_ALLOWED] = 0
+    state.ints[Ints.MODE_STEPS] = 0
     if contrast >= ipd.MIN_CONTRAST:
-        state[DETECTED] = 1.0
-        state[DETECTED_ANGLE] = angle
-        transition(state, MODE, sv.DETECTED)
+        state.ints[Ints.DETECTED] = 1
+        state.floats[Floats.DETECTED_ANGLE] = angle
+        transition(state.ints, Ints.MODE, sv.DETECTED)
     else:
-        transition(state, MODE, sv.NOT_DETECTED)
+        transition(state.ints, Ints.MODE, sv.NOT_DETECTED)
 
 
 @njit(cache=True)
@@ -317,11 +331,12 @@ def go_angle(state, direction: int, acceleration: float, top_speed: float,
     the sense of rotation at ``acceleration`` up to ``top_speed``, and the rotor follows it a
     load angle behind, as a synchronous machine follows its field.
     """
-    start = (state[DETECTED_ANGLE] + direction * PARK_OFFSET_RAD if state[DETECTED] != 0.0
+    detected = state.ints[Ints.DETECTED] != 0
+    start = (state.floats[Floats.DETECTED_ANGLE] + direction * PARK_OFFSET_RAD if detected
              else GO_ANGLE_RAD)
     if acceleration <= 0.0:
         return start, 0.0
-    t = state[MODE_STEPS] * period
+    t = state.ints[Ints.MODE_STEPS] * period
     rise = top_speed / acceleration
     if t <= rise:
         return wrap_angle(start + direction * 0.5 * acceleration * t * t), acceleration * t

@@ -1,0 +1,48 @@
+"""Named slots of a part's state (``bldcsim.state_layout``) and the start-up's laid out by them."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from bldcsim.control import startup as su
+from bldcsim.state_layout import slots, view
+
+Floats, FLOATS = slots("Floats", __name__, "SPEED READINGS ANGLE", {"READINGS": 3})
+Ints, INTS = slots("Ints", __name__, "MODE COUNT")
+
+
+def test_the_slots_follow_the_names_and_a_block_takes_its_length():
+    assert [(slot.name, int(slot)) for slot in Floats] == [("SPEED", 0), ("READINGS", 1),
+                                                            ("ANGLE", 4)]
+    assert (FLOATS, INTS) == (5, 2)
+    with pytest.raises(ValueError, match="given twice"):
+        slots("Bad", __name__, "A B A")
+    with pytest.raises(ValueError, match="a block of no slot"):
+        slots("Bad", __name__, "A B", {"C": 2})
+
+
+@njit(cache=True)
+def _step(floats, ints, reading: float) -> None:
+    floats[Floats.READINGS + ints[Ints.COUNT]] = reading
+    ints[Ints.COUNT] += 1
+    floats[Floats.SPEED] = floats[Floats.READINGS:Floats.READINGS + ints[Ints.COUNT]].sum()
+
+
+def test_compiled_code_indexes_by_name_and_the_view_reads_it_back():
+    floats, ints = np.zeros(FLOATS), np.zeros(INTS, np.int64)
+    _step(floats, ints, 1.5)
+    _step(floats, ints, 2.0)
+    assert view(floats, Floats) == {"SPEED": 3.5, "READINGS": [1.5, 2.0, 0.0], "ANGLE": 0.0}
+    assert view(ints, Ints) == {"MODE": 0, "COUNT": 2}
+    assert isinstance(view(ints, Ints)["COUNT"], int)
+
+
+def test_the_start_up_keeps_its_counts_flags_and_mode_in_integers():
+    state = su.new_startup_state(detect=True)
+    assert state.ints.dtype == np.int64 and state.floats.dtype == np.float64
+    ints = view(state.ints, su.Ints)
+    assert (ints["MODE"], ints["DIRECTION"], ints["DETECTION_ALLOWED"]) == (su.WAITING, 1, 1)
+    su.follow_reference(state, -1)
+    ints = view(state.ints, su.Ints)
+    assert (ints["MODE"], ints["DIRECTION"]) == (su.DETECTING, -1)
+    assert len(view(state.floats, su.Floats)["READINGS"]) == 12
