@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
+from bldcsim.control import loss_of_sync as ls
 from bldcsim.control import startup as su
 from bldcsim.state_layout import slots, view
 
@@ -46,3 +47,12 @@ def test_the_start_up_keeps_its_counts_flags_and_mode_in_integers():
     ints = view(state.ints, su.Ints)
     assert (ints["MODE"], ints["DIRECTION"]) == (su.DETECTING, -1)
     assert len(view(state.floats, su.Floats)["READINGS"]) == 12
+
+
+def test_the_loss_of_sync_detection_counts_its_restarts_in_integers():
+    state = ls.new_loss_of_sync_state()
+    assert ls.react(state, 1, ls.SYNC_LOSS_CROSSINGS)
+    assert not ls.react(state, 1, ls.SYNC_LOSS_ESTIMATES)
+    assert view(state.ints, ls.Ints) == {"SUSPECT_STEPS": 0, "COAST_STEPS": 0, "RESTARTS": 1,
+                                         "TRIPPED": 1, "CAUSE": ls.SYNC_LOSS_ESTIMATES}
+    assert ls.protection(state) != 0

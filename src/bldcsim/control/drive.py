@@ -61,7 +61,7 @@ class ControllerState(NamedTuple):
     speed_loop: np.ndarray  # see bldcsim.control.speed_loop
     shaft: Any  # the shaft estimator's state
     startup: su.StartupState  # the start-up's and the supervisor's
-    loss_of_sync: np.ndarray  # see bldcsim.control.loss_of_sync
+    loss_of_sync: ls.LossOfSyncState
     last_legs: np.ndarray  # (3,) int, legs commanded for the end of the previous period (after
     # its last edge: a commutation within it included)
     later_legs: np.ndarray  # (MAX_EDGES, 3) int, legs from each of the commutation's edges on

@@ -27,22 +27,33 @@ left the rotor turning backwards and recovers through zero, which is allowed: th
 inconsistency measured in a healthy run is 42 ms on the paper drive (0.05 A current noise,
 just after a hand-over) and 0.26 s on the maxon EC 45 flat with its L model 20 % low.
 
-The drive's reaction (in :mod:`bldcsim.control.drive`): coast with every leg off, so that the
-currents die out and the observer sees the back-EMF in the floating terminal voltages; after the
-coast time catch the rotor from its EMF when it turns faster than the hand-over speed, else hand
-back to the start-up. After ``retries`` such restarts the next loss of sync trips the drive.
+The drive's reaction (in :mod:`bldcsim.control.sensorless_period`): coast with every leg off,
+so that the currents die out and the observer sees the back-EMF in the floating terminal
+voltages; after the coast time catch the rotor from its EMF when it turns faster than the
+hand-over speed, else hand back to the start-up. After ``retries`` such restarts the next loss
+of sync trips the drive.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NONE
+from bldcsim.state_layout import slots
 
-# Layout of the loss-of-sync state array.
-SHORTFALL, MISMATCH, SUSPECT_STEPS, COAST_STEPS, CATCH_SPEED, RESTARTS, TRIPPED, CAUSE = range(8)
-LOSS_OF_SYNC_STATE_SIZE = 8
+# The loss-of-sync state: its low-passed readings, and its counts, flag and cause.
+Floats, FLOAT_SLOTS = slots("Floats", __name__, "SHORTFALL MISMATCH CATCH_SPEED")
+Ints, INT_SLOTS = slots("Ints", __name__, "SUSPECT_STEPS COAST_STEPS RESTARTS TRIPPED CAUSE")
+
+
+class LossOfSyncState(NamedTuple):
+    """The detection's state (:data:`Floats`, :data:`Ints`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray  # int64
+
 # What made the drive see the synchronism lost (the ``sync_loss`` column: the last one's).
 SYNC_LOSS_NONE = 0
 SYNC_LOSS_ESTIMATES = 1  # the estimates inconsistent for the detection time (this module)
@@ -65,17 +76,17 @@ CATCH_FILTER_TIME_CONSTANT_S = 2e-3  # low-pass of the coasting EMF speed
 CATCH_FILTER_SETTLING = 5.0  # filter time constants of the coast after the currents died out
 
 
-def new_loss_of_sync_state() -> np.ndarray:
+def new_loss_of_sync_state() -> LossOfSyncState:
     """No inconsistency seen, no restart yet."""
-    return np.zeros(LOSS_OF_SYNC_STATE_SIZE)
+    return LossOfSyncState(np.zeros(FLOAT_SLOTS), np.zeros(INT_SLOTS, np.int64))
 
 
 @njit(cache=True)
 def restart_detection(state) -> None:
     """Begin the detection afresh (at a hand-over or a catch)."""
-    state[SHORTFALL] = 0.0
-    state[MISMATCH] = 0.0
-    state[SUSPECT_STEPS] = 0.0
+    state.floats[Floats.SHORTFALL] = 0.0
+    state.floats[Floats.MISMATCH] = 0.0
+    state.ints[Ints.SUSPECT_STEPS] = 0
 
 
 @njit(cache=True)
@@ -87,8 +98,8 @@ def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
 
     Parameters
     ----------
-    state : float array
-        Loss-of-sync state, updated in place.
+    state : LossOfSyncState
+        Updated in place.
     torque_ref, torque_est : float
         The torque loop's reference and estimate, N·m.
     speed_est : float
@@ -107,27 +118,29 @@ def sync_lost(state, torque_ref: float, torque_est: float, speed_est: float,
     """
     shortfall = math.copysign(1.0, torque_ref) * (torque_ref - torque_est) / torque_limit
     mismatch = abs(abs(speed_est) - emf_speed) / max(emf_speed, handover_speed)
-    state[SHORTFALL] += weight * (shortfall - state[SHORTFALL])
-    state[MISMATCH] += weight * (mismatch - state[MISMATCH])
-    inconsistent = state[SHORTFALL] > SHORTFALL_SHARE or state[MISMATCH] > MISMATCH_SHARE
+    floats = state.floats
+    floats[Floats.SHORTFALL] += weight * (shortfall - floats[Floats.SHORTFALL])
+    floats[Floats.MISMATCH] += weight * (mismatch - floats[Floats.MISMATCH])
+    inconsistent = (floats[Floats.SHORTFALL] > SHORTFALL_SHARE
+                    or floats[Floats.MISMATCH] > MISMATCH_SHARE)
     # Up while inconsistent, down while consistent: an estimate that flips in and out of
     # consistency (a drive limping on at an erratic estimate) still adds up.
-    state[SUSPECT_STEPS] = (state[SUSPECT_STEPS] + 1.0 if inconsistent
-                            else max(state[SUSPECT_STEPS] - 1.0, 0.0))
-    return state[SUSPECT_STEPS] >= detection_steps
+    suspect = state.ints[Ints.SUSPECT_STEPS]
+    state.ints[Ints.SUSPECT_STEPS] = suspect + 1 if inconsistent else max(suspect - 1, 0)
+    return state.ints[Ints.SUSPECT_STEPS] >= detection_steps
 
 
 @njit(cache=True)
 def react(state, retries: int, cause: int) -> bool:
     """Note the loss's ``cause`` (a ``SYNC_LOSS_*`` code), count a restart and begin the coast;
     False (trip) once ``retries`` are used up."""
-    state[CAUSE] = cause
-    if state[RESTARTS] >= retries:
-        state[TRIPPED] = 1.0
+    state.ints[Ints.CAUSE] = cause
+    if state.ints[Ints.RESTARTS] >= retries:
+        state.ints[Ints.TRIPPED] = 1
         return False
-    state[RESTARTS] += 1.0
-    state[COAST_STEPS] = 0.0
-    state[CATCH_SPEED] = 0.0
+    state.ints[Ints.RESTARTS] += 1
+    state.ints[Ints.COAST_STEPS] = 0
+    state.floats[Floats.CATCH_SPEED] = 0.0
     return True
 
 
@@ -136,12 +149,12 @@ def coast(state, emf_speed: float, coast_steps: int, period: float) -> bool:
     """Low-pass the coasting rotor's EMF speed ``|ê|/(Ke·|f_αβ|)`` (mechanical rad/s); True
     once the coast has lasted ``coast_steps`` periods (the catch speed is then settled)."""
     weight = min(period / CATCH_FILTER_TIME_CONSTANT_S, 1.0)
-    state[CATCH_SPEED] += weight * (emf_speed - state[CATCH_SPEED])
-    state[COAST_STEPS] += 1.0
-    return state[COAST_STEPS] >= coast_steps
+    state.floats[Floats.CATCH_SPEED] += weight * (emf_speed - state.floats[Floats.CATCH_SPEED])
+    state.ints[Ints.COAST_STEPS] += 1
+    return state.ints[Ints.COAST_STEPS] >= coast_steps
 
 
 @njit(cache=True)
 def protection(state) -> int:
     """:data:`PROTECTION_LOSS_OF_SYNC` once tripped, else none."""
-    return PROTECTION_LOSS_OF_SYNC if state[TRIPPED] > 0.0 else PROTECTION_NONE
+    return PROTECTION_LOSS_OF_SYNC if state.ints[Ints.TRIPPED] != 0 else PROTECTION_NONE

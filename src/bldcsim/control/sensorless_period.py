@@ -173,7 +173,7 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     # values the period ran with.
     identified = shaft_estimates(params.shaft, state.shaft)[2]
     report(signals, vector, sector, theta_e, torque_est, loop, mode, protection)
-    signals[Signal.SYNC_LOSS] = sync[ls.CAUSE]
+    signals[Signal.SYNC_LOSS] = sync.ints[ls.Ints.CAUSE]
     signals[Signal.INERTIA_EST] = scale * inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = scale * damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
@@ -289,7 +289,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     turning the other way (a load that overhauls the drive) is not run on in its sense: the
     start-up, whose alignment brakes it, begins again.
     """
-    speed = state.loss_of_sync[ls.CATCH_SPEED]
+    speed = state.loss_of_sync.floats[ls.Floats.CATCH_SPEED]
     if (speed <= params.startup.handover_speed or sense == 0.0
             or sense != state.startup.ints[su.Ints.DIRECTION]):
         _hand_back(params, state)
