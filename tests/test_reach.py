@@ -15,7 +15,14 @@ from bldcsim.analysis.reach import (
     reachable_speed_rpm,
     warn_of_unreachable_references,
 )
-from bldcsim.analysis.verdict import NOT_TRACKING, START_FAILED, held_stretches, judge
+from bldcsim.analysis.verdict import (
+    NOT_TRACKING,
+    START_FAILED,
+    held_stretches,
+    judge,
+    law_settling_time,
+)
+from bldcsim.build import controller_params
 from bldcsim.control.protection import PROTECTION_NONE
 from bldcsim.control.supervisor import RUNNING
 
@@ -70,12 +77,13 @@ def test_a_rotor_that_runs_up_to_what_it_can_reach_has_not_failed_to_start():
     settings = bldcsim.load_config("paper", {"reference.speed_rpm": BEYOND,
                                              "simulation.duration": 2.0})
     reach = reachable_speed_rpm(settings, 1.0, 0.5)
-    verdict = judge(_frame(0.98 * reach), settings, diverged=False)
+    settling_s = law_settling_time(controller_params(settings), settings)
+    verdict = judge(_frame(0.98 * reach), settings, False, settling_s)
     assert verdict.status == NOT_TRACKING
     assert f"about +{reach:.0f} rpm at 300 V" in verdict.reason
     # Below half the reference but above half the reach: still not a failed start.
-    assert judge(_frame(0.6 * reach), settings, False).status == NOT_TRACKING
-    failed = judge(_frame(0.3 * reach), settings, False)
+    assert judge(_frame(0.6 * reach), settings, False, settling_s).status == NOT_TRACKING
+    failed = judge(_frame(0.3 * reach), settings, False, settling_s)
     assert failed.status == START_FAILED and "the motor can reach about" in failed.reason
 
 

@@ -9,8 +9,8 @@ import bldcsim
 from bldcsim.analysis.verdict import (
     SETTLE_MARGIN_S,
     HeldStretch,
-    _law_settling_time,
     held_stretches,
+    law_settling_time,
 )
 from bldcsim.build import check_buildable, controller_params, simulation_params
 from bldcsim.config import ConfigError
@@ -35,7 +35,8 @@ def test_the_paper_scenarios_settling_allowances(run_paper, controller, after_ha
     handover = result.metrics["startup_time_s"]
     assert handover == pytest.approx(0.35, abs=0.006)
     control = controller_params(settings)
-    law = _law_settling_time(control, settings.motor.inertia, settings.motor.damping, 1.0)
+    assert settings.verdict.speed_tolerance_pct == 1.0
+    law = law_settling_time(control, settings)
     speed = frame.speed_rpm[frame.t >= handover].iloc[0] * math.pi / 30.0
     change = 1500.0 * math.pi / 30.0 - speed
     allowance = settings.motor.inertia * change / control.torque_limit + law + SETTLE_MARGIN_S

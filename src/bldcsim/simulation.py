@@ -10,7 +10,7 @@ from bldcsim.analysis.metrics import ScenarioTiming, compute_metrics
 from bldcsim.analysis.observer_metrics import observer_metrics
 from bldcsim.analysis.power_metrics import power_metrics
 from bldcsim.analysis.reach import warn_of_unreachable_references
-from bldcsim.analysis.verdict import held_stretches, judge
+from bldcsim.analysis.verdict import held_stretches, judge, law_settling_time
 from bldcsim.build import (
     controller_params,
     controller_tables,
@@ -87,6 +87,7 @@ class CompiledRun:
         self.settings = settings
         self.plant = plant_params(settings)
         self.control, self.tables = controller_params(settings), controller_tables(settings)
+        self.settling_s = law_settling_time(self.control, settings)
         self.sim = simulation_params(settings)
         self.faults = fault_params(settings)
         self.load, self.sensors = load_params(settings), sensor_params(settings)
@@ -133,7 +134,7 @@ class CompiledRun:
         metrics.update(power_metrics(frame, timing, resistance_ohm=settings.motor.resistance,
                                      control_period_s=settings.control.control_period))
         metrics["log_period_s"] = sim.log_period
-        verdict = judge(frame, settings, diverged=self.status != STATUS_OK)
+        verdict = judge(frame, settings, self.status != STATUS_OK, self.settling_s)
         return Result(
             case=settings.control.speed_controller,
             settings=settings,

@@ -46,7 +46,6 @@ import numpy as np
 import pandas as pd
 
 from bldcsim.analysis.reach import reachable_speed_rpm
-from bldcsim.build import controller_params
 from bldcsim.config import FAULT_FIELDS, Settings
 from bldcsim.control.loss_of_sync import SYNC_LOSS_NAMES, SYNC_LOSS_NONE
 from bldcsim.control.parts import part_of
@@ -95,13 +94,26 @@ class HeldStretch:
     change_rpm: float
 
 
-def judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
+def law_settling_time(control: ControllerParams, settings: Settings) -> float | None:
+    """The time in which the speed law's closed loop settles into the verdict's band on the
+    plant's true inertia and damping, s (the law's own design rule), which the verdict allows
+    after each change; None where ``verdict.settling_time`` gives the allowance instead. Taken
+    once, from the parameters the run was built with."""
+    if settings.verdict.settling_time is not None:
+        return None
+    return part_of(control.speed_law).settling_time(
+        control.speed_law, settings.motor.inertia, settings.motor.damping,
+        settings.verdict.speed_tolerance_pct)
+
+
+def judge(frame: pd.DataFrame, settings: Settings, diverged: bool,
+          settling_s: float | None) -> Verdict:
     """The verdict of one recorded run, and whether it rode through its injected faults.
 
-    With faults, the reason names them: an ok run "rode through" them, any other verdict says
-    which were injected.
+    ``settling_s`` is the speed law's :func:`law_settling_time`. With faults, the reason names
+    them: an ok run "rode through" them, any other verdict says which were injected.
     """
-    verdict = _judge(frame, settings, diverged)
+    verdict = _judge(frame, settings, diverged, settling_s)
     if not settings.faults:
         return verdict
     faults = "; ".join(_fault_text(fault) for fault in settings.faults)
@@ -116,7 +128,8 @@ def _fault_text(fault) -> str:
     return f"{fault.kind} ({details}) at {fault.time:g} s"
 
 
-def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
+def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool,
+           settling_s: float | None) -> Verdict:
     """The verdict of one recorded run (see the module documentation).
 
     Parameters
@@ -127,6 +140,8 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
         The settings of the run.
     diverged : bool
         Whether the simulation stopped early.
+    settling_s : float or None
+        The speed law's settling time (:func:`law_settling_time`).
     """
     t = frame["t"].to_numpy(dtype=float)
     if diverged:
@@ -146,7 +161,7 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool) -> Verdict:
     failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches, settings)
     if failed_start:
         return Verdict(START_FAILED, failed_start)
-    return _tracking(t, speed, frame, settings, stretches)
+    return _tracking(t, speed, frame, settings, stretches, settling_s)
 
 
 def _sync_cause(frame: pd.DataFrame, code: int) -> str:
@@ -245,12 +260,12 @@ def _reach(settings: Settings, stretch: HeldStretch) -> float:
                                0.5 * (stretch.start_s + stretch.stop_s))
 
 
-def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch]) -> Verdict:
+def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch],
+              settling_s: float | None) -> Verdict:
     """Whether the real speed stays in the band over every judged stretch."""
     tolerance = settings.verdict.speed_tolerance_pct
     mode = frame["mode"].to_numpy()
     estimate = frame["speed_est_rpm"].to_numpy(dtype=float)
-    control = controller_params(settings)
     inertia = settings.motor.inertia
     judged = [s for s in stretches if s.speed_rpm != 0.0]
     for stretch in judged:
@@ -258,9 +273,8 @@ def _tracking(t, speed, frame, settings: Settings, stretches: list[HeldStretch])
         start, change = _settle_from(t, speed, mode, inside, stretch)
         allowance = settings.verdict.settling_time
         if allowance is None:
-            law = _law_settling_time(control, inertia, settings.motor.damping, tolerance)
-            allowance = (inertia * abs(change) * RPM_TO_RAD_S / control.torque_limit
-                         + law + SETTLE_MARGIN_S)
+            allowance = (inertia * abs(change) * RPM_TO_RAD_S / settings.control.torque_limit
+                         + settling_s + SETTLE_MARGIN_S)
         window = inside & (t >= start + allowance)
         if not np.any(window):
             if stretch is judged[-1] and stretch.stop_s >= settings.simulation.duration:
@@ -306,11 +320,3 @@ def _settle_from(t, speed, mode, inside, stretch: HeldStretch) -> tuple[float, f
         last = int(entries[-1])
         return float(t[last]), stretch.speed_rpm - float(speed[last])
     return stretch.start_s, stretch.change_rpm
-
-
-def _law_settling_time(control: ControllerParams, inertia: float, damping: float,
-                       tolerance_pct: float) -> float:
-    """Time in which the speed law's closed loop settles into ``tolerance_pct`` on the plant's
-    true ``inertia`` and ``damping``, s (the law's own design rule)."""
-    return part_of(control.speed_law).settling_time(control.speed_law, inertia, damping,
-                                                   tolerance_pct)

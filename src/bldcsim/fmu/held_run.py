@@ -124,7 +124,7 @@ class HeldInputRun(CompiledRun):
         """The run so far judged as bldcsim judges a run (:func:`bldcsim.analysis.verdict.judge`),
         against the reference and load it was given."""
         frame = _frame(self.record[:, :int(self.loop.counters[ROWS])])
-        return judge(frame, self.judged_settings(), diverged=self.status != STATUS_OK)
+        return judge(frame, self.judged_settings(), self.status != STATUS_OK, self.settling_s)
 
 
 def _table(history: list[tuple[float, float]], end_s: float) -> tuple[list[float], list[float]]:
