@@ -7,6 +7,7 @@ descriptions pass FMPy's validation. Bad input is one line and exit code 2, and 
 export leaves no file.
 """
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,7 @@ import pytest
 
 pytest.importorskip("pythonfmu")
 fmpy = pytest.importorskip("fmpy")
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from bldcsim.analysis.verdict import STATUSES  # noqa: E402
@@ -97,6 +99,54 @@ def test_the_drive_fmu_reproduces_the_paper_run(fmus, run_paper):
     assert result["v_dc"][-1] == pytest.approx(native.frame["v_dc"].to_numpy()[-1])
     assert STATUSES[result["verdict"][-1]] == native.status == "ok"
     assert np.all(result["protection"] == 0)
+
+
+def _slave(path: Path):
+    """The FMU at ``path`` instantiated in FMPy's co-simulation API, initialised at t = 0; its
+    model description, its variables' value references and the folder it was unpacked in."""
+    description = fmpy.read_model_description(str(path))
+    unzipped = fmpy.extract(str(path))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
+                      modelIdentifier=description.coSimulation.modelIdentifier,
+                      instanceName="drive")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0, stopTime=0.6)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    references = {v.name: v.valueReference for v in description.modelVariables}
+    return slave, description, references, unzipped
+
+
+def _steps(slave, references, start_s: float, count: int, load_nm: float) -> list[float]:
+    """``count`` communication steps from ``start_s`` under ``load_nm``; the speed after each."""
+    slave.setReal([references["load_torque_nm"]], [load_nm])
+    speeds = []
+    for k in range(count):
+        slave.doStep(start_s + k * COMMUNICATION_STEP_S, COMMUNICATION_STEP_S)
+        speeds.append(slave.getReal([references["speed_rpm"]])[0])
+    return speeds
+
+
+def test_the_drive_fmu_saves_and_restores_its_state(fmus):
+    """FMI getFMUstate / setFMUstate: a run restored to a saved point goes on exactly as it did
+    from there, and another input from there gives another run."""
+    slave, description, references, unzipped = _slave(fmus["drive"])
+    assert description.coSimulation.canGetAndSetFMUstate
+    slave.setReal([references["speed_ref_rpm"]], [1500.0])
+    _steps(slave, references, 0.0, 400, 0.0)  # through the start-up, to 0.4 s
+    saved = slave.getFMUstate()
+    first = _steps(slave, references, 0.4, 50, 3.0)
+    slave.setFMUstate(saved)
+    assert slave.getReal([references["speed_rpm"]])[0] != first[-1]  # back at 0.4 s
+    again = _steps(slave, references, 0.4, 50, 3.0)
+    slave.setFMUstate(saved)
+    unloaded = _steps(slave, references, 0.4, 50, 0.0)
+    slave.freeFMUstate(saved)
+    slave.terminate()
+    slave.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    assert again == first
+    assert unloaded[-1] > first[-1] + 1.0  # without the load step the rotor runs faster
 
 
 def test_the_plant_fmu_reproduces_a_recorded_runs_currents(fmus, run_paper):

@@ -2,6 +2,7 @@
 
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -65,6 +66,24 @@ def scenario_timing(settings: Settings) -> ScenarioTiming:
     )
 
 
+class RunSnapshot(NamedTuple):
+    """A run's state at a control instant (:meth:`CompiledRun.snapshot`)."""
+
+    arrays: list  # copies of the loop state's arrays, in the order of its records' fields
+    record: np.ndarray
+    status: int
+    wall_time_s: float
+
+
+def _arrays(tree) -> list[np.ndarray]:
+    """Every array of a record of arrays and records (a loop state), depth first."""
+    if isinstance(tree, np.ndarray):
+        return [tree]
+    if isinstance(tree, tuple):
+        return [array for branch in tree for array in _arrays(branch)]
+    return []
+
+
 class CompiledRun:
     """One case of a scenario in the compiled loop, advanced control period by control period.
 
@@ -121,6 +140,23 @@ class CompiledRun:
         self.status = self._run_to(min(stop_step, self.steps))
         self.wall_time_s += time.perf_counter() - started
         return self.status
+
+    def snapshot(self) -> "RunSnapshot":
+        """The run as it rests at this control instant: a copy of every array of its loop and
+        its record, and its status (:meth:`restore` returns to it)."""
+        return RunSnapshot([array.copy() for array in _arrays(self.loop)], self.record.copy(),
+                           self.status, self.wall_time_s)
+
+    def restore(self, snapshot: "RunSnapshot") -> None:
+        """Return to ``snapshot`` of this run (:meth:`snapshot`): its values copied back into
+        the loop's own arrays, which the compiled loop holds."""
+        arrays = _arrays(self.loop)
+        if len(arrays) != len(snapshot.arrays):
+            raise ValueError("the snapshot is of another run")
+        for array, saved in zip(arrays, snapshot.arrays, strict=True):
+            np.copyto(array, saved)
+        np.copyto(self.record, snapshot.record)
+        self.status, self.wall_time_s = snapshot.status, snapshot.wall_time_s
 
     def result(self) -> Result:
         """The logged frame so far, with its metrics and verdict."""

@@ -118,6 +118,23 @@ class DriveSlave(Fmi2Slave):
         self._publish()
         return True
 
+    def _get_fmu_state(self) -> dict[str, Any]:
+        """The slave as it is at this communication point (FMI ``getFMUstate``): its
+        variables, and a copy of the whole run (the loop's state, its record, the inputs held
+        and their history)."""
+        return {"variables": super()._get_fmu_state(),
+                "run": None if self._run is None else self._run.snapshot(),
+                "judged": (self._judged, getattr(self, "_verdict", None))}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        """Return to a state :meth:`_get_fmu_state` gave (FMI ``setFMUstate``)."""
+        super()._set_fmu_state(state["variables"])
+        if state["run"] is not None:
+            self._run.restore(state["run"])
+        self._judged, self._verdict = state["judged"]
+        if self._run is not None:
+            self._publish()
+
     def _publish(self) -> None:
         """The outputs at the control instant the loop rests at."""
         self._refresh()

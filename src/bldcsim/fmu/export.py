@@ -31,6 +31,9 @@ MODELS = {
     True: ("BldcsimPlant", "bldcsim.fmu.plant_slave", "PlantSlave"),
 }
 """By ``plant_only``: the FMU's model name, and the module and class of its slave."""
+CAPABILITIES = {False: {"canGetAndSetFMUstate": True}, True: {}}
+"""By ``plant_only``: the FMI capabilities the slave has beyond pythonfmu's defaults (the drive
+saves and restores its whole run: FMI ``getFMUstate`` / ``setFMUstate``)."""
 
 SCRIPT = '''"""{model} FMU of the bldcsim scenario '{scenario}' (bldcsim {version}).
 
@@ -92,7 +95,8 @@ def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
             scenario = Path(folder) / SCENARIO_RESOURCE
             scenario.write_text(settings_to_toml(settings), encoding="utf-8")
             try:
-                FmuBuilder.build_FMU(script, dest=partial, project_files=[scenario])
+                FmuBuilder.build_FMU(script, dest=partial, project_files=[scenario],
+                                     **CAPABILITIES[plant_only])
             finally:  # pythonfmu leaves the script's folder on the path and its module loaded
                 while folder in sys.path:
                     sys.path.remove(folder)

@@ -15,6 +15,8 @@ The values held are kept as a history of changes, so that the run can be judged
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from bldcsim.analysis.verdict import STATUSES, Verdict, judge
@@ -23,12 +25,21 @@ from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
 from bldcsim.engine import PROTECTION, ROWS, STATUS_OK, chunk_runner
 from bldcsim.params import LOAD_TABLE, REFERENCE_TABLE
-from bldcsim.simulation import CompiledRun, _frame
+from bldcsim.simulation import CompiledRun, RunSnapshot, _frame
 
 CHANGE_WIDTH_S = 1e-9  # a held value's change, as the judged table shows it: a ramp this long
 VERDICT_CODES = {status: code for code, status in enumerate(STATUSES)}
 """The verdict code of each status (:mod:`bldcsim.analysis.verdict`): 0 ok, 1 not_tracking,
 2 start_failed, 3 tripped, 4 diverged."""
+
+
+class HeldSnapshot(NamedTuple):
+    """A held-input run's state at a control instant (:meth:`HeldInputRun.snapshot`)."""
+
+    run: RunSnapshot
+    speed_table: np.ndarray
+    load_table: np.ndarray
+    history: dict
 
 
 class HeldInputRun(CompiledRun):
@@ -88,6 +99,19 @@ class HeldInputRun(CompiledRun):
     def load_torque_nm(self, value: float) -> None:
         self._load_table[:] = float(value)
         self._note("load", float(value))
+
+    def snapshot(self) -> HeldSnapshot:
+        """The run and the inputs it holds, as they are at this control instant."""
+        return HeldSnapshot(super().snapshot(), self._speed_table.copy(),
+                            self._load_table.copy(),
+                            {which: list(changes) for which, changes in self._history.items()})
+
+    def restore(self, snapshot: HeldSnapshot) -> None:
+        """Return to ``snapshot`` (:meth:`snapshot`): the run, its inputs and their history."""
+        super().restore(snapshot.run)
+        np.copyto(self._speed_table, snapshot.speed_table)
+        np.copyto(self._load_table, snapshot.load_table)
+        self._history = {which: list(changes) for which, changes in snapshot.history.items()}
 
     def _note(self, which: str, value: float) -> None:
         """Keep ``value``, held from the next control instant on, in the history."""
