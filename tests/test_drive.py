@@ -17,7 +17,8 @@ from bldcsim.signals import EncoderReading, NoPositionReading
 CONTROL = Path(bldcsim.__file__).parent / "control"
 ALLOWED_OUTSIDE_CONTROL = {"bldcsim.params", "bldcsim.profiles", "bldcsim.emf_shapes",
                            "bldcsim.signals", "bldcsim.config", "bldcsim.inlining",
-                           "bldcsim.c.library", "bldcsim.c.calls", "bldcsim.c.parts"}
+                           "bldcsim.c.library", "bldcsim.c.calls", "bldcsim.c.parts",
+                           "bldcsim.state_layout"}
 
 
 def test_paper_preset_sensored_pi_meets_its_figures(run_sensored):

@@ -133,11 +133,11 @@ def test_the_drive_fmu_saves_and_restores_its_state(fmus):
     slave, description, references, unzipped = _slave(fmus["drive"])
     assert description.coSimulation.canGetAndSetFMUstate
     slave.setReal([references["speed_ref_rpm"]], [1500.0])
-    _steps(slave, references, 0.0, 400, 0.0)  # through the start-up, to 0.4 s
+    at_save = _steps(slave, references, 0.0, 400, 0.0)[-1]  # through the start-up, to 0.4 s
     saved = slave.getFMUstate()
     first = _steps(slave, references, 0.4, 50, 3.0)
     slave.setFMUstate(saved)
-    assert slave.getReal([references["speed_rpm"]])[0] != first[-1]  # back at 0.4 s
+    assert slave.getReal([references["speed_rpm"]])[0] == at_save != first[-1]  # back at 0.4 s
     again = _steps(slave, references, 0.4, 50, 3.0)
     slave.setFMUstate(saved)
     unloaded = _steps(slave, references, 0.4, 50, 0.0)

@@ -1,12 +1,13 @@
 """The supervisor's state machine: its table, and the mode changes that runs record."""
 
-import re
+import ast
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import bldcsim
+from bldcsim.control import startup as su
 from bldcsim.control import supervisor as sv
 from bldcsim.control.supervisor import TABLE, TRANSITIONS, Event, Mode
 
@@ -42,12 +43,18 @@ def _recorded(preset: str, overrides: dict) -> tuple[Mode, set[tuple[Mode, Mode]
     return Mode(int(frame["mode"].iloc[0])), changes
 
 
-def _reachable(start: Mode) -> set[Mode]:
+OWN_EVENTS = {Event.OWN_ESTIMATE_VALID, Event.OWN_ESTIMATE_LOST}
+"""The events of a drive whose source starts the motor itself; the sensorless drive's are the
+others."""
+
+
+def _reachable(start: Mode, events: set[Event]) -> set[Mode]:
+    """The modes ``start`` leads to on ``events``."""
     seen, todo = {start}, [start]
     while todo:
         mode = todo.pop()
-        for before, _, after in TRANSITIONS:
-            if before == mode and after not in seen:
+        for before, event, after in TRANSITIONS:
+            if before == mode and event in events and after not in seen:
                 seen.add(after)
                 todo.append(after)
     return seen
@@ -62,8 +69,10 @@ def test_the_table_is_the_transitions_and_has_one_target_per_mode_and_event():
 
 
 def test_every_mode_is_reachable_and_a_trip_is_for_good():
-    assert _reachable(Mode.WAITING) == set(Mode)
-    assert _reachable(Mode.OWN_START) == set(Mode)
+    sensorless = set(Event) - OWN_EVENTS
+    assert _reachable(Mode.WAITING, sensorless) == set(Mode) - {Mode.OWN_START}
+    assert _reachable(Mode.OWN_START, OWN_EVENTS) == {Mode.OWN_START, Mode.RUNNING}
+    assert _reachable(Mode.RUNNING, OWN_EVENTS) == {Mode.OWN_START, Mode.RUNNING}
     assert (TABLE[Mode.TRIPPED] < 0).all()
     assert {before for before, _, after in TRANSITIONS if after == Mode.RUNNING} == {
         Mode.GO, Mode.COASTING, Mode.OWN_START}
@@ -81,11 +90,32 @@ def test_an_event_the_mode_has_no_transition_for_raises():
 
 
 def test_every_event_is_raised_by_the_controller():
-    """No transition in the table that the code never takes: each event is used by name."""
-    source = "\n".join(path.read_text() for path in CONTROL.glob("*.py")
-                       if path.name != "supervisor.py")
-    used = set(re.findall(r"\bsv\.([A-Z_]+)\b", source))
+    """No transition in the table that the code never takes: each event is used, as
+    ``sv.EVENT`` in the code (not in a comment or a docstring) of the controller's modules."""
+    used = set()
+    for path in CONTROL.glob("*.py"):
+        if path.name == "supervisor.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id == "sv"):
+                used.add(node.attr)
     assert {event.name for event in Event} <= used
+
+
+def test_a_start_up_is_no_longer_supervised_once_it_has_given_up():
+    """A crossing source that sees the synchronism lost on the last attempt trips the drive;
+    the supervision's timeout the same period leaves the trip alone."""
+    state = su.new_startup_state()
+    su.follow_reference(state, 1)
+    state.ints[su.Ints.MODE] = sv.GO
+    state.ints[su.Ints.RETRIES_USED] = 2
+    state.ints[su.Ints.ATTEMPT_STEPS] = 9
+    su.retry(state, 2)
+    assert state.ints[su.Ints.MODE] == sv.TRIPPED
+    su.supervise(state, 10, 2)
+    assert state.ints[su.Ints.MODE] == sv.TRIPPED
+    assert state.ints[su.Ints.ATTEMPT_STEPS] == 9
 
 
 def test_a_start_a_reversal_and_a_stop_follow_the_table():

@@ -76,12 +76,20 @@ class RunSnapshot(NamedTuple):
 
 
 def _arrays(tree) -> list[np.ndarray]:
-    """Every array of a record of arrays and records (a loop state), depth first."""
+    """Every array of a record of arrays, records and numbers (a loop state), depth first.
+
+    Raises
+    ------
+    TypeError
+        For any other value in it (a state this copy would not save).
+    """
     if isinstance(tree, np.ndarray):
         return [tree]
     if isinstance(tree, tuple):
         return [array for branch in tree for array in _arrays(branch)]
-    return []
+    if isinstance(tree, int | float | bool | np.number):
+        return []  # (a number cannot change in place)
+    raise TypeError(f"a loop state holds a {type(tree).__name__}, which a snapshot cannot save")
 
 
 class CompiledRun:
@@ -106,13 +114,15 @@ class CompiledRun:
         self.settings = settings
         self.plant = plant_params(settings)
         self.control, self.tables = controller_params(settings), controller_tables(settings)
-        self.settling_s = law_settling_time(self.control, settings)
         self.sim = simulation_params(settings)
         self.faults = fault_params(settings)
         self.load, self.sensors = load_params(settings), sensor_params(settings)
         self.loop = new_loop_state(self.sim, new_controller_state(self.control),
                                    self.plant.dc_voltage)
         self.record = np.zeros((len(COLUMNS), self.sim.rows))
+        # The verdict's allowance, from the parts as built (a Python law is asked after its
+        # power-up).
+        self.settling_s = law_settling_time(self.control, settings)
         self.status = STATUS_OK
         self.wall_time_s = 0.0
         self._run_to = chunk_runner(self.plant, self.load, self.sensors, self.control,
@@ -142,20 +152,30 @@ class CompiledRun:
         return self.status
 
     def snapshot(self) -> "RunSnapshot":
-        """The run as it rests at this control instant: a copy of every array of its loop and
-        its record, and its status (:meth:`restore` returns to it)."""
-        return RunSnapshot([array.copy() for array in _arrays(self.loop)], self.record.copy(),
-                           self.status, self.wall_time_s)
+        """The run as it rests at this control instant: a copy of every array of its loop, of
+        the rows it has logged and its status (:meth:`restore` returns to it). A Python part's
+        own state (:mod:`bldcsim.control.external`) is not in it."""
+        rows = int(self.loop.counters[ROWS])
+        return RunSnapshot([array.copy() for array in _arrays(self.loop)],
+                           self.record[:, :rows].copy(), self.status, self.wall_time_s)
 
     def restore(self, snapshot: "RunSnapshot") -> None:
         """Return to ``snapshot`` of this run (:meth:`snapshot`): its values copied back into
-        the loop's own arrays, which the compiled loop holds."""
+        the loop's own arrays, which the compiled loop holds (the rows logged after it are
+        logged again). The wall time is the snapshot's: the branch left is not counted.
+
+        Raises
+        ------
+        ValueError
+            If the snapshot's arrays are not this run's.
+        """
         arrays = _arrays(self.loop)
-        if len(arrays) != len(snapshot.arrays):
+        if [(a.shape, a.dtype) for a in arrays] != [(a.shape, a.dtype)
+                                                     for a in snapshot.arrays]:
             raise ValueError("the snapshot is of another run")
         for array, saved in zip(arrays, snapshot.arrays, strict=True):
             np.copyto(array, saved)
-        np.copyto(self.record, snapshot.record)
+        self.record[:, :snapshot.record.shape[1]] = snapshot.record
         self.status, self.wall_time_s = snapshot.status, snapshot.wall_time_s
 
     def result(self) -> Result:

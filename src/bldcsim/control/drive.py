@@ -52,6 +52,7 @@ from bldcsim.signals import Measurements, Signal, new_signal_array
 
 MAX_EDGES = 3  # edges a commutation stage may put within a control period
 
+
 class ControllerState(NamedTuple):
     """Mutable state of the controller: its parts' and its own."""
 
@@ -163,14 +164,14 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
             loop[SPEED_VALID] = 1.0
             speed_law_reset(params.speed_law, state.speed_law, loop[SPEED_EST], signals)
         speed_loop_step(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
-                    params.motor.damping, 0.0, signals)
+                        params.motor.damping, 0.0, signals)
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
         loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
     if starts_itself:
         _follow_own_start(state.startup, estimate.valid)
     report(signals, vector, sector, estimate.theta_e, torque_est, loop,
-            state.startup.ints[su.Ints.MODE], PROTECTION_NONE)
+           state.startup.ints[su.Ints.MODE], PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan
     signals[Signal.DAMPING_EST] = math.nan

@@ -89,7 +89,7 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     if mode == RUNNING:
         if k % params.speed_steps == 0:
             speed_loop_step(t, params, tables, loop, state.speed_law, True, inertia, damping, load,
-                        signals)
+                            signals)
         vector, sector, torque_est, first, second, third = commutation_step(
             params.commutation, state.commutation, theta_e, estimate.speed, meas,
             loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
@@ -120,7 +120,7 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
                 meas, params, state, estimate, direction, legs_out)
         if k % params.speed_steps == 0:
             speed_loop_step(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
-                        signals)
+                            signals)
         if handover:
             speed = estimate.speed if startup.from_rest else estimate.speed_emf
             if not startup.from_rest:
@@ -163,12 +163,12 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
         loop[TORQUE_REF] = 0.0
         if k % params.speed_steps == 0:
             speed_loop_step(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
-                        signals)
+                            signals)
     running = mode == RUNNING
     accumulate_for_shaft(k, params, loop, state.shaft, torque_est, estimate.speed_emf,
-                          theta_e, estimate.emf, running,
-                          running and position_locked(params.position, state.position,
-                                                      direction))
+                         theta_e, estimate.emf, running,
+                         running and position_locked(params.position, state.position,
+                                                     direction))
     # Identified as of the end of the period (this period's update may have started it), the
     # values the period ran with.
     identified = shaft_estimates(params.shaft, state.shaft)[2]
@@ -178,7 +178,6 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     signals[Signal.DAMPING_EST] = scale * damping if identified else math.nan
     signals[Signal.LOAD_TORQUE_EST] = load
     return first, second, third
-
 
 
 @njit(cache=True, inline=INLINE)
@@ -203,7 +202,6 @@ def _go(meas, params, state, estimate, direction, legs_out):
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)
     return vector, sector, torque_est, first, second, third, handover
-
 
 
 @njit(cache=True, inline=INLINE)
@@ -235,7 +233,6 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     return vector, sector, torque_est, first, second, third, handover
 
 
-
 @njit(cache=True, inline=INLINE)
 def _hand_back(params, state) -> None:
     """From running back to the start-up, which begins again in the reference's direction.
@@ -250,14 +247,12 @@ def _hand_back(params, state) -> None:
     state.speed_loop[SPEED_EST] = 0.0
 
 
-
 @njit(cache=True, inline=INLINE)
 def _protection(startup_state, sync) -> int:
     """The latched protection code: loss of synchronism, else the start-up supervision's (the
     drive's mode is ``TRIPPED`` for both)."""
     code = ls.protection(sync)
     return code if code != PROTECTION_NONE else su.protection(startup_state)
-
 
 
 @njit(cache=True, inline=INLINE)
@@ -274,7 +269,6 @@ def _lose_sync(params, state, legs_out, cause: int) -> None:
         transition(state.startup.ints, su.Ints.MODE, sv.SYNC_LOST_FOR_GOOD)
     position_stop(params.position, state.position)
     state.speed_loop[SPEED_EST] = 0.0
-
 
 
 @njit(cache=True, inline=INLINE)

@@ -35,7 +35,6 @@ def report(signals, vector, sector, theta_e, torque_est, loop, mode, protection)
     signals[Signal.PROTECTION] = protection
 
 
-
 @njit(cache=True, inline=INLINE)
 def bounded_shaft_estimates(params, shaft_state) -> tuple[float, float, bool, float]:
     """``(Ĵ, B̂, identified, scale)``: the shaft estimator's J and B of the drive's model once
@@ -56,10 +55,9 @@ def bounded_shaft_estimates(params, shaft_state) -> tuple[float, float, bool, fl
     return inertia, damping, True, scale
 
 
-
 @njit(cache=True, inline=INLINE)
 def accumulate_for_shaft(k, params, loop, shaft_state, torque_est, speed_emf, theta_e, emf,
-                          running: bool, locked: bool) -> None:
+                         running: bool, locked: bool) -> None:
     """Average torque and EMF speed over each speed period, take the estimated angle's progress
     over it, then update the shaft estimator.
 
@@ -87,10 +85,9 @@ def accumulate_for_shaft(k, params, loop, shaft_state, torque_est, speed_emf, th
     loop[ANGLE_PROGRESS] = 0.0
 
 
-
 @njit(cache=True, inline=INLINE)
 def speed_loop_step(t, params, tables, loop, law_state, active: bool, inertia: float,
-                damping: float, load: float, signals) -> None:
+                    damping: float, load: float, signals) -> None:
     """Speed reference at ``t`` and, when ``active``, the speed law's torque reference.
 
     The law works within what the commutation stage can produce: ``±`` the torque limit, or,
@@ -112,7 +109,6 @@ def speed_loop_step(t, params, tables, loop, law_state, active: bool, inertia: f
     loop[TORQUE_REF] = speed_law_step(params.speed_law, law_state, loop[SPEED_REF],
                                       loop[SPEED_EST], load, inertia, damping, low, high,
                                       period, signals)
-
 
 
 @njit(cache=True, inline=INLINE)

@@ -33,8 +33,9 @@ The direction is the sign of the speed reference when the start-up begins. While
 is below the hand-over speed (zero, in particular) the start-up waits with the legs off: the
 sensorless drive cannot run that slowly. It follows the reference: a start-up whose reference
 falls below the hand-over speed or changes sign is begun again (or left waiting) at once, and
-the running drive hands back to it (:func:`hand_back`) once it has braked below the hand-over
-speed for a reference it cannot follow in its direction.
+the running drive hands back to it (the supervisor's ``HANDED_BACK``,
+:mod:`bldcsim.control.sensorless_period`) once it has braked below the hand-over speed for a
+reference it cannot follow in its direction.
 
 Supervision: a start-up that has not handed over within ``timeout_steps`` is begun again from
 the alignment, up to ``retries`` times; then the drive trips (:data:`TRIPPED`): legs off for
@@ -58,6 +59,7 @@ from bldcsim.control.supervisor import (  # noqa: F401  the modes, also read as 
     DETECTING,
     GO,
     RUNNING,
+    STARTING,
     TRIPPED,
     WAITING,
     transition,
@@ -116,14 +118,14 @@ def follow_reference(state, demand: int) -> None:
 
     Parameters
     ----------
-    state : float array
-        Start-up state, updated in place.
+    state : StartupState
+        Updated in place.
     demand : int
         :func:`demanded_direction` of the reference now.
     """
     mode = state.ints[Ints.MODE]
-    if mode in (RUNNING, TRIPPED, COASTING):
-        return
+    if mode != WAITING and mode not in STARTING:
+        return  # running, tripped or coasting
     own = 0 if mode == WAITING else state.ints[Ints.DIRECTION]
     if demand == own:
         return
@@ -138,8 +140,9 @@ def follow_reference(state, demand: int) -> None:
 @njit(cache=True)
 def supervise(state, timeout_steps: int, retries: int) -> None:
     """Count the periods of this attempt; past ``timeout_steps`` without a hand-over begin the
-    alignment again, or trip once ``retries`` attempts have been repeated."""
-    if state.ints[Ints.MODE] == RUNNING:
+    alignment again, or trip once ``retries`` attempts have been repeated. Only a start-up is
+    supervised (one that has just handed over, or given up this period, is not)."""
+    if state.ints[Ints.MODE] not in STARTING:
         return
     state.ints[Ints.ATTEMPT_STEPS] += 1
     if state.ints[Ints.ATTEMPT_STEPS] >= timeout_steps:

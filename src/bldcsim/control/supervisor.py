@@ -70,16 +70,16 @@ class Event(_Described):
     OWN_ESTIMATE_LOST = 14, "that source has lost its estimate and starts again"
 
 
-_STARTING = (Mode.ALIGN_FIRST, Mode.ALIGN_SECOND, Mode.GO, Mode.DETECTING)
+STARTING_MODES = (Mode.ALIGN_FIRST, Mode.ALIGN_SECOND, Mode.GO, Mode.DETECTING)
 """The start-up's modes: a new demand, a retry or a failure may end each of them."""
 
 TRANSITIONS: tuple[tuple[Mode, Event, Mode], ...] = (
     (Mode.WAITING, Event.ALIGN, Mode.ALIGN_FIRST),
     (Mode.WAITING, Event.DETECT, Mode.DETECTING),
-    *((mode, Event.ALIGN, Mode.ALIGN_FIRST) for mode in _STARTING),
+    *((mode, Event.ALIGN, Mode.ALIGN_FIRST) for mode in STARTING_MODES),
     (Mode.DETECTING, Event.DETECT, Mode.DETECTING),  # begun again before it has read
-    *((mode, Event.REFERENCE_GONE, Mode.WAITING) for mode in _STARTING),
-    *((mode, Event.GAVE_UP, Mode.TRIPPED) for mode in _STARTING),
+    *((mode, Event.REFERENCE_GONE, Mode.WAITING) for mode in STARTING_MODES),
+    *((mode, Event.GAVE_UP, Mode.TRIPPED) for mode in STARTING_MODES),
     (Mode.ALIGN_FIRST, Event.FIRST_STEP_DONE, Mode.ALIGN_SECOND),
     (Mode.ALIGN_SECOND, Event.PARKED, Mode.GO),
     (Mode.DETECTING, Event.DETECTED, Mode.GO),
@@ -108,13 +108,14 @@ def _table(transitions) -> np.ndarray:
 TABLE = _table(TRANSITIONS)
 """``TABLE[mode, event]``: the mode ``event`` leads to from ``mode``; −1: no such transition."""
 
-# The modes and events as plain integers, for compiled code: numba neither stores an IntEnum in
-# a float state slot nor compares one with a float.
+# The modes and events as plain integers, for compiled code: numba takes no int() of an
+# IntEnum member and stores none in a float array (the record's mode column).
 (ALIGN_FIRST, ALIGN_SECOND, GO, RUNNING, WAITING, TRIPPED, COASTING, DETECTING,
  OWN_START) = (int(mode) for mode in Mode)
 (ALIGN, DETECT, REFERENCE_GONE, FIRST_STEP_DONE, PARKED, DETECTED, NOT_DETECTED, HANDED_OVER,
  GAVE_UP, HANDED_BACK, SYNC_LOST, SYNC_LOST_FOR_GOOD, CAUGHT, OWN_ESTIMATE_VALID,
  OWN_ESTIMATE_LOST) = (int(event) for event in Event)
+STARTING = tuple(int(mode) for mode in STARTING_MODES)
 
 
 @njit(cache=True)

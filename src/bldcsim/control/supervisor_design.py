@@ -2,7 +2,8 @@
 derived from the controller's motor model and the drive's settings (Theory, "Start-up from
 standstill"; "The drive's protections").
 
-The supervisor itself (:mod:`bldcsim.control.supervisor`) runs on these numbers: the alignment's
+The start-up (:mod:`bldcsim.control.startup`) and the sensorless period under the supervisor
+(:mod:`bldcsim.control.sensorless_period`) run on these numbers: the alignment's
 duty, PWM and time from the motor's stiffness and damping about the parking angle, the go's
 torque and ramp, a start from rest's acceleration and its test for a still rotor, the hand-over
 level, the attempt's timeout, and the detection and coast times of a loss of synchronism.

@@ -80,7 +80,7 @@ class DriveSlave(Fmi2Slave):
         declare(self, DRIVE_OUTPUTS, Fmi2Causality.output)
         self._start_s, self._stop_s = 0.0, None
         self._run: HeldInputRun | None = None
-        self._judged = False
+        self._judged, self._verdict = False, 0
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         return completed(super().to_xml(model_options or {}), DRIVE_INPUTS + DRIVE_OUTPUTS)
@@ -124,15 +124,24 @@ class DriveSlave(Fmi2Slave):
         and their history)."""
         return {"variables": super()._get_fmu_state(),
                 "run": None if self._run is None else self._run.snapshot(),
-                "judged": (self._judged, getattr(self, "_verdict", None))}
+                "judged": (self._judged, self._verdict)}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        """Return to a state :meth:`_get_fmu_state` gave (FMI ``setFMUstate``)."""
+        """Return to a state :meth:`_get_fmu_state` gave (FMI ``setFMUstate``).
+
+        Raises
+        ------
+        RuntimeError
+            For a state saved before the drive was built, given to a built one, or the other
+            way round (the master sees the call fail).
+        """
+        if (state["run"] is None) != (self._run is None):
+            raise RuntimeError("the FMU state was saved before (or after) initialization, "
+                               "which the slave is now past (or not yet)")
         super()._set_fmu_state(state["variables"])
-        if state["run"] is not None:
-            self._run.restore(state["run"])
         self._judged, self._verdict = state["judged"]
         if self._run is not None:
+            self._run.restore(state["run"])
             self._publish()
 
     def _publish(self) -> None:
