@@ -7,8 +7,9 @@ direction; it then starts the motor (the initial position detection or the two a
 then the go), hands over to the running drive, and supervises it: a loss of synchronism makes it
 coast and catch the rotor, a reference it cannot follow in its direction hands it back to the
 start-up, a start-up that fails too often trips it. A drive on a position source that starts
-the motor itself (the comparator, a C stage) only knows :attr:`Mode.OWN_START` and
-:attr:`Mode.RUNNING`.
+the motor itself (a C stage) knows :attr:`Mode.OWN_START` and :attr:`Mode.RUNNING` only; the
+ESC's comparator source, whose estimate is valid from the start (its polling start is its
+own), runs in :attr:`Mode.RUNNING` throughout.
 
 Every change of mode is one :class:`Event` and goes through :func:`transition`, which looks the
 new mode up in :data:`TABLE` (built from :data:`TRANSITIONS`, the only place the machine is
