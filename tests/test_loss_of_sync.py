@@ -9,7 +9,7 @@ import pytest
 import bldcsim
 from bldcsim.build import controller_params
 from bldcsim.control import loss_of_sync as ls
-from bldcsim.control import startup as su
+from bldcsim.control import supervisor as sv
 from bldcsim.control.protection import PROTECTION_LOSS_OF_SYNC, PROTECTION_NAMES
 
 RPM = math.pi / 30.0
@@ -82,8 +82,8 @@ def test_detector_stays_quiet_on_consistent_estimates(speed_rpm):
 def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     result = _run("paper", (*L_ERROR.items(), ("control.speed_controller", controller)))
     frame = result.frame
-    coasts = _entries(frame, su.COASTING)
-    handovers = _entries(frame, su.RUNNING)
+    coasts = _entries(frame, sv.COASTING)
+    handovers = _entries(frame, sv.RUNNING)
 
     def speed_at(t: float) -> float:
         return frame.speed_rpm[frame.t >= t].iloc[0]
@@ -116,7 +116,7 @@ def test_inductance_error_is_detected_and_trips_after_the_retries(controller):
     assert "loss of synchronism" in result.reason
     tripped = frame[frame.protection == PROTECTION_LOSS_OF_SYNC]
     assert len(tripped) and frame.protection.iloc[-1] == PROTECTION_LOSS_OF_SYNC
-    assert (tripped["mode"] == su.TRIPPED).all()
+    assert (tripped["mode"] == sv.TRIPPED).all()
     settled = tripped[tripped.t > tripped.t.iloc[0] + 0.01]  # legs off for good
     # (until the load drives the rotor so fast backwards that its EMF, 2·Ke·ω, exceeds the
     # link's 300 V and the diodes rectify it: the PI run's rotor reaches −3760 rpm by 3 s)
@@ -133,7 +133,7 @@ GAIN_FAULT = {"faults": [{"kind": "current_sensor_gain", "time": 1.2, "phase": "
 
 def test_a_doubled_current_gain_loses_the_drive_at_speed_and_the_rotor_is_caught():
     frame = bldcsim.simulate(bldcsim.load_config("paper", GAIN_FAULT)).frame
-    coasts, handovers = _entries(frame, su.COASTING), _entries(frame, su.RUNNING)
+    coasts, handovers = _entries(frame, sv.COASTING), _entries(frame, sv.RUNNING)
     # Detected at 1.71 s, the rotor still turning at 1280–1500 rpm (where exactly is chaotic),
     # and caught from its EMF 11 ms later (the coast 2·L_s·I_max/Vdc + 10 ms).
     assert coasts[0] == pytest.approx(1.71, abs=0.006)
@@ -149,16 +149,16 @@ def test_coast_floats_the_legs_then_hands_back_or_catches():
     for frame in (_run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"))).frame,
                   _run("paper", (*L_ERROR.items(), ("control.speed_controller", "mmras"))).frame,
                   bldcsim.simulate(bldcsim.load_config("paper", GAIN_FAULT)).frame):
-        coasting = frame[frame["mode"] == su.COASTING]
+        coasting = frame[frame["mode"] == sv.COASTING]
         assert len(coasting) and (coasting.vector == 0).all()
         modes = frame["mode"].to_numpy()
-        leaving = np.flatnonzero((modes[:-1] == su.COASTING) & (modes[1:] != su.COASTING)) + 1
+        leaving = np.flatnonzero((modes[:-1] == sv.COASTING) & (modes[1:] != sv.COASTING)) + 1
         # A rotor that turns faster than the hand-over speed is caught from its EMF; one that
         # does not goes back to the start-up (waiting for the alignment, or aligning).
         for k in leaving:
             fast = abs(frame.speed_rpm.iloc[k]) * RPM > handover
             ends.append((fast, int(modes[k])))
-            assert modes[k] == su.RUNNING if fast else modes[k] in (su.WAITING, su.ALIGN_FIRST)
+            assert modes[k] == sv.RUNNING if fast else modes[k] in (sv.WAITING, sv.ALIGN_FIRST)
     assert {fast for fast, _ in ends} == {True, False}  # both reactions were seen
 
 
@@ -176,12 +176,12 @@ def test_coast_floats_the_legs_then_hands_back_or_catches():
 ])
 def test_healthy_runs_never_detect_a_loss_of_sync(preset, extra):
     frame = _run(preset, extra).frame
-    assert not (frame["mode"] == su.COASTING).any()
+    assert not (frame["mode"] == sv.COASTING).any()
     assert not frame.protection.any()
 
 
 def test_detection_can_be_switched_off():
     result = _run("paper", (*L_ERROR.items(), ("control.speed_controller", "pi"),
                             ("protection.loss_of_sync", False)))
-    assert not (result.frame["mode"] == su.COASTING).any()
+    assert not (result.frame["mode"] == sv.COASTING).any()
     assert not result.frame.protection.any()

@@ -9,6 +9,7 @@ import bldcsim
 from bldcsim.build import check_buildable
 from bldcsim.config import ConfigError
 from bldcsim.control import startup as su
+from bldcsim.control import supervisor as sv
 from bldcsim.control.protection import PROTECTION_STARTUP
 from bldcsim.control.supervisor_design import startup_params
 from bldcsim.state_layout import view
@@ -70,13 +71,13 @@ def test_reversal_reaches_the_new_speed_within_the_deadline_and_stays(
     assert _time_to_band(frame, 1.0, -RATED) == pytest.approx(in_band_s, abs=0.006)
     # It braked, handed back to the start-up once and started again, in reverse: alignment,
     # go and hand-over in about 0.35 s.
-    assert len(_entries(frame, su.ALIGN_FIRST)) == 1
-    assert 1.0 < _entries(frame, su.ALIGN_FIRST)[0] < 1.2
-    hand_back = _entries(frame, su.ALIGN_FIRST)[0]
+    assert len(_entries(frame, sv.ALIGN_FIRST)) == 1
+    assert 1.0 < _entries(frame, sv.ALIGN_FIRST)[0] < 1.2
+    hand_back = _entries(frame, sv.ALIGN_FIRST)[0]
     assert hand_back - 1.0 == pytest.approx(hand_back_s, abs=0.6e-3)
-    running = _entries(frame, su.RUNNING)
+    running = _entries(frame, sv.RUNNING)
     assert running[running > hand_back][0] - hand_back == pytest.approx(start_up_s, abs=0.006)
-    assert frame["mode"].iloc[-1] == su.RUNNING
+    assert frame["mode"].iloc[-1] == sv.RUNNING
     assert not frame.protection.any()
 
 
@@ -89,7 +90,7 @@ def test_zero_reference_leaves_the_legs_off_and_the_drive_starts_again(
     frame = _through_zero(controller).frame
     assert _time_to_band(frame, 2.0, RATED) <= DEADLINE_S
     assert _time_to_band(frame, 2.0, RATED) == pytest.approx(in_band_s, abs=0.006)
-    waiting = frame[frame["mode"] == su.WAITING]
+    waiting = frame[frame["mode"] == sv.WAITING]
     assert waiting.t.min() < 1.2 and waiting.t.max() == pytest.approx(2.0, abs=1e-3)
     # Handed back and waiting with the legs off from 1.07 s (PI) or 1.16 s (MMRAS), the rotor
     # coasting down from 150 rpm with J/B = 2 s: at 91 or 99 rpm when the speed is asked again.
@@ -110,16 +111,16 @@ def test_a_negative_step_still_starts_in_reverse(run_paper):
                        simulation__duration=0.8)
     frame = result.frame
     assert result.metrics["final_speed_rpm"] == pytest.approx(-RATED, abs=3.0)
-    running = frame[frame["mode"] == su.RUNNING]
+    running = frame[frame["mode"] == sv.RUNNING]
     assert np.all(running.speed_rpm.iloc[50:] < 0.0)
-    assert len(_entries(frame, su.ALIGN_FIRST)) == 0  # one start-up, begun at t = 0
+    assert len(_entries(frame, sv.ALIGN_FIRST)) == 0  # one start-up, begun at t = 0
 
 
 def test_a_zero_reference_never_starts():
     frame = bldcsim.simulate(bldcsim.load_config(
         "paper", {"reference.speed_rpm": 0.0, "load.kind": "none",
                   "simulation.duration": 0.2})).frame
-    assert (frame["mode"] == su.WAITING).all()
+    assert (frame["mode"] == sv.WAITING).all()
     assert (frame.vector == 0).all()
     assert not frame[["i_a", "i_b", "i_c", "speed_rpm"]].to_numpy().any()
 
@@ -152,8 +153,8 @@ def test_a_start_up_that_cannot_hand_over_trips_after_the_retries(retries):
                 / settings.inverter.dc_voltage)
         assert 0.5 * shed < flowing.iloc[-1] + TC - tripped.t.iloc[0] <= shed + TC
     assert tripped.t.iloc[-1] == frame.t.iloc[-1]  # for good
-    assert (tripped["mode"] == su.TRIPPED).all() and (tripped.vector == 0).all()
-    assert len(_entries(frame, su.ALIGN_FIRST)) == retries  # begun again after each timeout
+    assert (tripped["mode"] == sv.TRIPPED).all() and (tripped.vector == 0).all()
+    assert len(_entries(frame, sv.ALIGN_FIRST)) == retries  # begun again after each timeout
     assert not frame[frame.t < tripped.t.iloc[0]].protection.any()
     settled = tripped[tripped.t > tripped.t.iloc[0] + 0.05]
     assert np.abs(settled[["i_a", "i_b", "i_c"]].to_numpy()).max() < 1e-6
@@ -179,15 +180,15 @@ def test_supervision_begins_the_alignment_again_then_trips():
     ints = state.ints
     su.follow_reference(state, 1)
     for attempt in range(3):
-        ints[su.Ints.MODE] = su.GO
+        ints[su.Ints.MODE] = sv.GO
         for _ in range(9):
             su.supervise(state, 10, 2)
-        assert ints[su.Ints.MODE] == su.GO
+        assert ints[su.Ints.MODE] == sv.GO
         su.supervise(state, 10, 2)
-        assert ints[su.Ints.MODE] == (su.ALIGN_FIRST if attempt < 2 else su.TRIPPED)
+        assert ints[su.Ints.MODE] == (sv.ALIGN_FIRST if attempt < 2 else sv.TRIPPED)
     assert su.protection(state) == PROTECTION_STARTUP
     su.follow_reference(state, -1)  # tripped for good: a new reference changes nothing
-    assert ints[su.Ints.MODE] == su.TRIPPED
+    assert ints[su.Ints.MODE] == sv.TRIPPED
     assert view(ints, su.Ints)["RETRIES_USED"] == 2
 
 
@@ -195,14 +196,14 @@ def test_the_start_up_follows_the_reference():
     state = su.new_startup_state()
     ints = state.ints
     su.follow_reference(state, 0)
-    assert ints[su.Ints.MODE] == su.WAITING
+    assert ints[su.Ints.MODE] == sv.WAITING
     su.follow_reference(state, -1)
-    assert (ints[su.Ints.MODE], ints[su.Ints.DIRECTION]) == (su.ALIGN_FIRST, -1)
-    ints[su.Ints.MODE] = su.GO
+    assert (ints[su.Ints.MODE], ints[su.Ints.DIRECTION]) == (sv.ALIGN_FIRST, -1)
+    ints[su.Ints.MODE] = sv.GO
     su.follow_reference(state, 1)  # turned round: aligned again, forward
     assert (ints[su.Ints.MODE], ints[su.Ints.DIRECTION], ints[su.Ints.MODE_STEPS]) == (
-        su.ALIGN_FIRST, 1, 0)
+        sv.ALIGN_FIRST, 1, 0)
     su.follow_reference(state, 0)
-    assert ints[su.Ints.MODE] == su.WAITING
+    assert ints[su.Ints.MODE] == sv.WAITING
     assert su.demanded_direction(-15.0, 15.7) == 0
     assert su.demanded_direction(-16.0, 15.7) == -1

@@ -6,6 +6,7 @@ from numba import njit
 
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control import startup as su
+from bldcsim.control import supervisor as sv
 from bldcsim.state_layout import slots, view
 
 Floats, FLOATS = slots("Floats", __name__, "SPEED READINGS ANGLE", {"READINGS": 3})
@@ -42,10 +43,10 @@ def test_the_start_up_keeps_its_counts_flags_and_mode_in_integers():
     state = su.new_startup_state(detect=True)
     assert state.ints.dtype == np.int64 and state.floats.dtype == np.float64
     ints = view(state.ints, su.Ints)
-    assert (ints["MODE"], ints["DIRECTION"], ints["DETECTION_ALLOWED"]) == (su.WAITING, 1, 1)
+    assert (ints["MODE"], ints["DIRECTION"], ints["DETECTION_ALLOWED"]) == (sv.WAITING, 1, 1)
     su.follow_reference(state, -1)
     ints = view(state.ints, su.Ints)
-    assert (ints["MODE"], ints["DIRECTION"]) == (su.DETECTING, -1)
+    assert (ints["MODE"], ints["DIRECTION"]) == (sv.DETECTING, -1)
     assert len(view(state.floats, su.Floats)["READINGS"]) == 12
 
 

@@ -10,7 +10,7 @@ import bldcsim
 from bldcsim.analysis.commutation import commutation_timing_errors
 from bldcsim.build import controller_params
 from bldcsim.control import floating_phase as fp
-from bldcsim.control import startup as su
+from bldcsim.control import supervisor as sv
 from bldcsim.control import zero_crossing as zc
 
 ZERO_CROSSING = {"control.sensorless": True, "control.position": "zero_crossing",
@@ -203,11 +203,11 @@ def _losses(frame) -> list[tuple[float, float]]:
     t, mode = frame.t.to_numpy(), frame["mode"].to_numpy()
     error = np.abs((frame.theta_e_est.to_numpy() - frame.theta_e.to_numpy() + math.pi)
                    % (2 * math.pi) - math.pi)
-    lost = (mode == su.RUNNING) & (error > math.pi / 2)
+    lost = (mode == sv.RUNNING) & (error > math.pi / 2)
     losses, k = [], 0
     while k < len(t):
         if lost[k]:
-            end = k + int(np.argmax(mode[k:] != su.RUNNING)) if (mode[k:] != su.RUNNING).any() \
+            end = k + int(np.argmax(mode[k:] != sv.RUNNING)) if (mode[k:] != sv.RUNNING).any() \
                 else len(t)
             losses.append((t[k], (t[end] if end < len(t) else math.inf) - t[k]))
             k = end
@@ -238,8 +238,8 @@ def test_a_rotor_lost_under_load_at_low_speed_is_seen_by_the_drive(preset, posit
             losses_of = _losses(frame)
             losses += losses_of
             mode = frame["mode"].to_numpy()
-            left = np.flatnonzero((mode[:-1] == su.RUNNING)
-                                  & np.isin(mode[1:], (su.COASTING, su.TRIPPED))) + 1
+            left = np.flatnonzero((mode[:-1] == sv.RUNNING)
+                                  & np.isin(mode[1:], (sv.COASTING, sv.TRIPPED))) + 1
             detections += len(left)
             assert (frame.sync_loss.to_numpy()[left] != 0).all()  # each with its reason
             if result.status == "tripped":

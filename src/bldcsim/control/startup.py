@@ -25,7 +25,7 @@ source, from the floating phase's EMF, has seen the rotor still and the parking 
 current (:func:`rotor_still`) for half a period of its swing about the parking angle.
 
 With ``startup.method = "ipd"`` the first start begins with the initial position detection
-(:mod:`bldcsim.control.ipd`, mode :data:`DETECTING`) instead: it goes from the detected angle
+(:mod:`bldcsim.control.ipd`, mode ``DETECTING``) instead: it goes from the detected angle
 (:func:`go_angle`), or aligns if the readings do not show the magnet. It runs once: a retry and
 a start after a hand-back align (the detection needs the rotor at rest).
 
@@ -38,7 +38,7 @@ the running drive hands back to it (the supervisor's ``HANDED_BACK``,
 reference it cannot follow in its direction.
 
 Supervision: a start-up that has not handed over within ``timeout_steps`` is begun again from
-the alignment, up to ``retries`` times; then the drive trips (:data:`TRIPPED`): legs off for
+the alignment, up to ``retries`` times; then the drive trips (mode ``TRIPPED``): legs off for
 good, protection code :data:`~bldcsim.control.protection.PROTECTION_STARTUP`.
 """
 
@@ -52,13 +52,10 @@ from bldcsim.control import ipd
 from bldcsim.control import supervisor as sv
 from bldcsim.control.dtc import VECTOR_LEGS
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
-from bldcsim.control.supervisor import (  # noqa: F401  the modes, also read as su.RUNNING …
+from bldcsim.control.supervisor import (
     ALIGN_FIRST,
     ALIGN_SECOND,
-    COASTING,
-    DETECTING,
     GO,
-    RUNNING,
     STARTING,
     TRIPPED,
     WAITING,
