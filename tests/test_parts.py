@@ -1,14 +1,16 @@
 """Parts added from outside the package, by the route "Adding a part" documents, and the registry.
 
 The toy parts live in ``tests/toy_parts.py``: registering them is all it takes for a scenario to
-choose them (``control.speed_controller``, ``control.position``, ``control.commutation``). Their
-runs go in a child process, which compiles without the disk cache (a process that runs an
-outside part does), so that this one keeps its cache.
+choose them (``control.speed_controller``, ``control.position``, ``control.commutation``) and to
+give them settings (``[control.<name>]``). Their runs go in a child process, which compiles
+without the disk cache (a process that runs an outside part does), so that this one keeps its
+cache.
 """
 
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -20,57 +22,147 @@ import pytest
 import toy_parts
 from toy_parts import (
     DUTY,
-    OFFSET_E,
-    PROPORTIONAL_GAIN,
+    OFFSET_DEG,
     ProportionalParams,
+    ProportionalSettings,
     proportional_reset,
     proportional_step,
 )
 
 import bldcsim
 from bldcsim.build import controller_params
+from bldcsim.cli import main
 from bldcsim.config import ConfigError
 from bldcsim.control.parts import Part, names, register
+from bldcsim.scenarios import settings_to_toml
 
 TOY_PARTS = Path(toy_parts.__file__)
 OVERRIDES = {"control.sensorless": False, "sensors.position": "encoder",
              "control.position": "offset_encoder", "control.speed_controller": "proportional",
              "load.kind": "constant", "load.torque": 2.0, "simulation.duration": 0.3,
              "verdict.settling_time": 0.1}
+FILE_GAIN = 0.4  # N·m·s/rad, not the toy law's default
+FILE_OFFSET_DEG = 7.0  # not the toy source's default
+PART_SECTIONS = f"""
+[control.proportional]
+gain = {FILE_GAIN}
+
+[control.offset_encoder]
+offset_deg = {FILE_OFFSET_DEG}
+"""
 
 
-def _run_in_child(overrides: dict, folder: Path) -> SimpleNamespace:
-    """A run of the paper scenario with ``overrides`` in a process of its own: its frame, its
+def _scenario_file(folder: Path, sections: str = PART_SECTIONS) -> Path:
+    """The paper scenario as a TOML file of its own, with the toy parts' sections appended as
+    a user writes them (the parts are chosen by :data:`OVERRIDES`)."""
+    path = folder / "toy.toml"
+    path.write_text(settings_to_toml(bldcsim.load_config("paper")) + sections)
+    return path
+
+
+def _run_in_child(overrides: dict, folder: Path, scenario: str = "paper") -> SimpleNamespace:
+    """A run of ``scenario`` with ``overrides`` in a process of its own: its frame, its
     summary and the settings."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(TOY_PARTS.parent), os.environ.get("PYTHONPATH", "")]))
     # Imported by its name, as a user's module is (run as a script its classes would be
     # __main__'s, which the cache pickles by value).
-    code = f"import toy_parts; toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r})"
+    code = (f"import toy_parts; toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r}, "
+            f"{scenario!r})")
     subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
     summary = json.loads((folder / "summary.json").read_text())
     return SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
-                           settings=bldcsim.load_config("paper", overrides), **summary)
+                           settings=bldcsim.load_config(scenario, overrides), **summary)
 
 
 @pytest.fixture(scope="module")
 def toy_run(tmp_path_factory):
-    return _run_in_child(OVERRIDES, tmp_path_factory.mktemp("toy"))
+    folder = tmp_path_factory.mktemp("toy")
+    return _run_in_child(OVERRIDES, folder, str(_scenario_file(folder)))
 
 
 def test_the_toy_parts_are_registered_beside_the_shipped_ones():
     assert {"pi", "mmras", "proportional"} <= set(names("speed_law"))
     assert {"sensor", "smo", "offset_encoder"} <= set(names("position"))
     params = controller_params(bldcsim.load_config("paper", OVERRIDES))
-    assert params.speed_law == ProportionalParams(PROPORTIONAL_GAIN)
-    assert params.position.offset_e == OFFSET_E
+    assert params.speed_law == ProportionalParams(ProportionalSettings().gain)
+    assert params.position.offset_e == math.radians(OFFSET_DEG)
+
+
+def test_the_toy_parts_read_their_settings_from_the_scenario_file(tmp_path):
+    settings = bldcsim.load_config(_scenario_file(tmp_path), OVERRIDES)
+    params = controller_params(settings)
+    assert params.speed_law == ProportionalParams(FILE_GAIN)
+    assert params.position.offset_e == pytest.approx(math.radians(FILE_OFFSET_DEG), rel=1e-15)
+    # Saved with the run's other settings, they read back the same; an override reaches them.
+    again = tmp_path / "again.toml"
+    again.write_text(settings_to_toml(settings))
+    assert bldcsim.load_config(again) == settings
+    changed = bldcsim.load_config(again, {"control.proportional.gain": 0.7})
+    assert controller_params(changed).speed_law == ProportionalParams(0.7)
+
+
+@pytest.mark.parametrize(("sections", "message"), [
+    ("[control.proportional]\ngain = -1.0\n",
+     r"control\.proportional\.gain: must be > 0 \(got -1\.0\)"),
+    ("[control.proportional]\ngian = 0.4\n",
+     r"control\.proportional\.gian: unknown setting \(did you mean 'gain'\?\)"),
+    ("[control.offset_encoder]\noffset_deg = '7'\n",
+     r"control\.offset_encoder\.offset_deg: must be a valid number \(got '7'\)"),
+    ("[control.fixed_duty]\nduty = 1.5\n",
+     r"control\.fixed_duty\.duty: must be <= 1 \(got 1\.5\)"),
+    ("[control.nonesuch]\nduty = 1.5\n", r"control\.nonesuch: unknown section: no registered "
+     r"part named 'nonesuch' takes settings .*"),
+])
+def test_a_wrong_setting_of_an_outside_part_is_one_line_naming_it(tmp_path, capsys, sections,
+                                                                     message):
+    path = _scenario_file(tmp_path, sections)
+    with pytest.raises(ConfigError, match=f"^{message}$"):
+        bldcsim.load_config(path, OVERRIDES)
+    # The command line says the same, in one line, exit 2, and writes no run folder.
+    sets = [arg for key, value in OVERRIDES.items() for arg in ("--set", f"{key}={value}")]
+    code = main(["--parts", "toy_parts", "run", str(path), "--out", str(tmp_path / "run"), *sets])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1
+    assert re.match(message, lines[0].removeprefix("bldcsim: error: "))
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_command_line_imports_the_users_parts_module(tmp_path):
+    # In a process of its own, which has not imported the toy parts: --parts registers them
+    # (from the working folder), so their settings are known.
+    path = _scenario_file(tmp_path, "[control.proportional]\ngain = -1.0\n")
+    sets = [arg for key, value in OVERRIDES.items() for arg in ("--set", f"{key}={value}")]
+    script = "import sys; from bldcsim.cli import main; sys.exit(main(sys.argv[1:]))"
+    for parts, expected in ((["--parts", "toy_parts"], "control.proportional.gain: must be > 0"),
+                            ([], "control.proportional: unknown section: no registered part named "
+                             "'proportional' takes settings"),
+                            (["--parts", "no_such_module"], "--parts no_such_module: cannot "
+                             "import it (No module named 'no_such_module')")):
+        done = subprocess.run([sys.executable, "-c", script, *parts, "run", str(path),
+                               "--out", str(tmp_path / "run"), *sets], cwd=TOY_PARTS.parent,
+                              capture_output=True, text=True)
+        assert done.returncode == 2, done.stderr[-2000:]
+        assert done.stderr.strip().startswith(f"bldcsim: error: {expected}"), done.stderr
+
+
+def test_a_part_cannot_take_a_section_of_bldcsims_own_settings():
+    from pydantic import BaseModel
+
+    class PWM(BaseModel):
+        frequency: float = 1.0
+
+    with pytest.raises(ValueError, match=r"control\.pwm is one of bldcsim's own settings"):
+        register(Part("speed_law", "pwm", ProportionalParams, lambda s, m: None,
+                      lambda p, s: None, {"step": proportional_step,
+                                          "reset": proportional_reset}, settings=PWM))
 
 
 def test_the_drive_commutates_on_the_toy_sources_angle(toy_run):
     frame = toy_run.frame
     error = (frame.theta_e_est - frame.theta_e + math.pi) % (2.0 * math.pi) - math.pi
     running = frame.t > 0.01
-    assert np.allclose(error[running], OFFSET_E, atol=1e-9)
+    assert np.allclose(error[running], math.radians(FILE_OFFSET_DEG), atol=1e-9)
 
 
 def test_the_toy_law_sets_the_torque_reference(toy_run):
@@ -81,22 +173,23 @@ def test_the_toy_law_sets_the_torque_reference(toy_run):
     instants = (np.abs(milliseconds - np.round(milliseconds)) < 1e-6) & (milliseconds > 2.0)
     error_rad_s = (frame.speed_ref_rpm - frame.speed_est_rpm)[instants] * math.pi / 30.0
     limit = toy_run.settings.control.torque_limit
-    expected = np.clip(PROPORTIONAL_GAIN * error_rad_s, -limit, limit)
+    expected = np.clip(FILE_GAIN * error_rad_s, -limit, limit)
     assert instants.sum() == 297  # 3 … 299 ms
     assert np.allclose(frame.torque_ref[instants], expected, rtol=1e-12, atol=1e-12)
 
 
 def test_the_toy_law_droops_as_its_gain_says_and_the_verdict_sees_it(toy_run):
     # P-only at steady state: gain·(ω* − ω) = T_L + B·ω, so ω = (gain·ω* − T_L)/(gain + B):
-    # 44 rpm below the reference, which an integrator would remove (the hysteresis band and
-    # the 5° offset move the mean torque by a few hundredths of a N·m, a rpm or so).
+    # 55 rpm below the reference at the file's gain, which an integrator would remove (the
+    # hysteresis band and the 7° offset move the mean torque by a few hundredths of a N·m, a
+    # rpm or so).
     settings = toy_run.settings
     reference_rad_s = settings.reference.speed_rpm * math.pi / 30.0
-    expected_rad_s = ((PROPORTIONAL_GAIN * reference_rad_s - settings.load.torque)
-                      / (PROPORTIONAL_GAIN + settings.motor.damping))
+    expected_rad_s = ((FILE_GAIN * reference_rad_s - settings.load.torque)
+                      / (FILE_GAIN + settings.motor.damping))
     final = toy_run.final_speed_rpm
     assert final == pytest.approx(expected_rad_s * 30.0 / math.pi, abs=3.0)
-    assert toy_run.status == "not_tracking"  # 3 % off: outside the 1 % band
+    assert toy_run.status == "not_tracking"  # 3.7 % off: outside the 1 % band
 
 
 def test_a_law_without_a_settling_time_needs_the_verdicts():
@@ -165,3 +258,33 @@ def test_the_shaft_estimator_follows_the_rls_switch_where_not_given():
     with pytest.raises(ConfigError, match=r"^control\.shaft_estimator: 'rls', but observer\.rls"):
         controller_params(bldcsim.load_config("paper", {"observer.rls.enabled": False,
                                                         "control.shaft_estimator": "rls"}))
+
+
+def test_the_documented_example_registers_its_law_and_reads_its_gain():
+    # The docs' example, in a process of its own (the toy law holds its name here), up to the
+    # run: the setting it gives reaches the law's record.
+    page = (Path(__file__).parents[1] / "docs" / "adding-a-part.md").read_text()
+    example = page.split("```python\n", 1)[1].split("```", 1)[0]
+    assert example.rstrip().endswith("result = bldcsim.simulate(settings)")
+    check = ("\nfrom bldcsim.build import controller_params\n"
+             "print(controller_params(settings).speed_law.gain)\n")
+    code = example.rstrip().removesuffix("result = bldcsim.simulate(settings)") + check
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "0.4"
+
+
+def test_every_shipped_part_with_a_section_of_its_name_declares_that_sections_model():
+    from bldcsim.config import ControlSettings, sub_model
+    from bldcsim.control.parts import find
+
+    declared = 0
+    for kind in ("commutation", "position", "speed_law", "shaft"):
+        for name in names(kind):
+            part = find(kind, name)
+            section = sub_model(ControlSettings, name)
+            if part.builtin and name in ControlSettings.model_fields and section is not None:
+                assert part.settings is section or (part.settings is None and kind == "position"
+                                                    and name == "c"), (kind, name)
+                declared += part.settings is not None
+    assert declared == 6  # pi, mmras, esc, comparator, and the C law and stage

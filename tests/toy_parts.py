@@ -1,9 +1,11 @@
 """Parts defined outside the package, as a user's own module would define them.
 
 Imported, it registers a proportional speed law, a position source (the encoder read with an
-angle offset) and a commutation stage that modulates within the period; ``tests/test_parts.py``
-runs scenarios that choose them, each in a process of its own (a process that runs an outside
-part compiles without the disk cache) through :func:`main`, which saves the result.
+angle offset) and a commutation stage that modulates within the period, each with settings of
+its own (``[control.proportional]``, ``[control.offset_encoder]``, ``[control.fixed_duty]``);
+``tests/test_parts.py`` runs scenarios that choose them, each in a process of its own (a process
+that runs an outside part compiles without the disk cache) through :func:`main`, which saves
+the result.
 """
 
 import json
@@ -13,9 +15,15 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from pydantic import BaseModel, ConfigDict, Field
 
 import bldcsim
 from bldcsim.control.parts import Part, PositionEstimate, register
+
+
+class _Settings(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
+
 
 # --- a proportional speed law -------------------------------------------------------------
 
@@ -37,11 +45,17 @@ def proportional_reset(params, state, speed, signals):
 
 PROPORTIONAL_GAIN = 0.5
 
-register(Part(
+
+class ProportionalSettings(_Settings):
+    gain: float = Field(PROPORTIONAL_GAIN, gt=0, description="torque per speed error [N·m·s/rad]")
+
+
+PROPORTIONAL = register(Part(
     kind="speed_law", name="proportional", params_type=ProportionalParams,
-    build=lambda settings, motor: ProportionalParams(PROPORTIONAL_GAIN),
+    build=lambda settings, motor: ProportionalParams(PROPORTIONAL.settings_in(settings).gain),
     new_state=lambda params, signals: np.zeros(1),
     functions={"step": proportional_step, "reset": proportional_reset},
+    settings=ProportionalSettings,
 ))
 
 # --- a position source: the encoder read with an angle offset -----------------------------
@@ -67,14 +81,22 @@ def offset_encoder_estimate(params, tables, state, k, meas, last_legs, aligning,
                             math.nan, math.nan)
 
 
-OFFSET_E = math.radians(5.0)
+OFFSET_DEG = 5.0
 
-register(Part(
+
+class OffsetEncoderSettings(_Settings):
+    offset_deg: float = Field(OFFSET_DEG, ge=-180.0, le=180.0,
+                              description="electrical angle added to the encoder's [deg]")
+
+
+OFFSET_ENCODER = register(Part(
     kind="position", name="offset_encoder", params_type=OffsetEncoderParams,
     build=lambda settings, motor: OffsetEncoderParams(
-        motor.poles / 2.0, OFFSET_E, settings.control.control_period),
+        motor.poles / 2.0, math.radians(OFFSET_ENCODER.settings_in(settings).offset_deg),
+        settings.control.control_period),
     new_state=lambda params, signals: np.full(1, math.nan),
     functions={"estimate": offset_encoder_estimate},
+    settings=OffsetEncoderSettings,
 ))
 
 
@@ -98,16 +120,23 @@ def fixed_duty_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
 
 DUTY = 0.3
 
-register(Part(
+
+class FixedDutySettings(_Settings):
+    duty: float = Field(DUTY, ge=0.0, le=1.0, description="share of the period V1 is on [-]")
+
+
+FIXED_DUTY = register(Part(
     kind="commutation", name="fixed_duty", params_type=FixedDutyParams,
-    build=lambda settings, motor: FixedDutyParams(DUTY),
+    build=lambda settings, motor: FixedDutyParams(FIXED_DUTY.settings_in(settings).duty),
     new_state=lambda params, signals: np.zeros(1),
     functions={"step": fixed_duty_step},
+    settings=FixedDutySettings,
 ))
 
 
-def main(overrides_json: str, out: str) -> None:
-    result = bldcsim.simulate(bldcsim.load_config("paper", json.loads(overrides_json)))
+def main(overrides_json: str, out: str, scenario: str = "paper") -> None:
+    settings = bldcsim.load_config(scenario, json.loads(overrides_json))
+    result = bldcsim.simulate(settings)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     result.frame.to_parquet(folder / "frame.parquet")

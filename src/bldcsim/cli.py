@@ -3,7 +3,8 @@
 (:mod:`bldcsim.characteristic`), ``bldcsim replay CAPTURE --scenario PRESET [--out DIR]``
 (:mod:`bldcsim.bench.replay`), ``bldcsim fmu [SCENARIO] --out FILE.fmu [--plant-only]``
 (:mod:`bldcsim.fmu`), ``bldcsim tune …``, ``bldcsim sweep …`` and
-``bldcsim robustness …`` (see :mod:`bldcsim.tuning.commands`).
+``bldcsim robustness …`` (see :mod:`bldcsim.tuning.commands`); ``bldcsim --parts MODULE …``
+imports a module of the user's that registers parts first.
 
 Exit code 0 when every case's verdict is ok, 2 on bad input with one line on stderr that names
 the setting and what is wrong, 1 when a case's verdict is not ok (one line on stderr per such
@@ -11,8 +12,10 @@ case, with its reason; its results are written all the same).
 """
 
 import argparse
+import importlib
 import importlib.metadata
 import logging
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -32,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 every case ok, 1 a case's verdict not ok, 2 bad input.")
     parser.add_argument("--version", action="version",
                         version=f"bldcsim {importlib.metadata.version('bldcsim')}")
+    parser.add_argument("--parts", action="append", default=[], metavar="MODULE",
+                        help="import MODULE first, a module of your own that registers parts "
+                        "(the working folder is searched too); may be given again")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate a scenario and write its run folder")
     _scenario_arguments(run, "runs/<scenario>-<timestamp>")
@@ -200,12 +206,33 @@ def _show_notices() -> None:
         log.setLevel(logging.INFO)
 
 
+def _import_parts(modules: Sequence[str]) -> None:
+    """Import the user's modules that register parts (``--parts``), from the working folder
+    too.
+
+    Raises
+    ------
+    ConfigError
+        Naming the module, if it cannot be imported or registers a part that is refused.
+    """
+    if modules and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError as error:
+            raise ConfigError(f"--parts {name}: cannot import it ({error})") from None
+        except ValueError as error:  # a part the registry refuses
+            raise ConfigError(f"--parts {name}: {error}") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bldcsim`` command."""
     args = _parser().parse_args(argv)
     warnings.showwarning = _show_warning
     _show_notices()
     try:
+        _import_parts(args.parts)
         return args.handler(args)
     except ConfigError as error:
         print(f"bldcsim: error: {error}", file=sys.stderr)

@@ -844,7 +844,47 @@ PWM_PERIOD_STAGES = ("six_step", "external_duty", "esc")
 
 
 class ControlSettings(_Section):
-    """Drive controller: DTC torque loop and outer speed loop."""
+    """Drive controller: DTC torque loop and outer speed loop.
+
+    Besides the sections below, ``[control.<name>]`` holds the settings of a registered part
+    named ``name`` that declares a settings model of its own (a part from outside bldcsim:
+    "Adding a part"); it is validated by that model, and a chosen part's section is filled with
+    its defaults when the scenario leaves it out.
+    """
+
+    model_config = ConfigDict(extra="allow")  # only the registered parts' sections, see below
+
+    @model_validator(mode="before")
+    @classmethod
+    def _part_sections(cls, data: Any) -> Any:
+        """Validate each ``[control.<name>]`` beyond the fields by its part's settings model;
+        any other unknown key is refused."""
+        if not isinstance(data, dict):
+            return data
+        chosen = {data.get(key) for key in ("commutation", "position", "speed_controller",
+                                            "shaft_estimator")}
+        sections = {key: value for key, value in data.items() if key not in cls.model_fields}
+        for name in chosen:
+            if isinstance(name, str) and name not in cls.model_fields and name not in sections \
+                    and part_settings_model(name) is not None:
+                sections[name] = {}
+        for key, value in sections.items():
+            model = part_settings_model(key)
+            if model is None and isinstance(value, dict):
+                raise ConfigError(f"control.{key}: unknown section: no registered part named "
+                                  f"{key!r} takes settings (a part of your own: import its "
+                                  "module first, bldcsim --parts MODULE)")
+            if model is None:
+                raise ConfigError(unknown_setting(f"control.{key}", key, cls))
+            if not isinstance(value, model):
+                if not isinstance(value, dict):
+                    raise ConfigError(f"control.{key}: must be a table (got {show_value(value)})")
+                try:
+                    value = model.model_validate(value)
+                except ValidationError as exc:
+                    raise validation_error(exc, f"control.{key}") from None
+            data = {**data, key: value}
+        return data
 
     @model_validator(mode="before")
     @classmethod
@@ -1259,9 +1299,26 @@ def _check_table(
             f"{section}.table_time: must be strictly increasing (got {show_value(times)})")
 
 
+def part_settings_model(name: str) -> type[BaseModel] | None:
+    """The settings model of the registered part(s) named ``name``, mounted at
+    ``[control.<name>]``, or None if no part of that name takes settings of its own."""
+    from bldcsim.control.parts import settings_model  # the registry imports this module
+
+    return settings_model(name)
+
+
+def is_setting(model: type[BaseModel], key: str) -> bool:
+    """Whether ``key`` is a setting or section of ``model`` (a registered part's section of
+    :class:`ControlSettings` included)."""
+    return key in model.model_fields or (
+        model is ControlSettings and part_settings_model(key) is not None)
+
+
 def sub_model(model: type[BaseModel], key: str) -> type[BaseModel] | None:
-    """Return the section model of field ``key`` of ``model`` (an optional one too), or None for
-    a plain value."""
+    """Return the section model of field ``key`` of ``model`` (an optional one too, or a
+    registered part's section of :class:`ControlSettings`), or None for a plain value."""
+    if key not in model.model_fields:
+        return part_settings_model(key) if model is ControlSettings else None
     annotation = model.model_fields[key].annotation
     for candidate in (annotation, *typing.get_args(annotation)):
         if isinstance(candidate, type) and issubclass(candidate, BaseModel):

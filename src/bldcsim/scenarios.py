@@ -21,6 +21,7 @@ from pydantic import BaseModel, ValidationError
 from bldcsim.config import (
     ConfigError,
     Settings,
+    is_setting,
     show_value,
     sub_model,
     unknown_setting,
@@ -167,7 +168,7 @@ def set_dotted(raw: dict[str, Any], path: str, value: object) -> None:
     node = raw
     for i, key in enumerate(keys):
         here = ".".join(keys[: i + 1])
-        if key not in model.model_fields:
+        if not is_setting(model, key):
             raise ConfigError(unknown_setting(here, key, model))
         if i == len(keys) - 1:
             node[key] = value

@@ -33,7 +33,7 @@ from numba import njit
 from bldcsim.c.calls import call_step
 from bldcsim.c.library import COMMUTATION_ENTRY_POINTS
 from bldcsim.c.parts import initialised_state, open_library
-from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.config import ConfigError, CSettings, MotorSettings, Settings
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle
 from bldcsim.control.parts import Part, PositionEstimate, controller_parts, register
 from bldcsim.control.timer import SENSED_ANGLE, SENSED_SPEED
@@ -148,6 +148,7 @@ def always(settings: Settings) -> bool:
 C_STAGE = register(Part(
     kind="commutation", name="c", params_type=CStageParams, build=build_c_stage,
     new_state=new_c_stage_state, functions={"step": c_stage_step}, samples_terminals=always,
+    settings=CSettings,
 ))
 
 

@@ -24,7 +24,7 @@ from numba import njit
 from bldcsim.c.calls import call_reset, call_step
 from bldcsim.c.library import SPEED_LAW_ENTRY_POINTS, SPEED_LAW_SETTLING_TIME, interface
 from bldcsim.c.parts import SLOT_BYTES, initialised_state, open_library
-from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.config import ConfigError, CSettings, MotorSettings, Settings
 from bldcsim.control.parts import Part, register
 
 INPUTS_SLOT = 0  # bldcsim_speed_law_inputs: 8 doubles
@@ -127,4 +127,5 @@ C_LAW = register(Part(
     kind="speed_law", name="c", params_type=CLawParams, build=build_c_law,
     new_state=new_c_law_state, functions={"step": c_law_step, "reset": c_law_reset},
     settling_time=c_settling_time,
+    settings=CSettings,
 ))

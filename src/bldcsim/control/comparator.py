@@ -53,7 +53,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.config import ComparatorSettings, ConfigError, MotorSettings, Settings
 from bldcsim.control import floating_phase as fp
 from bldcsim.control.parts import Part, PositionEstimate, register
 from bldcsim.control.timer import (
@@ -394,4 +394,5 @@ COMPARATOR = register(Part(
     kind="position", name="comparator", params_type=ComparatorParams,
     build=build_comparator, new_state=new_comparator_state,
     functions={"estimate": estimate}, front_end=build_front_end,
+    settings=ComparatorSettings,
 ))

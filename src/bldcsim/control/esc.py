@@ -41,7 +41,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.config import ConfigError, EscSettings, MotorSettings, Settings
 from bldcsim.control.floating_phase import next_sector
 from bldcsim.control.motor_model import shape_kind
 from bldcsim.control.parts import Part, register
@@ -340,6 +340,7 @@ def esc_brakes(params: EscParams) -> bool:
 ESC = register(Part(
     kind="commutation", name="esc", params_type=EscParams, build=build_esc,
     new_state=new_esc_state, functions={"step": esc_step}, brakes=esc_brakes,
+    settings=EscSettings,
 ))
 
 

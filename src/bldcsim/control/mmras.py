@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.config import ConfigError, MotorSettings, Settings
+from bldcsim.config import ConfigError, MMRASSettings, MotorSettings, Settings
 from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.parts import Part, register
 from bldcsim.control.position import encoder_speed_delay, hall_speed_delay
@@ -248,4 +248,5 @@ MMRAS = register(Part(
     kind="speed_law", name="mmras", params_type=MMRASParams, build=build_mmras,
     new_state=new_mmras_state, functions={"step": mmras_law_step, "reset": mmras_law_reset},
     settling_time=mmras_settling_time,
+    settings=MMRASSettings,
 ))

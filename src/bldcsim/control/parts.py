@@ -77,8 +77,9 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from numba.extending import overload
+from pydantic import BaseModel, ValidationError
 
-from bldcsim.config import ConfigError, Settings
+from bldcsim.config import ConfigError, ControlSettings, Settings, sub_model, validation_error
 from bldcsim.inlining import INLINE
 
 KINDS = {"commutation": "control.commutation", "position": "control.position",
@@ -156,6 +157,13 @@ class Part:
         crossing's 30°), as a drive's commutation timer does; without it the stage commutates
         at the control instants (a source that decides the commutation from what it reads at
         each instant, as the EMF's integral does).
+    settings : type, optional
+        The part's settings: a pydantic model (each field with its bounds, default and
+        description), read from the scenario's section ``[control.<name>]`` and validated with
+        the rest of the scenario (a wrong value is one line naming ``control.<name>.<field>``).
+        ``build`` reads them with :meth:`settings_in`. Parts of one name share the section, so
+        they declare the same model; a shipped part declares the model of its section in
+        :class:`~bldcsim.config.ControlSettings` (``control.pi`` …).
     """
 
     kind: str
@@ -172,6 +180,26 @@ class Part:
     front_end: Callable[..., Any] | None = None
     samples_terminals: Callable[..., bool] | None = None
     timed_commutation: bool = False
+    settings: type[BaseModel] | None = None
+
+    def settings_in(self, settings: Settings) -> BaseModel:
+        """This part's settings in the scenario ``settings`` (section ``[control.<name>]``).
+
+        Raises
+        ------
+        ConfigError
+            Naming the setting, if the part's settings cannot be had (the section was left out
+            and one of them has no default).
+        """
+        if self.settings is None:
+            raise ValueError(f"{self.kind} {self.name!r} declares no settings")
+        section = getattr(settings.control, self.name, None)
+        if section is not None:
+            return section
+        try:
+            return self.settings.model_validate({})
+        except ValidationError as exc:
+            raise validation_error(exc, f"control.{self.name}") from None
 
     @property
     def builtin(self) -> bool:
@@ -216,6 +244,8 @@ def register(part: Part) -> Part:
     missing = [name for name in needed if name not in part.functions]
     if missing:
         raise ValueError(f"{part.kind} {part.name!r} lacks {', '.join(missing)}")
+    if part.settings is not None:
+        _check_section(part)
     for key, table in (((part.kind, part.name), _BY_NAME), (part.params_type, _BY_TYPE)):
         known = table.get(key)
         if known is not None and not _same_definition(known, part):
@@ -223,6 +253,31 @@ def register(part: Part) -> Part:
     _BY_NAME[(part.kind, part.name)] = part
     _BY_TYPE[part.params_type] = part
     return part
+
+
+def _check_section(part: Part) -> None:
+    """A part's settings model may take the section ``[control.<name>]``: not one of bldcsim's
+    own settings (unless it is that section's model) nor another model's of the same name."""
+    if not (isinstance(part.settings, type) and issubclass(part.settings, BaseModel)):
+        raise ValueError(f"{part.kind} {part.name!r}: settings must be a pydantic model class")
+    if part.name in ControlSettings.model_fields \
+            and sub_model(ControlSettings, part.name) is not part.settings:
+        raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} is one of bldcsim's "
+                         "own settings; name the part otherwise")
+    for (kind, name), known in _BY_NAME.items():
+        if name == part.name and kind != part.kind and known.settings is not None \
+                and known.settings is not part.settings:
+            raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} already holds the "
+                             f"settings of the {KIND_NAMES[kind]} {name!r}, another model")
+
+
+def settings_model(name: str) -> type[BaseModel] | None:
+    """The settings model of the parts registered as ``name`` (section ``[control.<name>]``),
+    or None if none of them takes settings."""
+    for (_, known_name), part in _BY_NAME.items():
+        if known_name == name and part.settings is not None:
+            return part.settings
+    return None
 
 
 def _same_definition(known: Part, part: Part) -> bool:

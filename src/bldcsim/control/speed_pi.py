@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bldcsim.config import MotorSettings, Settings
+from bldcsim.config import MotorSettings, PISettings, Settings
 from bldcsim.control.parts import Part, register
 from bldcsim.control.settling import second_order_settling_time
 from bldcsim.inlining import INLINE
@@ -114,4 +114,5 @@ def pi_settling_time(params: PIParams, inertia: float, damping: float,
 PI = register(Part(
     kind="speed_law", name="pi", params_type=PIParams, build=build_pi, new_state=new_pi_state,
     functions={"step": pi_law_step, "reset": pi_law_reset}, settling_time=pi_settling_time,
+    settings=PISettings,
 ))

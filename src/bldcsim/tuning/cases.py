@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel
 
-from bldcsim.config import ConfigError, DatasheetWarning, Settings
+from bldcsim.config import ConfigError, DatasheetWarning, Settings, sub_model
 from bldcsim.scenarios import load_config
 from bldcsim.tuning.values import setting_value
 
@@ -175,11 +175,12 @@ def _is_integer_setting(key: str) -> bool:
     model: type[BaseModel] | None = Settings
     annotation: object = None
     for part in key.split("."):
-        field = model.model_fields.get(part) if model is not None else None
-        if field is None:
+        if model is None:
             return False
-        annotation = field.annotation
-        model = annotation if isinstance(annotation, type) and issubclass(
-            annotation, BaseModel) else None
+        field = model.model_fields.get(part)
+        annotation = None if field is None else field.annotation
+        model = sub_model(model, part)  # a registered part's section has no field
+        if field is None and model is None:
+            return False
     return annotation is int or int in typing.get_args(annotation)
 
