@@ -288,3 +288,36 @@ def test_every_shipped_part_with_a_section_of_its_name_declares_that_sections_mo
                                                     and name == "c"), (kind, name)
                 declared += part.settings is not None
     assert declared == 6  # pi, mmras, esc, comparator, and the C law and stage
+
+
+def test_compares_methods_are_the_registered_sources_stages():
+    from bldcsim.tuning.compare import methods
+
+    assert methods() == {"smo": ("smo", "dtc"), "smo_six_step": ("smo", "six_step"),
+                         "zero_crossing": ("zero_crossing", "six_step"),
+                         "integration": ("integration", "six_step")}
+    with pytest.raises(ValueError, match="only a sensorless position source is compared"):
+        register(Part("speed_law", "compared_law", ProportionalParams, lambda s, m: None,
+                      lambda p, s: None, {"step": proportional_step,
+                                          "reset": proportional_reset}, compare_on=("dtc",)))
+    # A sensorless source of one's own that asks to be compared joins the methods (in a
+    # process of its own: the registry here stays as the other tests know it).
+    code = """
+from typing import NamedTuple
+import bldcsim
+from bldcsim.control.parts import Part, find, register
+from bldcsim.tuning.compare import method_overrides, methods
+class Params(NamedTuple):
+    x: float
+smo = find("position", "smo")
+register(Part("position", "own_observer", Params, lambda s, m: Params(0.0), smo.new_state,
+              smo.functions, sensorless=True, compare_on=("six_step", "dtc")))
+print(list(methods())[-2:])
+print(method_overrides(bldcsim.load_config("paper"), "own_observer_dtc"))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.strip().splitlines()
+    assert lines[0] == "['own_observer', 'own_observer_dtc']"
+    assert lines[1] == ("{'control.sensorless': True, 'control.position': 'own_observer', "
+                        "'control.commutation': 'dtc'}")

@@ -157,6 +157,10 @@ class Part:
         crossing's 30°), as a drive's commutation timer does; without it the stage commutates
         at the control instants (a source that decides the commutation from what it reads at
         each instant, as the EMF's integral does).
+    compare_on : tuple of str
+        For a sensorless position source: the commutation stages ``bldcsim compare`` scores it
+        on, as the methods ``<name>`` (on the first) and ``<name>_<stage>`` (on the others);
+        empty: not compared.
     settings : type, optional
         The part's settings: a pydantic model (each field with its bounds, default and
         description), read from the scenario's section ``[control.<name>]`` and validated with
@@ -180,6 +184,7 @@ class Part:
     front_end: Callable[..., Any] | None = None
     samples_terminals: Callable[..., bool] | None = None
     timed_commutation: bool = False
+    compare_on: tuple[str, ...] = ()
     settings: type[BaseModel] | None = None
 
     def settings_in(self, settings: Settings) -> BaseModel:
@@ -246,6 +251,9 @@ def register(part: Part) -> Part:
         raise ValueError(f"{part.kind} {part.name!r} lacks {', '.join(missing)}")
     if part.settings is not None:
         _check_section(part)
+    if part.compare_on and not (part.kind == "position" and part.sensorless):
+        raise ValueError(f"{part.kind} {part.name!r}: only a sensorless position source is "
+                         "compared (compare_on)")
     for key, table in (((part.kind, part.name), _BY_NAME), (part.params_type, _BY_TYPE)):
         known = table.get(key)
         if known is not None and not _same_definition(known, part):
@@ -318,6 +326,11 @@ def controller_parts(settings: Settings) -> dict[str, str]:
 def names(kind: str) -> list[str]:
     """The registered parts of ``kind``."""
     return sorted(n for k, n in _BY_NAME if k == kind)
+
+
+def registered(kind: str) -> list[Part]:
+    """The registered parts of ``kind``, in the order they were registered."""
+    return [part for (k, _), part in _BY_NAME.items() if k == kind]
 
 
 def part_of(params) -> Part:

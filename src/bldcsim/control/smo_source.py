@@ -249,4 +249,5 @@ SMO = register(Part(
     new_state=new_smo_source_state, sensorless=True,
     functions={"estimate": estimate, "correct": correct, "start": start, "stop": stop,
                "catch": catch, "locked": locked},
+    compare_on=("dtc", "six_step"),
 ))

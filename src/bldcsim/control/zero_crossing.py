@@ -652,11 +652,12 @@ ZERO_CROSSING = register(Part(
     kind="position", name="zero_crossing", params_type=ZeroCrossingParams,
     build=build_zero_crossing, new_state=new_zero_crossing_state, sensorless=True,
     startup="from_rest", functions=FUNCTIONS, samples_terminals=samples_on_time,
-    timed_commutation=True,
+    timed_commutation=True, compare_on=("six_step",),
 ))
 
 INTEGRATION = register(Part(
     kind="position", name="integration", params_type=IntegrationParams,
     build=build_integration, new_state=new_zero_crossing_state, sensorless=True,
     startup="from_rest", functions=FUNCTIONS, samples_terminals=samples_on_time,
+    compare_on=("six_step",),
 ))

@@ -87,8 +87,10 @@ def add_batch_commands(commands: argparse._SubParsersAction) -> None:
         "same starts, steady runs, load step, speed step, low-speed holds and robustness "
         "draws; write runs.csv, scorecard.csv and report.html into --out.")
     _batch(compare)
-    compare.add_argument("--methods", default="smo,smo_six_step,zero_crossing,integration",
-                         help="methods to compare (default: all four)")
+    compare.add_argument("--methods", default=None,
+                         help="methods to compare, comma-separated (default: every one, "
+                         "smo,smo_six_step,zero_crossing,integration with bldcsim's own "
+                         "parts)")
     compare.add_argument("--start-angles", default="12",
                          help="rotor angles the starts are tried at (default: 12)")
     compare.add_argument("--robustness-n", default="40",
@@ -243,6 +245,7 @@ def _compare(args: argparse.Namespace) -> int:
         CompareTask,
         compare_cases,
         method_overrides,
+        methods,
         run_compare_case,
         scorecard,
     )
@@ -250,13 +253,14 @@ def _compare(args: argparse.Namespace) -> int:
 
     _check_scheduler(args)
     settings = load_config(args.scenario, parse_set_options(args.overrides))
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    if not methods:
+    chosen = [m.strip() for m in args.methods.split(",") if m.strip()] \
+        if args.methods is not None else list(methods())
+    if not chosen:
         raise ConfigError("--methods: name at least one method")
-    for method in methods:
+    for method in chosen:
         method_overrides(settings, method)  # (refuses an unknown one)
     workers = _workers(args)
-    cases = compare_cases(settings, methods, _integer(args.start_angles, "--start-angles", 1),
+    cases = compare_cases(settings, chosen, _integer(args.start_angles, "--start-angles", 1),
                           _integer(args.robustness_n, "--robustness-n", 0),
                           _integer(args.seed, "--seed", 0))
     folder = prepare_folder(_folder(args, f"compare-{settings.name}"))
@@ -268,7 +272,7 @@ def _compare(args: argparse.Namespace) -> int:
             records[k] = record
             bar.update(1)
     runs = pd.DataFrame(records)
-    card = scorecard(runs, methods)
+    card = scorecard(runs, chosen)
     report = write_compare_outputs(folder, runs, card, scenario=settings.name,
                                    settings_toml=settings_to_toml(settings))
     for row in card.to_dict("records"):

@@ -1,9 +1,10 @@
 """``bldcsim compare``: the sensorless methods on one plant, run alike and scored alike
 (Theory, "Scoring the methods").
 
-Each method is a set of settings over the scenario (:data:`METHODS`): the paper's
-sliding-mode observer with its DTC and with the six-step stage, and the industry's zero-crossing
-and integration sources on the six-step stage (at the scenario's ``control.pwm.frequency``).
+Each method is a sensorless position source on a commutation stage, set over the scenario
+(:func:`methods`, from the registered sources): the paper's sliding-mode observer with its DTC
+(``smo``) and with the six-step stage (``smo_six_step``), and the industry's zero-crossing and
+integration sources on the six-step stage (at the scenario's ``control.pwm.frequency``).
 Every method gets the same runs (:func:`compare_cases`):
 
 - ``start``: from rest at :data:`START_ANGLES` rotor angles × both senses × unloaded and at half
@@ -37,7 +38,8 @@ import numpy as np
 import pandas as pd
 
 from bldcsim.analysis.commutation import commutation_errors, desyncs
-from bldcsim.config import ConfigError, Settings
+from bldcsim.config import PWM_PERIOD_STAGES, ConfigError, Settings
+from bldcsim.control.parts import registered
 from bldcsim.control.supervisor import RUNNING
 from bldcsim.simulation import simulate
 from bldcsim.tuning.execution import error_reason
@@ -59,31 +61,37 @@ ROBUSTNESS_CASES = 40
 SPEED_BAND = 0.01  # a robustness case's final speed, share of the reference
 
 
-def _six_step(settings: Settings) -> dict[str, object]:
-    frequency = settings.control.pwm.frequency
-    return {"control.commutation": "six_step", "control.pwm.frequency": frequency,
-            "control.control_period": 1.0 / frequency}
+def methods() -> dict[str, tuple[str, str]]:
+    """The methods ``compare`` knows, by name: (position source, commutation stage), from each
+    registered sensorless source's ``compare_on`` (:class:`bldcsim.control.parts.Part`), in
+    the order the sources were registered."""
+    found: dict[str, tuple[str, str]] = {}
+    for part in registered("position"):
+        for k, stage in enumerate(part.compare_on):
+            found[part.name if k == 0 else f"{part.name}_{stage}"] = (part.name, stage)
+    return found
 
 
 def method_overrides(settings: Settings, method: str) -> dict[str, object]:
-    """The settings that make the scenario's drive run ``method``.
+    """The settings that make the scenario's drive run ``method`` (:func:`methods`): its source
+    and stage, and for a stage that runs once per PWM period, the scenario's
+    ``control.pwm.frequency`` and that period as the control period.
 
     Raises
     ------
     ConfigError
         If there is no such method.
     """
-    sensorless: dict[str, object] = {"control.sensorless": True}
-    if method == "smo":
-        return sensorless | {"control.position": "smo", "control.commutation": "dtc"}
-    if method == "smo_six_step":
-        return sensorless | {"control.position": "smo"} | _six_step(settings)
-    if method in ("zero_crossing", "integration"):
-        return sensorless | {"control.position": method} | _six_step(settings)
-    raise ConfigError(f"--methods: unknown method {method!r} (known: {', '.join(METHODS)})")
-
-
-METHODS = ("smo", "smo_six_step", "zero_crossing", "integration")
+    known = methods()
+    if method not in known:
+        raise ConfigError(f"--methods: unknown method {method!r} (known: {', '.join(known)})")
+    source, stage = known[method]
+    overrides: dict[str, object] = {"control.sensorless": True, "control.position": source,
+                                    "control.commutation": stage}
+    if stage in PWM_PERIOD_STAGES:
+        frequency = settings.control.pwm.frequency
+        overrides |= {"control.pwm.frequency": frequency, "control.control_period": 1.0 / frequency}
+    return overrides
 
 
 @dataclass(frozen=True)
