@@ -1299,12 +1299,15 @@ def _check_table(
             f"{section}.table_time: must be strictly increasing (got {show_value(times)})")
 
 
+PART_SECTIONS: dict[str, type[BaseModel]] = {}
+"""The settings models of the registered parts that declare one, by the parts' name, each
+mounted at ``[control.<name>]``; written by :func:`bldcsim.control.parts.register` only."""
+
+
 def part_settings_model(name: str) -> type[BaseModel] | None:
     """The settings model of the registered part(s) named ``name``, mounted at
     ``[control.<name>]``, or None if no part of that name takes settings of its own."""
-    from bldcsim.control.parts import settings_model  # the registry imports this module
-
-    return settings_model(name)
+    return PART_SECTIONS.get(name)
 
 
 def is_setting(model: type[BaseModel], key: str) -> bool:

@@ -79,7 +79,14 @@ from typing import Any, NamedTuple
 from numba.extending import overload
 from pydantic import BaseModel, ValidationError
 
-from bldcsim.config import ConfigError, ControlSettings, Settings, sub_model, validation_error
+from bldcsim.config import (
+    PART_SECTIONS,
+    ConfigError,
+    ControlSettings,
+    Settings,
+    sub_model,
+    validation_error,
+)
 from bldcsim.inlining import INLINE
 
 KINDS = {"commutation": "control.commutation", "position": "control.position",
@@ -260,6 +267,8 @@ def register(part: Part) -> Part:
             raise ValueError(f"{part.kind} {part.name!r}: {key!r} is already registered")
     _BY_NAME[(part.kind, part.name)] = part
     _BY_TYPE[part.params_type] = part
+    if part.settings is not None:
+        PART_SECTIONS[part.name] = part.settings
     return part
 
 
@@ -277,15 +286,6 @@ def _check_section(part: Part) -> None:
                 and known.settings is not part.settings:
             raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} already holds the "
                              f"settings of the {KIND_NAMES[kind]} {name!r}, another model")
-
-
-def settings_model(name: str) -> type[BaseModel] | None:
-    """The settings model of the parts registered as ``name`` (section ``[control.<name>]``),
-    or None if none of them takes settings."""
-    for (_, known_name), part in _BY_NAME.items():
-        if known_name == name and part.settings is not None:
-            return part.settings
-    return None
 
 
 def _same_definition(known: Part, part: Part) -> bool:
