@@ -321,3 +321,31 @@ print(method_overrides(bldcsim.load_config("paper"), "own_observer_dtc"))
     assert lines[0] == "['own_observer', 'own_observer_dtc']"
     assert lines[1] == ("{'control.sensorless': True, 'control.position': 'own_observer', "
                         "'control.commutation': 'dtc'}")
+
+
+def test_the_generated_dispatch_calls_the_parts_function_compiled_and_not():
+    from numba import njit
+
+    from bldcsim.control import parts
+
+    law = ProportionalParams(0.5)
+    arguments = (law, np.zeros(1), 10.0, 4.0, 0.0, 1e-3, 0.0, -1.0, 1.0, 1e-3, np.zeros(3))
+    assert parts.speed_law_step(*arguments) == 1.0  # clipped 0.5·6 N·m: the law's own result
+    assert parts.speed_law_step(*arguments[:2], 4.0, 3.0, *arguments[4:]) == 0.5
+
+    @njit
+    def compiled_step(*arguments):
+        return parts.speed_law_step(*arguments)
+
+    assert compiled_step(*arguments) == 1.0
+    # A part may leave out an optional function: the dispatch gives its stated value.
+    sensor = controller_params(bldcsim.load_config("paper", {"control.sensorless": False}))
+    assert "lost" not in parts.part_of(sensor.position).functions
+    assert parts.position_lost(sensor.position, np.zeros(1)) == parts.OPTIONAL["lost"] == 0
+
+    @njit
+    def compiled_lost(params, state):
+        return parts.position_lost(params, state)
+
+    assert compiled_lost(sensor.position, np.zeros(1)) == 0
+    assert [name for name in parts.DISPATCH if not callable(getattr(parts, name))] == []

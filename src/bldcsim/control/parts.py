@@ -14,11 +14,12 @@ A part is one module: its parameter record (a ``NamedTuple``, the part's identit
 compiler), the design rules that build that record from the settings, a state factory, and
 compiled (``@njit``) functions of its kind's signature, below. It is made known by one call of
 :func:`register`. The controller calls a part through the dispatch functions of this module
-(:func:`speed_law_step` …), which the compiler resolves from the type of the parameter record
-while it compiles the loop: each combination of parts compiles once, is cached, and costs no
-dispatch at run time (a combination with a part from outside the package is not cached on
-disk: :func:`bldcsim.jit_cache.stop_disk_cache`). Run uncompiled (``NUMBA_DISABLE_JIT=1``)
-they look the part up instead.
+(:func:`speed_law_step` …, generated from the signatures' table :data:`DISPATCH`), which the
+compiler resolves from the type of the parameter record while it compiles the loop: each
+combination of parts compiles once, is cached, and costs no dispatch at run time (a
+combination with a part from outside the package is not cached on disk:
+:func:`bldcsim.jit_cache.stop_disk_cache`). Run uncompiled (``NUMBA_DISABLE_JIT=1``) they look
+the part up instead.
 
 Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Signal`, which a
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
@@ -349,226 +350,97 @@ def _compiled(numba_type, function: str):
     return None if part is None else part.functions.get(function)
 
 
-# The dispatch functions. Each is plain Python (used without compilation) and has an overload
-# that the compiler resolves from the parameter record's type.
+# The dispatch functions, one per function of a kind's signature (above), generated from
+# DISPATCH by _dispatcher. Each is plain Python (used without compilation) that looks the part
+# up, and has an overload that the compiler resolves from the parameter record's type.
 
-def commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                     later_legs_out, timer):
-    return part_of(params).functions["step"](params, state, theta_e, speed, meas, torque_ref,
-                                             legs_out, later_legs_out, timer)
+DISPATCH = {
+    "commutation_step": ("step", "params, state, theta_e, speed, meas, torque_ref, legs_out, "
+                                 "later_legs_out, timer"),
+    "position_estimate": ("estimate", "params, tables, state, k, meas, last_legs, aligning, "
+                                      "mode, direction, signals, timer"),
+    "position_correct": ("correct", "params, state, estimate, torque_est, inertia, damping, "
+                                    "handover_speed"),
+    "position_start": ("start", "params, state, theta_e, speed"),
+    "position_stop": ("stop", "params, state"),
+    "position_catch": ("catch", "params, tables, state, sense, speed"),
+    "position_locked": ("locked", "params, state, direction"),
+    "position_lost": ("lost", "params, state"),
+    "speed_law_step": ("step", "params, state, speed_ref, speed_est, load_est, inertia, "
+                               "damping, torque_min, torque_max, period, signals"),
+    "speed_law_reset": ("reset", "params, state, speed, signals"),
+    "shaft_update": ("update", "params, state, speed, speed_angle, torque_mean, speed_ref, "
+                               "speed_smooth, emf, locked"),
+    "shaft_estimates": ("estimates", "params, state"),
+    "shaft_restart": ("restart", "params, state"),
+}
+"""Each dispatch function by name: the part's function it calls, and their arguments (the
+kind's signature, the record ``params`` first)."""
+
+OPTIONAL = {"lost": 0}
+"""The functions a part may leave out, and what their call gives then."""
+
+_TEMPLATE = """\
+def {name}({arguments}):
+    found = part_of(params).functions.get({function!r})
+    if found is None and {optional!r}:
+        return {missing!r}
+    return found({arguments})
 
 
-@overload(commutation_step, inline=INLINE)
-def _commutation_step(params, state, theta_e, speed, meas, torque_ref, legs_out,
-                      later_legs_out, timer):
-    step = _compiled(params, "step")
-    if step is None:
-        return None
-
-    def impl(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out, timer):
-        return step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_legs_out,
-                    timer)
+def implementation(compiled):
+    def impl({arguments}):
+        return compiled({arguments})
     return impl
 
 
-def position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                      signals, timer):
-    return part_of(params).functions["estimate"](params, tables, state, k, meas, last_legs,
-                                                 aligning, mode, direction, signals, timer)
+def constant({arguments}):
+    return {missing!r}
 
 
-@overload(position_estimate, inline=INLINE)
-def _position_estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                       signals, timer):
-    estimate = _compiled(params, "estimate")
-    if estimate is None:
-        return None
-
-    def impl(params, tables, state, k, meas, last_legs, aligning, mode, direction, signals,
-             timer):
-        return estimate(params, tables, state, k, meas, last_legs, aligning, mode, direction,
-                        signals, timer)
-    return impl
+def typer({arguments}):
+    compiled = compiled_of(params, {function!r})
+    if compiled is not None:
+        return implementation(compiled)
+    if {optional!r} and part_of_record_type(params) is not None:
+        return constant
+    return None
+"""
 
 
-def position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
-    return part_of(params).functions["correct"](params, state, estimate, torque_est, inertia,
-                                                damping, handover_speed)
+def _dispatcher(name: str) -> Callable[..., Any]:
+    """The dispatch function ``name`` of :data:`DISPATCH`, with its overload.
+
+    numba matches an overload's typing function and its implementation to the overloaded
+    function by their arguments' names, so the three are generated from the signature's own
+    names (from this module's table only).
+    """
+    function, arguments = DISPATCH[name]
+    namespace: dict[str, Any] = {"part_of": part_of, "compiled_of": _compiled,
+                                 "part_of_record_type": part_of_record_type}
+    source = _TEMPLATE.format(name=name, arguments=arguments, function=function,
+                              missing=OPTIONAL.get(function), optional=function in OPTIONAL)
+    exec(compile(source, f"<bldcsim dispatch {name}>", "exec"), namespace)  # noqa: S102
+    dispatch = namespace[name]
+    dispatch.__module__ = __name__
+    dispatch.__doc__ = f"The part's ``{function}({arguments})``, found by the record's type."
+    overload(dispatch, inline=INLINE)(namespace["typer"])
+    return dispatch
 
 
-@overload(position_correct, inline=INLINE)
-def _position_correct(params, state, estimate, torque_est, inertia, damping, handover_speed):
-    correct = _compiled(params, "correct")
-    if correct is None:
-        return None
-
-    def impl(params, state, estimate, torque_est, inertia, damping, handover_speed):
-        return correct(params, state, estimate, torque_est, inertia, damping, handover_speed)
-    return impl
-
-
-def position_start(params, state, theta_e, speed):
-    return part_of(params).functions["start"](params, state, theta_e, speed)
-
-
-@overload(position_start, inline=INLINE)
-def _position_start(params, state, theta_e, speed):
-    start = _compiled(params, "start")
-    if start is None:
-        return None
-
-    def impl(params, state, theta_e, speed):
-        return start(params, state, theta_e, speed)
-    return impl
-
-
-def position_stop(params, state):
-    return part_of(params).functions["stop"](params, state)
-
-
-@overload(position_stop, inline=INLINE)
-def _position_stop(params, state):
-    stop = _compiled(params, "stop")
-    if stop is None:
-        return None
-
-    def impl(params, state):
-        return stop(params, state)
-    return impl
-
-
-def position_catch(params, tables, state, sense, speed):
-    return part_of(params).functions["catch"](params, tables, state, sense, speed)
-
-
-@overload(position_catch, inline=INLINE)
-def _position_catch(params, tables, state, sense, speed):
-    catch = _compiled(params, "catch")
-    if catch is None:
-        return None
-
-    def impl(params, tables, state, sense, speed):
-        return catch(params, tables, state, sense, speed)
-    return impl
-
-
-def speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                   torque_min, torque_max, period, signals):
-    return part_of(params).functions["step"](params, state, speed_ref, speed_est, load_est,
-                                             inertia, damping, torque_min, torque_max, period,
-                                             signals)
-
-
-@overload(speed_law_step, inline=INLINE)
-def _speed_law_step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                    torque_min, torque_max, period, signals):
-    step = _compiled(params, "step")
-    if step is None:
-        return None
-
-    def impl(params, state, speed_ref, speed_est, load_est, inertia, damping, torque_min,
-             torque_max, period, signals):
-        return step(params, state, speed_ref, speed_est, load_est, inertia, damping,
-                    torque_min, torque_max, period, signals)
-    return impl
-
-
-def speed_law_reset(params, state, speed, signals):
-    return part_of(params).functions["reset"](params, state, speed, signals)
-
-
-@overload(speed_law_reset, inline=INLINE)
-def _speed_law_reset(params, state, speed, signals):
-    reset = _compiled(params, "reset")
-    if reset is None:
-        return None
-
-    def impl(params, state, speed, signals):
-        return reset(params, state, speed, signals)
-    return impl
-
-
-def position_locked(params, state, direction):
-    return part_of(params).functions["locked"](params, state, direction)
-
-
-@overload(position_locked, inline=INLINE)
-def _position_locked(params, state, direction):
-    locked = _compiled(params, "locked")
-    if locked is None:
-        return None
-
-    def impl(params, state, direction):
-        return locked(params, state, direction)
-    return impl
-
-
-def position_lost(params, state):
-    lost = part_of(params).functions.get("lost")
-    return 0 if lost is None else lost(params, state)
-
-
-@overload(position_lost, inline=INLINE)
-def _position_lost(params, state):
-    lost = _compiled(params, "lost")
-    if lost is None:
-        if part_of_record_type(params) is None:
-            return None
-        return lambda params, state: 0
-
-    def impl(params, state):
-        return lost(params, state)
-    return impl
-
-
-def shaft_update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth, emf,
-                 locked):
-    return part_of(params).functions["update"](params, state, speed, speed_angle, torque_mean,
-                                               speed_ref, speed_smooth, emf, locked)
-
-
-@overload(shaft_update, inline=INLINE)
-def _shaft_update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth, emf,
-                  locked):
-    update = _compiled(params, "update")
-    if update is None:
-        return None
-
-    def impl(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth, emf,
-             locked):
-        return update(params, state, speed, speed_angle, torque_mean, speed_ref, speed_smooth,
-                      emf, locked)
-    return impl
-
-
-def shaft_estimates(params, state):
-    return part_of(params).functions["estimates"](params, state)
-
-
-@overload(shaft_estimates, inline=INLINE)
-def _shaft_estimates(params, state):
-    estimates = _compiled(params, "estimates")
-    if estimates is None:
-        return None
-
-    def impl(params, state):
-        return estimates(params, state)
-    return impl
-
-
-def shaft_restart(params, state):
-    return part_of(params).functions["restart"](params, state)
-
-
-@overload(shaft_restart, inline=INLINE)
-def _shaft_restart(params, state):
-    restart = _compiled(params, "restart")
-    if restart is None:
-        return None
-
-    def impl(params, state):
-        return restart(params, state)
-    return impl
+commutation_step = _dispatcher("commutation_step")
+position_estimate = _dispatcher("position_estimate")
+position_correct = _dispatcher("position_correct")
+position_start = _dispatcher("position_start")
+position_stop = _dispatcher("position_stop")
+position_catch = _dispatcher("position_catch")
+position_locked = _dispatcher("position_locked")
+position_lost = _dispatcher("position_lost")
+speed_law_step = _dispatcher("speed_law_step")
+speed_law_reset = _dispatcher("speed_law_reset")
+shaft_update = _dispatcher("shaft_update")
+shaft_estimates = _dispatcher("shaft_estimates")
+shaft_restart = _dispatcher("shaft_restart")
 
 
 def is_sensorless(params) -> bool:
