@@ -57,3 +57,29 @@ def test_the_loss_of_sync_detection_counts_its_restarts_in_integers():
     assert view(state.ints, ls.Ints) == {"SUSPECT_STEPS": 0, "COAST_STEPS": 0, "RESTARTS": 1,
                                          "TRIPPED": 1, "CAUSE": ls.SYNC_LOSS_ESTIMATES}
     assert ls.protection(state) != 0
+
+
+def test_the_crossing_detector_keeps_its_sector_sense_counts_and_flags_in_integers():
+    import bldcsim
+    from bldcsim.build import controller_params
+    from bldcsim.control import floating_phase as fp
+    from bldcsim.control import zero_crossing as zc
+
+    params = controller_params(bldcsim.load_config("paper", {
+        "control.sensorless": True, "control.commutation": "six_step",
+        "control.position": "zero_crossing"})).position
+    state = zc.new_zero_crossing_state(params, np.full(64, np.nan))
+    assert state.ints.dtype == np.int64 and state.floats.dtype == np.float64
+    assert {"TRACKING", "SENSE", "SECTOR", "GOOD_STREAK", "CROSSED"} <= set(zc.Ints.__members__)
+    assert not {"OFFSET", "CROSSING_TIME", "FLUX"} & set(zc.Ints.__members__)
+    # Started at rest in reverse: tracking, its sense, and the sector whose middle lies up to
+    # 60° ahead in that sense (its crossing next), not yet crossed.
+    state.ints[zc.Ints.DIRECTION] = -1
+    theta_e = 1.0
+    zc.start(params, state, theta_e, 0.0)
+    ints = view(state.ints, zc.Ints)
+    assert (ints["TRACKING"], ints["SENSE"], ints["CROSSED"]) == (1, -1, 0)
+    middle = fp.SECTOR1_MIDDLE + (ints["SECTOR"] - 1) * fp.SECTOR_WIDTH
+    ahead = (theta_e - middle) % (2.0 * np.pi)
+    assert 0.0 <= ahead < fp.SECTOR_WIDTH
+    assert isinstance(view(state.floats, zc.Floats)["REST_DISTANCE"], float)

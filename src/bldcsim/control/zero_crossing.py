@@ -87,6 +87,7 @@ from bldcsim.control.timer import COMMUTED_SHARE
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal, clarke
+from bldcsim.state_layout import slots
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
 PARKED_SHAPE = 2.0  # |f_x − (f_y + f_z)/2| of the floating phase at a parking angle
@@ -97,14 +98,18 @@ ACCELERATION_LIMIT = 0.5  # |α|·interval at most this share of the interval's 
 SLOWEST_HANDOVER_SHARE = 0.5  # the timeout's slowest speed, share of the hand-over speed
 PATTERN_RATIO = 2.0  # a clean interval within this factor of the last one is in pattern
 
-# Layout of the crossing state array.
-(TRACKING, SENSE, SECTOR, OFFSET, COMMUTATION_TIME, CROSSED, CROSSING_TIME, INTERVAL,
- INTERVAL_SPEED, GENUINE, SPEED_AT_CROSSING, ACCELERATION, SEEN_BEFORE, BEFORE_TIME,
- BEFORE_VALUE, AFTER_COUNT, AFTER_TIME, AFTER_VALUE, GOOD_STREAK, BAD_STREAK, SPEED_EMF,
- LAST_TIME, FILTER_STARTED, FILTER_A, FILTER_B, FILTER_C, COAST_ALPHA, COAST_BETA,
- DIRECTION, REST_DISTANCE, START_TIME, CLAMP_OVER, ONE_LEG_OFF, ALIGN_EMF,
- INTERVAL_CLEAN, FLUX, OVERDUE, GOOD_TIME) = range(38)
-CROSSING_STATE_SIZE = 38
+# The detector's state: its real numbers, and its modes, counts and flags (int64).
+Floats, FLOAT_SLOTS = slots("Floats", __name__, """
+OFFSET COMMUTATION_TIME CROSSING_TIME INTERVAL INTERVAL_SPEED SPEED_AT_CROSSING
+ACCELERATION BEFORE_TIME BEFORE_VALUE AFTER_TIME AFTER_VALUE SPEED_EMF
+LAST_TIME FILTER_A FILTER_B FILTER_C COAST_ALPHA COAST_BETA REST_DISTANCE
+START_TIME ALIGN_EMF FLUX GOOD_TIME
+""")
+Ints, INT_SLOTS = slots("Ints", __name__, """
+TRACKING SENSE SECTOR CROSSED GENUINE SEEN_BEFORE AFTER_COUNT GOOD_STREAK
+BAD_STREAK FILTER_STARTED DIRECTION CLAMP_OVER ONE_LEG_OFF INTERVAL_CLEAN
+OVERDUE
+""")
 
 
 class ZeroCrossingParams(NamedTuple):
@@ -137,7 +142,8 @@ flux threshold set (a record of its own, so that the source is a part of its own
 class ZeroCrossingState(NamedTuple):
     """The detector's state and, for the coasting rotor, the EMF vector's turning sense."""
 
-    crossing: np.ndarray  # TRACKING … INTERVAL_CLEAN
+    floats: np.ndarray  # Floats
+    ints: np.ndarray  # Ints, int64
     emf_position: np.ndarray  # bldcsim.control.emf_position
 
 
@@ -231,10 +237,10 @@ def _unit_flux(params: ZeroCrossingParams) -> float:
 def new_zero_crossing_state(params: ZeroCrossingParams, signals: np.ndarray
                             ) -> ZeroCrossingState:
     """Not tracking: the start-up drives the motor until :func:`start`."""
-    state = np.zeros(CROSSING_STATE_SIZE)
-    state[SENSE] = 1.0
-    state[SECTOR] = 1.0
-    return ZeroCrossingState(state, ep.new_emf_position_state())
+    ints = np.zeros(INT_SLOTS, dtype=np.int64)
+    ints[Ints.SENSE] = 1
+    ints[Ints.SECTOR] = 1
+    return ZeroCrossingState(np.zeros(FLOAT_SLOTS), ints, ep.new_emf_position_state())
 
 
 @njit(cache=True, inline=INLINE)
@@ -242,28 +248,28 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
              timer):
     """The crossing detector over the last period, then the angle and speed (module
     docstring)."""
-    s = state.crossing
+    f, n = state.floats, state.ints
     tc = params.control_period
     t = k * tc
-    s[LAST_TIME] = t
-    s[DIRECTION] = direction
-    v_a, v_b, v_c = _filtered(s, meas.terminal_voltages, params.filter_weight)
+    f[Floats.LAST_TIME] = t
+    n[Ints.DIRECTION] = direction
+    v_a, v_b, v_c = _filtered(f, n, meas.terminal_voltages, params.filter_weight)
     all_off = last_legs[0] == 0 and last_legs[1] == 0 and last_legs[2] == 0
     if all_off:
         raw_a, raw_b, raw_c = meas.terminal_voltages
-        s[COAST_ALPHA], s[COAST_BETA] = clarke(raw_a, raw_b, raw_c)
+        f[Floats.COAST_ALPHA], f[Floats.COAST_BETA] = clarke(raw_a, raw_b, raw_c)
     else:
-        s[COAST_ALPHA], s[COAST_BETA] = 0.0, 0.0
-    turn = ep.turn_sense(state.emf_position, s[COAST_ALPHA], s[COAST_BETA], tc)
-    s[ONE_LEG_OFF] = _only_leg_off(last_legs)
-    if s[ONE_LEG_OFF] >= 0.0:
-        x = int(s[ONE_LEG_OFF])
-        s[ALIGN_EMF] = 1.5 * ((v_a, v_b, v_c)[x] - (v_a + v_b + v_c) / 3.0)
-    if s[TRACKING] == 0.0:
-        return _idle_estimate(params, tables, s, turn, direction, signals)
-    sense = s[SENSE]
-    _follow_commanded_sector(s, last_legs, sense, t - tc + timer[COMMUTED_SHARE] * tc)
-    sector = int(s[SECTOR])
+        f[Floats.COAST_ALPHA], f[Floats.COAST_BETA] = 0.0, 0.0
+    turn = ep.turn_sense(state.emf_position, f[Floats.COAST_ALPHA], f[Floats.COAST_BETA], tc)
+    n[Ints.ONE_LEG_OFF] = _only_leg_off(last_legs)
+    if n[Ints.ONE_LEG_OFF] >= 0:
+        x = n[Ints.ONE_LEG_OFF]
+        f[Floats.ALIGN_EMF] = 1.5 * ((v_a, v_b, v_c)[x] - (v_a + v_b + v_c) / 3.0)
+    if n[Ints.TRACKING] == 0:
+        return _idle_estimate(params, tables, f, n, turn, direction, signals)
+    sense = n[Ints.SENSE]
+    _follow_commanded_sector(f, n, last_legs, sense, t - tc + timer[COMMUTED_SHARE] * tc)
+    sector = int(n[Ints.SECTOR])
     floating = fp.FLOATING_PHASE[sector]
     if params.half_dc:
         # The floating terminal at the on-time's middle against half the link: its EMF, less
@@ -278,111 +284,113 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
         sample_time = t - 0.5 * tc - params.filter_lag
         readable = True
     oriented = seen * fp.CROSSING_SLOPE[sector]  # past zero: > 0, in either sense
-    speed_e = _speed_now(s, t)
-    if s[CROSSED] > 0.0:
-        s[FLUX] += oriented * tc
+    speed_e = _speed_now(f, t)
+    if n[Ints.CROSSED] > 0:
+        f[Floats.FLUX] += oriented * tc
     else:
         blanking = params.blanking_rad / speed_e if speed_e > 0.0 else 0.0
-        if readable and t - tc >= s[COMMUTATION_TIME] + blanking and _clamp_over(
-                s, v_floating, meas.dc_voltage):
+        if readable and t - tc >= f[Floats.COMMUTATION_TIME] + blanking and _clamp_over(
+                f, n, v_floating, meas.dc_voltage):
             # The EMF gathered since the last sample short of zero (the integral's start).
-            s[FLUX] = 0.0 if oriented < 0.0 else s[FLUX] + oriented * tc
-            _compare(params, s, oriented, sample_time)
+            f[Floats.FLUX] = 0.0 if oriented < 0.0 else f[Floats.FLUX] + oriented * tc
+            _compare(params, f, n, oriented, sample_time)
         timeout = TIMEOUT_INTERVALS * fp.SECTOR_WIDTH / max(speed_e, params.slowest_speed_e)
-        if s[CROSSED] == 0.0 and t - s[CROSSING_TIME] > timeout:
-            _record_crossing(params, s, t, False, True)
-        speed_e = _speed_now(s, t)
-    if mode == RUNNING and (t - s[GOOD_TIME] - confirmation_delay(params)
+        if n[Ints.CROSSED] == 0 and t - f[Floats.CROSSING_TIME] > timeout:
+            _record_crossing(params, f, n, t, False, True)
+        speed_e = _speed_now(f, t)
+    if mode == RUNNING and (t - f[Floats.GOOD_TIME] - confirmation_delay(params)
                             > fp.SECTOR_WIDTH / params.slowest_speed_e):
-        s[OVERDUE] = 1.0
-    if s[CROSSED] == 0.0:
-        s[OFFSET] = min(s[OFFSET] + speed_e * tc, -WAIT_MARGIN)
-    elif s[REST_DISTANCE] == 0.0:
-        tau = t - s[CROSSING_TIME]
-        s[OFFSET] = s[SPEED_AT_CROSSING] * tau + 0.5 * s[ACCELERATION] * tau * tau
+        n[Ints.OVERDUE] = 1
+    if n[Ints.CROSSED] == 0:
+        f[Floats.OFFSET] = min(f[Floats.OFFSET] + speed_e * tc, -WAIT_MARGIN)
+    elif f[Floats.REST_DISTANCE] == 0.0:
+        tau = t - f[Floats.CROSSING_TIME]
+        f[Floats.OFFSET] = (f[Floats.SPEED_AT_CROSSING] * tau
+                            + 0.5 * f[Floats.ACCELERATION] * tau * tau)
         if params.flux_threshold > 0.0:
-            _integrated_offset(params, s)
+            _integrated_offset(params, f, n)
     # (else a start from rest whose rotor was already past zero: the offset is at the sector's
     # end, and the drive commutates now)
     if _off_the_rails(v_floating, meas.dc_voltage):
         # (A floating terminal at a rail carries a diode's current: its EMF is not seen. High-
         # side PWM forward-biases the lower diode in the off-time late in a sector.)
-        _read_emf_speed(params, s, seen, floating, speed_e, t - sample_time)
-    if s[OFFSET] >= 0.5 * fp.SECTOR_WIDTH:  # 30° after the crossing: the next sector
-        _enter_sector(s, fp.next_sector(sector, sense), s[OFFSET] - fp.SECTOR_WIDTH, t)
-    theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
-    speed = sense * _measured_speed(s) / params.pole_pairs
-    speed_emf = sense * s[SPEED_EMF]
+        _read_emf_speed(params, f, n, seen, floating, speed_e, t - sample_time)
+    if f[Floats.OFFSET] >= 0.5 * fp.SECTOR_WIDTH:  # 30° after the crossing: the next sector
+        _enter_sector(f, n, fp.next_sector(sector, sense), f[Floats.OFFSET] - fp.SECTOR_WIDTH, t)
+    theta_e = (fp.SECTOR1_MIDDLE + (n[Ints.SECTOR] - 1.0) * fp.SECTOR_WIDTH
+               + sense * f[Floats.OFFSET])
+    speed = sense * _measured_speed(f) / params.pole_pairs
+    speed_emf = sense * f[Floats.SPEED_EMF]
     signals[Signal.SPEED_EMF_RPM] = speed_emf
-    return PositionEstimate(theta_e, speed, sense, True,
-                            params.ke * s[SPEED_EMF] * params.unit_emf_peak, speed_emf,
-                            s[SPEED_EMF], math.nan)
+    return PositionEstimate(theta_e, speed, float(sense), True,
+                            params.ke * f[Floats.SPEED_EMF] * params.unit_emf_peak, speed_emf,
+                            f[Floats.SPEED_EMF], math.nan)
 
 
 @njit(cache=True, inline=INLINE)
-def _integrated_offset(params, s) -> None:
+def _integrated_offset(params, f, n) -> None:
     """The integration source's commutation: at the flux threshold, whatever the timed angle
     says; short of it the angle runs on timed but waits before the commutation, up to a
     sector's width (twice the expected time: the rotor has slowed or stopped, a bad crossing
     then)."""
-    if s[FLUX] >= params.flux_threshold:
-        s[OFFSET] = 0.5 * fp.SECTOR_WIDTH
-    elif s[OFFSET] >= fp.SECTOR_WIDTH:
-        s[GOOD_STREAK] = 0.0
-        s[BAD_STREAK] += 1.0
-        s[OFFSET] = 0.5 * fp.SECTOR_WIDTH
-    elif s[OFFSET] >= 0.5 * fp.SECTOR_WIDTH:
-        s[OFFSET] = 0.5 * fp.SECTOR_WIDTH - WAIT_MARGIN
+    if f[Floats.FLUX] >= params.flux_threshold:
+        f[Floats.OFFSET] = 0.5 * fp.SECTOR_WIDTH
+    elif f[Floats.OFFSET] >= fp.SECTOR_WIDTH:
+        n[Ints.GOOD_STREAK] = 0
+        n[Ints.BAD_STREAK] += 1
+        f[Floats.OFFSET] = 0.5 * fp.SECTOR_WIDTH
+    elif f[Floats.OFFSET] >= 0.5 * fp.SECTOR_WIDTH:
+        f[Floats.OFFSET] = 0.5 * fp.SECTOR_WIDTH - WAIT_MARGIN
 
 
 @njit(cache=True, inline=INLINE)
-def _idle_estimate(params, tables, s, turn, direction, signals) -> PositionEstimate:
+def _idle_estimate(params, tables, f, n, turn, direction, signals) -> PositionEstimate:
     """Not tracking: the EMF vector of the terminals, where every leg is off (coasting); where
     one leg is off (the alignment), the speed magnitude from that phase's apparent EMF, whose
     shape is ±2 at the parking angles of the 120° trapezoid (:data:`PARKED_SHAPE`), to tell a
     still rotor."""
-    e_alpha, e_beta = s[COAST_ALPHA], s[COAST_BETA]
+    e_alpha, e_beta = f[Floats.COAST_ALPHA], f[Floats.COAST_BETA]
     emf = math.sqrt(e_alpha * e_alpha + e_beta * e_beta)  # (faster than hypot)
     sense = turn if turn != 0.0 else float(direction)
     theta_e = ep.emf_angle(sense * e_alpha, sense * e_beta, tables.psi_start,
                            tables.theta_of_psi)
     unit = ep.unit_emf_magnitude(theta_e, params.shape_kind, params.half_ramp_rad)
     magnitude = emf / (params.ke * unit)
-    if s[ONE_LEG_OFF] >= 0.0:
-        magnitude = abs(s[ALIGN_EMF]) / (PARKED_SHAPE * params.ke)
+    if n[Ints.ONE_LEG_OFF] >= 0:
+        magnitude = abs(f[Floats.ALIGN_EMF]) / (PARKED_SHAPE * params.ke)
     signals[Signal.SPEED_EMF_RPM] = turn * magnitude
     return PositionEstimate(theta_e, 0.0, turn, False, emf, turn * magnitude, magnitude,
                             math.nan)
 
 
 @njit(cache=True, inline=INLINE)
-def _only_leg_off(legs) -> float:
+def _only_leg_off(legs) -> int:
     """The index of the one leg that is off, or −1 (none, or more than one)."""
-    off = -1.0
+    off = -1
     for x in range(3):
         if legs[x] == 0:
-            if off >= 0.0:
-                return -1.0
-            off = float(x)
+            if off >= 0:
+                return -1
+            off = x
     return off
 
 
 @njit(cache=True, inline=INLINE)
-def _filtered(s, voltages, weight: float) -> tuple[float, float, float]:
+def _filtered(f, n, voltages, weight: float) -> tuple[float, float, float]:
     """The terminal voltages through the RC low-pass (started at the first sample)."""
     v_a, v_b, v_c = voltages
-    if s[FILTER_STARTED] == 0.0:
-        s[FILTER_STARTED] = 1.0
-        s[FILTER_A], s[FILTER_B], s[FILTER_C] = v_a, v_b, v_c
+    if n[Ints.FILTER_STARTED] == 0:
+        n[Ints.FILTER_STARTED] = 1
+        f[Floats.FILTER_A], f[Floats.FILTER_B], f[Floats.FILTER_C] = v_a, v_b, v_c
     else:
-        s[FILTER_A] += weight * (v_a - s[FILTER_A])
-        s[FILTER_B] += weight * (v_b - s[FILTER_B])
-        s[FILTER_C] += weight * (v_c - s[FILTER_C])
-    return s[FILTER_A], s[FILTER_B], s[FILTER_C]
+        f[Floats.FILTER_A] += weight * (v_a - f[Floats.FILTER_A])
+        f[Floats.FILTER_B] += weight * (v_b - f[Floats.FILTER_B])
+        f[Floats.FILTER_C] += weight * (v_c - f[Floats.FILTER_C])
+    return f[Floats.FILTER_A], f[Floats.FILTER_B], f[Floats.FILTER_C]
 
 
 @njit(cache=True, inline=INLINE)
-def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> None:
+def _follow_commanded_sector(f, n, last_legs, sense: float, applied_at: float) -> None:
     """Take the sector of the pair the stage drove at the end of the last period, where that
     differs from the source's own: the stage commutated ahead of it (at its predicted instant
     ``applied_at`` within the period, or at a timing advance), or it is the stage's first
@@ -392,36 +400,37 @@ def _follow_commanded_sector(s, last_legs, sense: float, applied_at: float) -> N
     then brings to now) lies before the new sector by the advance and by the share of the
     period before the commutation: it is kept there, not moved to the sector's start."""
     commanded = fp.commanded_sector(last_legs, sense)
-    if commanded == 0 or commanded == int(s[SECTOR]):
+    if commanded == 0 or commanded == int(n[Ints.SECTOR]):
         return
-    theta_e = fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH + sense * s[OFFSET]
+    theta_e = (fp.SECTOR1_MIDDLE + (n[Ints.SECTOR] - 1.0) * fp.SECTOR_WIDTH
+               + sense * f[Floats.OFFSET])
     offset = fp.offset_from_middle(theta_e, commanded, sense)
-    commutated_on = commanded == fp.next_sector(int(s[SECTOR]), sense)
-    _enter_sector(s, commanded, offset, applied_at)
+    commutated_on = commanded == fp.next_sector(int(n[Ints.SECTOR]), sense)
+    _enter_sector(f, n, commanded, offset, applied_at)
     if commutated_on:
-        s[OFFSET] = min(max(offset, -1.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
+        f[Floats.OFFSET] = min(max(offset, -1.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
 
 
 @njit(cache=True, inline=INLINE)
-def _enter_sector(s, sector: int, offset: float, t: float) -> None:
+def _enter_sector(f, n, sector: int, offset: float, t: float) -> None:
     """Commutated into ``sector`` at ``t``: blank, then look for its crossing afresh."""
-    s[SECTOR] = sector
-    s[OFFSET] = min(max(offset, WAIT_MARGIN - 0.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
-    s[COMMUTATION_TIME] = t
-    s[CROSSED] = 0.0
-    s[CLAMP_OVER] = 0.0
-    s[SEEN_BEFORE] = 0.0
-    s[AFTER_COUNT] = 0.0
-    s[FLUX] = 0.0
+    n[Ints.SECTOR] = sector
+    f[Floats.OFFSET] = min(max(offset, WAIT_MARGIN - 0.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
+    f[Floats.COMMUTATION_TIME] = t
+    n[Ints.CROSSED] = 0
+    n[Ints.CLAMP_OVER] = 0
+    n[Ints.SEEN_BEFORE] = 0
+    n[Ints.AFTER_COUNT] = 0
+    f[Floats.FLUX] = 0.0
 
 
 @njit(cache=True, inline=INLINE)
-def _clamp_over(s, v_floating: float, v_dc: float) -> bool:
+def _clamp_over(f, n, v_floating: float, v_dc: float) -> bool:
     """Whether the outgoing phase's diode no longer clamps the floating terminal to a rail:
     from the first sample after the commutation that lies off both rails."""
-    if s[CLAMP_OVER] == 0.0 and _off_the_rails(v_floating, v_dc):
-        s[CLAMP_OVER] = 1.0
-    return s[CLAMP_OVER] > 0.0
+    if n[Ints.CLAMP_OVER] == 0 and _off_the_rails(v_floating, v_dc):
+        n[Ints.CLAMP_OVER] = 1
+    return n[Ints.CLAMP_OVER] > 0
 
 
 @njit(cache=True, inline=INLINE)
@@ -431,109 +440,112 @@ def _off_the_rails(v_floating: float, v_dc: float) -> bool:
 
 
 @njit(cache=True, inline=INLINE)
-def _compare(params, s, oriented: float, sample_time: float) -> None:
+def _compare(params, f, n, oriented: float, sample_time: float) -> None:
     """One comparator sample past the blanking: before zero, or one more past it."""
     if oriented < 0.0:
-        s[SEEN_BEFORE] = 1.0
-        s[BEFORE_TIME] = sample_time
-        s[BEFORE_VALUE] = oriented
-        s[AFTER_COUNT] = 0.0
+        n[Ints.SEEN_BEFORE] = 1
+        f[Floats.BEFORE_TIME] = sample_time
+        f[Floats.BEFORE_VALUE] = oriented
+        n[Ints.AFTER_COUNT] = 0
         return
-    if s[AFTER_COUNT] == 0.0:
-        s[AFTER_TIME] = sample_time
-        s[AFTER_VALUE] = oriented
-    s[AFTER_COUNT] += 1.0
-    if s[AFTER_COUNT] < params.confirm_samples:
+    if n[Ints.AFTER_COUNT] == 0:
+        f[Floats.AFTER_TIME] = sample_time
+        f[Floats.AFTER_VALUE] = oriented
+    n[Ints.AFTER_COUNT] += 1
+    if n[Ints.AFTER_COUNT] < params.confirm_samples:
         return
-    if s[SEEN_BEFORE] > 0.0:
-        share = -s[BEFORE_VALUE] / (s[AFTER_VALUE] - s[BEFORE_VALUE])
-        _record_crossing(params, s, s[BEFORE_TIME] + share * (s[AFTER_TIME] - s[BEFORE_TIME]),
-                         True, False)
+    if n[Ints.SEEN_BEFORE] > 0:
+        share = -f[Floats.BEFORE_VALUE] / (f[Floats.AFTER_VALUE] - f[Floats.BEFORE_VALUE])
+        crossing_time = f[Floats.BEFORE_TIME] + share * (f[Floats.AFTER_TIME]
+                                                         - f[Floats.BEFORE_TIME])
+        _record_crossing(params, f, n, crossing_time, True, False)
     else:
-        _record_crossing(params, s, s[AFTER_TIME], False, False)  # past zero at once
+        _record_crossing(params, f, n, f[Floats.AFTER_TIME], False, False)  # past zero at once
 
 
 @njit(cache=True, inline=INLINE)
-def _record_crossing(params, s, t_crossing: float, genuine: bool, missed: bool) -> None:
+def _record_crossing(params, f, n, t_crossing: float, genuine: bool, missed: bool) -> None:
     """A crossing at ``t_crossing``: the interval's speed, the acceleration of the last two
     confirmed intervals, the streaks."""
-    if s[REST_DISTANCE] > 0.0 and not genuine:
+    if f[Floats.REST_DISTANCE] > 0.0 and not genuine:
         # Started at rest, but past zero at once: the rotor was not where it was parked (a
         # swing the alignment left). It is at least this far on: commutate now and take it at
         # rest at the next sector's start.
-        _count_crossing(s, t_crossing, genuine)
-        s[OFFSET] = 0.5 * fp.SECTOR_WIDTH
-        s[REST_DISTANCE] = 0.5 * fp.SECTOR_WIDTH
-        s[START_TIME] = t_crossing
+        _count_crossing(f, n, t_crossing, genuine)
+        f[Floats.OFFSET] = 0.5 * fp.SECTOR_WIDTH
+        f[Floats.REST_DISTANCE] = 0.5 * fp.SECTOR_WIDTH
+        f[Floats.START_TIME] = t_crossing
         return
-    if s[REST_DISTANCE] > 0.0:  # the first crossing of a rotor started at rest
-        rise = max(t_crossing - s[START_TIME], 1e-9)
-        acceleration = 2.0 * s[REST_DISTANCE] / (rise * rise)  # uniform, from rest
-        s[REST_DISTANCE] = 0.0
-        s[INTERVAL] = 0.0  # the next interval's mean speed is then compared with this speed
-        s[INTERVAL_SPEED] = acceleration * rise
-        s[INTERVAL_CLEAN] = 1.0
-        s[ACCELERATION] = acceleration
-        s[SPEED_AT_CROSSING] = acceleration * rise
-        _count_crossing(s, t_crossing, genuine)
+    if f[Floats.REST_DISTANCE] > 0.0:  # the first crossing of a rotor started at rest
+        rise = max(t_crossing - f[Floats.START_TIME], 1e-9)
+        acceleration = 2.0 * f[Floats.REST_DISTANCE] / (rise * rise)  # uniform, from rest
+        f[Floats.REST_DISTANCE] = 0.0
+        f[Floats.INTERVAL] = 0.0  # the next interval's mean speed is then compared with this speed
+        f[Floats.INTERVAL_SPEED] = acceleration * rise
+        n[Ints.INTERVAL_CLEAN] = 1
+        f[Floats.ACCELERATION] = acceleration
+        f[Floats.SPEED_AT_CROSSING] = acceleration * rise
+        _count_crossing(f, n, t_crossing, genuine)
         return
-    interval = t_crossing - s[CROSSING_TIME]
-    clean = genuine and s[GENUINE] > 0.0  # both ends seen: the rotor's own 60°
-    if genuine and (s[INTERVAL_CLEAN] == 0.0 or not clean or (
-            s[INTERVAL] / PATTERN_RATIO <= interval <= PATTERN_RATIO * s[INTERVAL])):
-        s[GOOD_TIME] = t_crossing
+    interval = t_crossing - f[Floats.CROSSING_TIME]
+    clean = genuine and n[Ints.GENUINE] > 0  # both ends seen: the rotor's own 60°
+    if genuine and (n[Ints.INTERVAL_CLEAN] == 0 or not clean or (
+            f[Floats.INTERVAL] / PATTERN_RATIO <= interval <= PATTERN_RATIO * f[Floats.INTERVAL])):
+        f[Floats.GOOD_TIME] = t_crossing
     if clean and interval > 0.0:
         speed = fp.SECTOR_WIDTH / interval  # the interval's mean: the speed at its middle
         acceleration = 0.0
-        if s[INTERVAL_CLEAN] > 0.0:
-            acceleration = (speed - s[INTERVAL_SPEED]) / (0.5 * (interval + s[INTERVAL]))
+        if n[Ints.INTERVAL_CLEAN] > 0:
+            acceleration = ((speed - f[Floats.INTERVAL_SPEED])
+                            / (0.5 * (interval + f[Floats.INTERVAL])))
             limit = ACCELERATION_LIMIT * speed / interval
             acceleration = min(max(acceleration, -limit), limit)
-        s[INTERVAL] = interval
-        s[INTERVAL_SPEED] = speed
-        s[ACCELERATION] = acceleration
-        s[SPEED_AT_CROSSING] = speed + 0.5 * acceleration * interval
+        f[Floats.INTERVAL] = interval
+        f[Floats.INTERVAL_SPEED] = speed
+        f[Floats.ACCELERATION] = acceleration
+        f[Floats.SPEED_AT_CROSSING] = speed + 0.5 * acceleration * interval
     elif not clean:
         # An end taken where the rotor was not seen crossing. Past zero at once, it crossed
         # earlier (the speed is at least this interval's); missed, it crosses later (at most).
-        speed = _speed_now(s, t_crossing)
+        speed = _speed_now(f, t_crossing)
         if interval > 0.0 and not genuine:
             bound = fp.SECTOR_WIDTH / interval
             speed = min(speed, bound) if missed else max(speed, bound)
-        s[SPEED_AT_CROSSING] = speed
-        s[ACCELERATION] = 0.0
-    s[INTERVAL_CLEAN] = 1.0 if clean else 0.0
-    _count_crossing(s, t_crossing, genuine)
+        f[Floats.SPEED_AT_CROSSING] = speed
+        f[Floats.ACCELERATION] = 0.0
+    n[Ints.INTERVAL_CLEAN] = 1 if clean else 0.0
+    _count_crossing(f, n, t_crossing, genuine)
 
 
 @njit(cache=True, inline=INLINE)
-def _count_crossing(s, t_crossing: float, genuine: bool) -> None:
+def _count_crossing(f, n, t_crossing: float, genuine: bool) -> None:
     """The crossing's time and kind, and the streaks."""
-    s[CROSSING_TIME] = t_crossing
-    s[CROSSED] = 1.0
-    s[GENUINE] = 1.0 if genuine else 0.0
+    f[Floats.CROSSING_TIME] = t_crossing
+    n[Ints.CROSSED] = 1
+    n[Ints.GENUINE] = 1 if genuine else 0.0
     if genuine:
-        s[GOOD_STREAK] += 1.0
-        s[BAD_STREAK] = 0.0
+        n[Ints.GOOD_STREAK] += 1
+        n[Ints.BAD_STREAK] = 0
     else:
-        s[GOOD_STREAK] = 0.0
-        s[BAD_STREAK] += 1.0
+        n[Ints.GOOD_STREAK] = 0
+        n[Ints.BAD_STREAK] += 1
 
 
 @njit(cache=True, inline=INLINE)
-def _speed_now(s, t: float) -> float:
+def _speed_now(f, t: float) -> float:
     """Electrical speed magnitude now, rad/s, from the last crossing on."""
-    return max(s[SPEED_AT_CROSSING] + s[ACCELERATION] * (t - s[CROSSING_TIME]), 0.0)
+    return max(f[Floats.SPEED_AT_CROSSING]
+               + f[Floats.ACCELERATION] * (t - f[Floats.CROSSING_TIME]), 0.0)
 
 
 @njit(cache=True, inline=INLINE)
-def _measured_speed(s) -> float:
+def _measured_speed(f) -> float:
     """Electrical speed magnitude the drive reports, rad/s: the last interval's mean (or the
     bound an unclean one gives), not run on with the acceleration that times the commutation;
     after the first crossing of a start from rest, the speed at that crossing (twice the
     interval's mean at the uniform acceleration it measures).
     """
-    return max(s[SPEED_AT_CROSSING] - 0.5 * s[ACCELERATION] * s[INTERVAL], 0.0)
+    return max(f[Floats.SPEED_AT_CROSSING] - 0.5 * f[Floats.ACCELERATION] * f[Floats.INTERVAL], 0.0)
 
 
 @njit(cache=True, inline=INLINE)
@@ -544,18 +556,18 @@ def confirmation_delay(params) -> float:
 
 
 @njit(cache=True, inline=INLINE)
-def _read_emf_speed(params, s, seen: float, floating: int, speed_e: float, age: float
+def _read_emf_speed(params, f, n, seen: float, floating: int, speed_e: float, age: float
                     ) -> None:
     """The EMF speed from a sample past the blanking where the expected shape is large: the
     angle now (``OFFSET``, run on to this instant) less the ``age`` (s) of the sample."""
-    if s[CROSSED] == 0.0 and s[SEEN_BEFORE] == 0.0:
+    if n[Ints.CROSSED] == 0 and n[Ints.SEEN_BEFORE] == 0:
         return  # blanked, or no sample since the commutation shows the EMF yet
-    theta_sample = (fp.SECTOR1_MIDDLE + (s[SECTOR] - 1.0) * fp.SECTOR_WIDTH
-                    + s[SENSE] * (s[OFFSET] - speed_e * age))
+    theta_sample = (fp.SECTOR1_MIDDLE + (n[Ints.SECTOR] - 1.0) * fp.SECTOR_WIDTH
+                    + n[Ints.SENSE] * (f[Floats.OFFSET] - speed_e * age))
     unit = fp.apparent_emf_shape(theta_sample, floating, params.shape_kind,
                                  params.half_ramp_rad)
     if abs(unit) >= EMF_SHAPE_FLOOR:
-        s[SPEED_EMF] = abs(seen) / (params.ke * abs(unit))
+        f[Floats.SPEED_EMF] = abs(seen) / (params.ke * abs(unit))
 
 
 @njit(cache=True, inline=INLINE)
@@ -570,51 +582,51 @@ def start(params, state, theta_e, speed) -> None:
     the commanded direction): wait for the present sector's crossing. A turning rotor's previous
     crossing is taken half an interval ago; a rotor at rest accelerates uniformly, which its
     first crossing measures."""
-    s = state.crossing
-    sense = s[DIRECTION] if speed == 0.0 else math.copysign(1.0, speed)
+    f, n = state.floats, state.ints
+    sense = n[Ints.DIRECTION] if speed == 0.0 else int(math.copysign(1.0, speed))
     speed_e = abs(speed) * params.pole_pairs
-    s[TRACKING] = 1.0
-    s[SENSE] = sense
-    s[ACCELERATION] = 0.0
-    s[GENUINE] = 0.0
-    s[INTERVAL_CLEAN] = 0.0
-    s[GOOD_STREAK] = 0.0
-    s[BAD_STREAK] = 0.0
-    s[OVERDUE] = 0.0
-    s[GOOD_TIME] = s[LAST_TIME]
-    s[SPEED_EMF] = abs(speed)
-    s[SPEED_AT_CROSSING] = speed_e
-    s[INTERVAL_SPEED] = speed_e
+    n[Ints.TRACKING] = 1
+    n[Ints.SENSE] = sense
+    f[Floats.ACCELERATION] = 0.0
+    n[Ints.GENUINE] = 0
+    n[Ints.INTERVAL_CLEAN] = 0
+    n[Ints.GOOD_STREAK] = 0
+    n[Ints.BAD_STREAK] = 0
+    n[Ints.OVERDUE] = 0
+    f[Floats.GOOD_TIME] = f[Floats.LAST_TIME]
+    f[Floats.SPEED_EMF] = abs(speed)
+    f[Floats.SPEED_AT_CROSSING] = speed_e
+    f[Floats.INTERVAL_SPEED] = speed_e
     if speed_e > 0.0:
         sector = sector_from_angle(theta_e + sense * WAIT_MARGIN)
     else:  # at rest: the sector whose crossing lies ahead, within 60°
         sector = sector_from_angle(theta_e + sense * 0.5 * fp.SECTOR_WIDTH)
     offset = fp.offset_from_middle(theta_e, sector, sense)
     if speed_e > 0.0:
-        s[INTERVAL] = fp.SECTOR_WIDTH / speed_e
-        s[CROSSING_TIME] = s[LAST_TIME] - 0.5 * s[INTERVAL]
-        s[REST_DISTANCE] = 0.0
+        f[Floats.INTERVAL] = fp.SECTOR_WIDTH / speed_e
+        f[Floats.CROSSING_TIME] = f[Floats.LAST_TIME] - 0.5 * f[Floats.INTERVAL]
+        f[Floats.REST_DISTANCE] = 0.0
     else:
-        s[INTERVAL] = 0.0
-        s[CROSSING_TIME] = s[LAST_TIME]
-        s[REST_DISTANCE] = max(-offset, WAIT_MARGIN)
-        s[START_TIME] = s[LAST_TIME]
-    _enter_sector(s, sector, offset, s[LAST_TIME])
+        f[Floats.INTERVAL] = 0.0
+        f[Floats.CROSSING_TIME] = f[Floats.LAST_TIME]
+        f[Floats.REST_DISTANCE] = max(-offset, WAIT_MARGIN)
+        f[Floats.START_TIME] = f[Floats.LAST_TIME]
+    _enter_sector(f, n, sector, offset, f[Floats.LAST_TIME])
 
 
 @njit(cache=True, inline=INLINE)
 def stop(params, state) -> None:
     """Stop tracking: the start-up drives the motor again."""
-    state.crossing[TRACKING] = 0.0
+    state.ints[Ints.TRACKING] = 0
     ep.restart_rotation_sense(state.emf_position)
 
 
 @njit(cache=True, inline=INLINE)
 def catch(params, tables, state, sense, speed) -> float:
     """Catch a coasting rotor from the EMF vector of its floating terminals; the angle."""
-    s = state.crossing
-    theta_e = ep.emf_angle(sense * s[COAST_ALPHA], sense * s[COAST_BETA], tables.psi_start,
-                           tables.theta_of_psi)
+    f = state.floats
+    theta_e = ep.emf_angle(sense * f[Floats.COAST_ALPHA], sense * f[Floats.COAST_BETA],
+                           tables.psi_start, tables.theta_of_psi)
     start(params, state, theta_e, speed)
     return theta_e
 
@@ -622,9 +634,9 @@ def catch(params, tables, state, sense, speed) -> float:
 @njit(cache=True, inline=INLINE)
 def locked(params, state, direction) -> bool:
     """``lock_crossings`` confirmed crossings in a row, turning in ``direction``."""
-    s = state.crossing
-    return (s[TRACKING] > 0.0 and s[SENSE] == direction
-            and s[GOOD_STREAK] >= params.lock_crossings)
+    n = state.ints
+    return (n[Ints.TRACKING] > 0 and n[Ints.SENSE] == direction
+            and n[Ints.GOOD_STREAK] >= params.lock_crossings)
 
 
 @njit(cache=True, inline=INLINE)
@@ -632,12 +644,12 @@ def lost(params, state) -> int:
     """Why the detector no longer follows the rotor (a ``SYNC_LOSS_*`` code, 0 while it does):
     ``desync_crossings`` unconfirmed or missed crossings in a row, or, while the drive runs, no
     crossing in pattern for a rotor at the slowest speed's interval (module docstring)."""
-    s = state.crossing
-    if s[TRACKING] == 0.0:
+    n = state.ints
+    if n[Ints.TRACKING] == 0:
         return SYNC_LOSS_NONE
-    if s[BAD_STREAK] >= params.desync_crossings:
+    if n[Ints.BAD_STREAK] >= params.desync_crossings:
         return SYNC_LOSS_CROSSINGS
-    return SYNC_LOSS_OVERDUE if s[OVERDUE] > 0.0 else SYNC_LOSS_NONE
+    return SYNC_LOSS_OVERDUE if n[Ints.OVERDUE] > 0 else SYNC_LOSS_NONE
 
 
 def samples_on_time(settings: Settings) -> bool:
