@@ -137,11 +137,11 @@ def test_polling_needs_more_than_its_count_of_reads_past_zero():
         estimate = _step(params, state, signals, k, 1, past)
         # Three reads past zero are not enough; two of the old level (more than one) start
         # the count again.
-        assert state[cmp.CROSSED] == 0.0
+        assert state.ints[cmp.Ints.CROSSED] == 0
     k += 1
     estimate = _step(params, state, signals, k, 1, True)  # the fourth in a row
-    assert state[cmp.CROSSED] == 1.0
-    assert state[cmp.CROSSING_TIME] == pytest.approx(k * tc)
+    assert state.ints[cmp.Ints.CROSSED] == 1
+    assert state.floats[cmp.Floats.CROSSING_TIME] == pytest.approx(k * tc)
     # Early in the start polling commutates at once: the angle is in the next sector.
     assert fp.SECTOR1_MIDDLE + 0.5 * fp.SECTOR_WIDTH < estimate.theta_e < fp.SECTOR1_MIDDLE \
         + 1.5 * fp.SECTOR_WIDTH
@@ -151,14 +151,14 @@ def _running(params, state, signals, interval: float, k0: int = 10) -> int:
     """Put the source in interrupt mode, its interval ``interval``, its last crossing at the
     instant ``k0`` in sector 1; return ``k0``."""
     tc = params.control_period
-    state[cmp.POLLING] = 0.0
-    state[cmp.INTERVAL] = interval
-    state[cmp.RING_START:cmp.RING_START + cmp.RING] = interval
-    state[cmp.CROSSINGS] = 50.0
-    state[cmp.SECTOR] = 1.0
-    state[cmp.CROSSED] = 1.0
-    state[cmp.CROSSING_TIME] = k0 * tc
-    state[cmp.TIMER_START] = k0 * tc
+    state.ints[cmp.Ints.POLLING] = 0
+    state.floats[cmp.Floats.INTERVAL] = interval
+    state.floats[cmp.Floats.INTERVALS:cmp.Floats.INTERVALS + cmp.RING] = interval
+    state.ints[cmp.Ints.CROSSINGS] = 50
+    state.ints[cmp.Ints.SECTOR] = 1
+    state.ints[cmp.Ints.CROSSED] = 1
+    state.floats[cmp.Floats.CROSSING_TIME] = k0 * tc
+    state.floats[cmp.Floats.TIMER_START] = k0 * tc
     return k0
 
 
@@ -171,13 +171,14 @@ def test_an_edge_within_the_blanking_is_not_a_crossing_and_one_after_it_is():
     # (after the commutation, within the blanking of 0.5) is not taken.
     k += 4
     _step(params, state, signals, k, 2, True, held=k * tc - (10 * tc + 0.35 * interval))
-    assert state[cmp.CROSSED] == 0.0
+    assert state.ints[cmp.Ints.CROSSED] == 0
     # An edge at 0.9 intervals is, at its own time.
     k = 20
     held = k * tc - (10 * tc + 0.9 * interval)
     estimate = _step(params, state, signals, k, 2, True, held=held)
-    assert state[cmp.CROSSED] == 1.0
-    assert state[cmp.CROSSING_TIME] == pytest.approx(10 * tc + 0.9 * interval, rel=1e-12)
+    assert state.ints[cmp.Ints.CROSSED] == 1
+    assert state.floats[cmp.Floats.CROSSING_TIME] == pytest.approx(10 * tc + 0.9 * interval,
+                                                                   rel=1e-12)
     # The angle runs from the middle at 60° per interval.
     middle = fp.SECTOR1_MIDDLE + fp.SECTOR_WIDTH
     assert estimate.theta_e == pytest.approx(middle + fp.SECTOR_WIDTH * held / interval)
@@ -191,12 +192,13 @@ def test_the_filter_takes_an_edge_once_it_has_held_over_the_re_reads():
     k = _running(params, state, signals, 10 * tc)
     k += 3
     _step(params, state, signals, k, 2, True, held=5e-6)  # held 5 µs of the 10 µs
-    assert state[cmp.CROSSED] == 0.0
+    assert state.ints[cmp.Ints.CROSSED] == 0
     k += 1
     _step(params, state, signals, k, 2, True, held=5e-6 + tc)
-    assert state[cmp.CROSSED] == 1.0
+    assert state.ints[cmp.Ints.CROSSED] == 1
     # The crossing is the edge plus the re-reads.
-    assert state[cmp.CROSSING_TIME] == pytest.approx(k * tc - (5e-6 + tc) + 10e-6, rel=1e-12)
+    assert state.floats[cmp.Floats.CROSSING_TIME] == pytest.approx(k * tc - (5e-6 + tc) + 10e-6,
+                                                                   rel=1e-12)
 
 
 def test_no_crossing_within_the_timeout_forces_a_commutation():
@@ -210,20 +212,20 @@ def test_no_crossing_within_the_timeout_forces_a_commutation():
             < fp.sector_middle(1)
     estimate = _step(params, state, signals, steps + 1, 1, False)
     assert estimate.theta_e > fp.sector_middle(1) + 0.5 * fp.SECTOR_WIDTH  # the next sector
-    assert state[cmp.TIMEOUTS] == 1.0
-    assert state[cmp.POLLING] == 1.0
+    assert state.ints[cmp.Ints.TIMEOUTS] == 1
+    assert state.ints[cmp.Ints.POLLING] == 1
 
 
 def test_an_interval_that_halves_within_a_turn_is_a_desync_and_a_restart():
     params, state, signals = _source()
     tc = params.control_period
     k = _running(params, state, signals, 10 * tc)
-    state[cmp.LAST_MEAN] = 20 * tc  # a turn ago the mean interval was twice today's
-    state[cmp.SECTOR] = 6.0
+    state.floats[cmp.Floats.LAST_MEAN] = 20 * tc  # a turn ago: twice today's mean interval
+    state.ints[cmp.Ints.SECTOR] = 6
     estimate = _step(params, state, signals, k + 1, 1, False)  # into sector 1: the check
-    assert state[cmp.DESYNCS] == 1.0
+    assert state.ints[cmp.Ints.DESYNCS] == 1
     assert signals[cmp.Signal.DESYNCS] == 1.0
-    assert state[cmp.POLLING] == 1.0 and state[cmp.CROSSINGS] == 0.0
+    assert state.ints[cmp.Ints.POLLING] == 1 and state.ints[cmp.Ints.CROSSINGS] == 0
     assert math.isnan(estimate.speed)
     estimate = _step(params, state, signals, k + 2, 1, False)
     assert math.isfinite(estimate.speed)

@@ -70,18 +70,29 @@ from bldcsim.control.timer import (
 from bldcsim.inlining import INLINE
 from bldcsim.params import ComparatorFrontEnd
 from bldcsim.signals import Signal
+from bldcsim.state_layout import slots
 
 WAIT_MARGIN = 1e-6  # rad: how far short of the middle the angle waits for the crossing
 START_CROSSINGS = 5  # crossings since the start below which polling commutates at once
 RING = 6  # commutations the mean interval is taken over
 POLLING_RETURN = 1.25  # the default polling_from_interval per polling_until_interval
 
-# Layout of the source's state array; the last RING slots hold the intervals c at the last
-# commutations.
-(SECTOR, CROSSED, CROSSING_TIME, TIMER_START, INTERVAL, LAST_GAP, THIS_GAP, UPDATE_DUE,
- CROSSINGS, POLLING, GOOD_READS, BAD_READS, TIMEOUTS, DESYNCS, RESTART, LAST_MEAN,
- COMMUTE_NOW, COMMUTED_AT, RING_START) = range(19)
-STATE_SLOTS = RING_START + RING
+# The source's state: its times and intervals (the last RING slots, INTERVALS, the intervals c
+# at the last commutations), and its sector, modes and counts (int64).
+Floats, FLOAT_SLOTS = slots("Floats", __name__, """
+CROSSING_TIME TIMER_START INTERVAL LAST_GAP THIS_GAP LAST_MEAN COMMUTED_AT INTERVALS
+""", {"INTERVALS": RING})
+Ints, INT_SLOTS = slots("Ints", __name__, """
+SECTOR CROSSED UPDATE_DUE CROSSINGS POLLING GOOD_READS BAD_READS TIMEOUTS DESYNCS RESTART
+COMMUTE_NOW
+""")
+
+
+class ComparatorState(NamedTuple):
+    """The source's state (:data:`Floats`, :data:`Ints`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray  # int64
 
 
 class ComparatorParams(NamedTuple):
@@ -154,12 +165,12 @@ def build_front_end(settings: Settings) -> ComparatorFrontEnd:
                               noise_time_constant=1.0 / (2.0 * math.pi * cmp.noise_bandwidth))
 
 
-def new_comparator_state(params: ComparatorParams, signals: np.ndarray) -> np.ndarray:
+def new_comparator_state(params: ComparatorParams, signals: np.ndarray) -> ComparatorState:
     """At power-up: stopped, in polling mode, the interval at the timeout."""
-    state = np.zeros(STATE_SLOTS)
-    state[SECTOR] = 1.0
-    _restart(params, state, 0.0)
-    state[LAST_MEAN] = params.timeout
+    state = ComparatorState(np.zeros(FLOAT_SLOTS), np.zeros(INT_SLOTS, dtype=np.int64))
+    state.ints[Ints.SECTOR] = 1
+    _restart(params, state.floats, state.ints, 0.0)
+    state.floats[Floats.LAST_MEAN] = params.timeout
     signals[Signal.DESYNCS] = 0.0
     return state
 
@@ -169,75 +180,76 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
              timer):
     """The crossing from the floating phase's comparator, then the angle and speed (module
     docstring)."""
-    s = state
+    f, n = state.floats, state.ints
     t = k * params.control_period
-    s[RESTART] = 0.0
-    s[COMMUTE_NOW] = 0.0
+    n[Ints.RESTART] = 0
+    n[Ints.COMMUTE_NOW] = 0
     commanded = fp.commanded_sector(last_legs, 1.0)
     if timer[ARMED] > 0.0 and timer[FIRED] > 0.0:
         # The timer fired on the crossing's edge within the last period (chained: after the
         # stage's own commutation there); if it commutated there too, that is made.
         if timer[CHAINED] > 0.0:
-            _commutated(params, s, fp.next_sector(int(s[SECTOR]), 1.0), t)
-        _interrupt_crossing(params, s, timer[EDGE_AT] + timer[FILTER])
+            _commutated(params, f, n, fp.next_sector(int(n[Ints.SECTOR]), 1.0), t)
+        _interrupt_crossing(params, f, n, timer[EDGE_AT] + timer[FILTER])
         if timer[DONE] > 0.0:
-            s[COMMUTED_AT] = timer[COMMUTE_AT]
+            f[Floats.COMMUTED_AT] = timer[COMMUTE_AT]
     if commanded == 0:  # the legs are open (no throttle): the start begins again
         if last_legs[0] == 0 and last_legs[1] == 0 and last_legs[2] == 0:
-            _restart(params, s, t)
+            _restart(params, f, n, t)
     else:
-        if commanded != int(s[SECTOR]):
-            _commutated(params, s, commanded, t)
-        if s[CROSSED] == 0.0:
-            _look_for_crossing(params, s, meas.position, t)
-        if s[CROSSED] == 0.0 and t - s[TIMER_START] > params.timeout:
-            _force_commutation(params, s, t)
-    _arm(params, s, timer, commanded)
-    signals[Signal.DESYNCS] = s[DESYNCS]
-    return _estimate(params, s, t)
+        if commanded != int(n[Ints.SECTOR]):
+            _commutated(params, f, n, commanded, t)
+        if n[Ints.CROSSED] == 0:
+            _look_for_crossing(params, f, n, meas.position, t)
+        if n[Ints.CROSSED] == 0 and t - f[Floats.TIMER_START] > params.timeout:
+            _force_commutation(params, f, n, t)
+    _arm(params, f, n, timer, commanded)
+    signals[Signal.DESYNCS] = n[Ints.DESYNCS]
+    return _estimate(params, f, n, t)
 
 
 @njit(cache=True, inline=INLINE)
-def _arm(params, s, timer, commanded: int) -> None:
+def _arm(params, f, n, timer, commanded: int) -> None:
     """In interrupt mode the timer watches over the period ahead for the edge of the crossing
     awaited, or, once that is seen, of the next sector's (after the stage's own commutation,
     at the latest half an interval after the crossing; :mod:`bldcsim.control.timer`);
     otherwise it is disarmed."""
-    if commanded == 0 or s[POLLING] > 0.0 or s[COMMUTE_NOW] > 0.0:
+    if commanded == 0 or n[Ints.POLLING] > 0 or n[Ints.COMMUTE_NOW] > 0:
         disarm(timer)
         return
-    chained = s[CROSSED] > 0.0
-    sector = int(s[SECTOR])
-    edge_from = _edge_from(params, s)
+    chained = n[Ints.CROSSED] > 0
+    sector = int(n[Ints.SECTOR])
+    edge_from = _edge_from(params, f)
     if chained:
         sector = fp.next_sector(sector, 1.0)
-        edge_from = s[CROSSING_TIME] + max(params.blanking, 0.5) * s[INTERVAL]
+        edge_from = f[Floats.CROSSING_TIME] + max(params.blanking, 0.5) * f[Floats.INTERVAL]
     arm(timer, fp.FLOATING_PHASE[sector], 1 if fp.CROSSING_SLOPE[sector] > 0.0 else 0,
-        edge_from, _filter_reads(params, _mean_interval(s)) * params.filter_read_time,
+        edge_from, _filter_reads(params, _mean_interval(f)) * params.filter_read_time,
         params.switching_edges, chained)
 
 
 @njit(cache=True, inline=INLINE)
-def _edge_from(params, s) -> float:
+def _edge_from(params, f) -> float:
     """The earliest instant an edge counts from: past the blanking, and after the commutation
     into this sector (where the outgoing phase's terminal jumped to a rail)."""
-    return max(s[CROSSING_TIME] + params.blanking * s[INTERVAL], s[COMMUTED_AT])
+    return max(f[Floats.CROSSING_TIME] + params.blanking * f[Floats.INTERVAL],
+               f[Floats.COMMUTED_AT])
 
 
 @njit(cache=True, inline=INLINE)
-def _estimate(params, s, t: float) -> PositionEstimate:
+def _estimate(params, f, n, t: float) -> PositionEstimate:
     """The angle: waiting short of the middle, running on from the crossing at ``60°/c``, or in
     the next sector for a commutation now; the speed ``60°/c`` (NaN at a restart)."""
-    sector = int(s[SECTOR])
+    sector = int(n[Ints.SECTOR])
     middle = _middle(sector)
-    omega_e = fp.SECTOR_WIDTH / s[INTERVAL]
-    if s[COMMUTE_NOW] > 0.0:
+    omega_e = fp.SECTOR_WIDTH / f[Floats.INTERVAL]
+    if n[Ints.COMMUTE_NOW] > 0:
         theta_e = _middle(fp.next_sector(sector, 1.0)) - WAIT_MARGIN
-    elif s[CROSSED] > 0.0:
-        theta_e = middle + min(omega_e * (t - s[CROSSING_TIME]), 0.99 * fp.SECTOR_WIDTH)
+    elif n[Ints.CROSSED] > 0:
+        theta_e = middle + min(omega_e * (t - f[Floats.CROSSING_TIME]), 0.99 * fp.SECTOR_WIDTH)
     else:
         theta_e = middle - WAIT_MARGIN
-    speed = math.nan if s[RESTART] > 0.0 else omega_e / params.pole_pairs
+    speed = math.nan if n[Ints.RESTART] > 0 else omega_e / params.pole_pairs
     return PositionEstimate(theta_e, speed, 1.0, True, math.nan, math.nan, math.nan,
                             math.nan)
 
@@ -249,29 +261,29 @@ def _middle(sector: int) -> float:
 
 
 @njit(cache=True, inline=INLINE)
-def _look_for_crossing(params, s, reading, t: float) -> None:
+def _look_for_crossing(params, f, n, reading, t: float) -> None:
     """Polling: count the reads; interrupt: the edge past the blanking and the filter."""
-    sector = int(s[SECTOR])
+    sector = int(n[Ints.SECTOR])
     floating = fp.FLOATING_PHASE[sector]
     expected = 1 if fp.CROSSING_SLOPE[sector] > 0.0 else 0
     level = reading.levels[floating]
-    if s[POLLING] > 0.0:
+    if n[Ints.POLLING] > 0:
         if level == expected:
-            s[GOOD_READS] += 1.0
+            n[Ints.GOOD_READS] += 1
         else:
-            s[BAD_READS] += 1.0
-            if s[BAD_READS] > params.polling_reject_reads:
-                s[GOOD_READS] = 0.0
-        needed = (params.polling_reads_start if s[CROSSINGS] < START_CROSSINGS
+            n[Ints.BAD_READS] += 1
+            if n[Ints.BAD_READS] > params.polling_reject_reads:
+                n[Ints.GOOD_READS] = 0
+        needed = (params.polling_reads_start if n[Ints.CROSSINGS] < START_CROSSINGS
                   else params.polling_reads)
-        if s[GOOD_READS] > needed:
-            _polling_crossing(params, s, t)
+        if n[Ints.GOOD_READS] > needed:
+            _polling_crossing(params, f, n, t)
         return
     held = reading.held[floating]
     edge = t - held
-    filter_time = _filter_reads(params, _mean_interval(s)) * params.filter_read_time
-    if level == expected and edge > _edge_from(params, s) and held >= filter_time:
-        _interrupt_crossing(params, s, edge + filter_time)
+    filter_time = _filter_reads(params, _mean_interval(f)) * params.filter_read_time
+    if level == expected and edge > _edge_from(params, f) and held >= filter_time:
+        _interrupt_crossing(params, f, n, edge + filter_time)
 
 
 @njit(cache=True, inline=INLINE)
@@ -286,108 +298,109 @@ def _filter_reads(params, mean_interval: float) -> float:
 
 
 @njit(cache=True, inline=INLINE)
-def _polling_crossing(params, s, t: float) -> None:
+def _polling_crossing(params, f, n, t: float) -> None:
     """A crossing found by polling at ``t``: the interval's running mean, then the wait, or a
     commutation at once early in the start."""
-    _crossed_at(s, t)
-    if s[CROSSINGS] < START_CROSSINGS:
-        s[COMMUTE_NOW] = 1.0
-    s[CROSSINGS] += 1.0
+    _crossed_at(f, n, t)
+    if n[Ints.CROSSINGS] < START_CROSSINGS:
+        n[Ints.COMMUTE_NOW] = 1
+    n[Ints.CROSSINGS] += 1
     if params.polling_crossings >= 0:
-        if s[CROSSINGS] > params.polling_crossings:
-            s[POLLING] = 0.0
-    elif s[INTERVAL] < params.polling_until_interval:
-        s[POLLING] = 0.0
+        if n[Ints.CROSSINGS] > params.polling_crossings:
+            n[Ints.POLLING] = 0
+    elif f[Floats.INTERVAL] < params.polling_until_interval:
+        n[Ints.POLLING] = 0
 
 
 @njit(cache=True, inline=INLINE)
-def _interrupt_crossing(params, s, t_crossing: float) -> None:
+def _interrupt_crossing(params, f, n, t_crossing: float) -> None:
     """A crossing seen at its edge: the last two crossing intervals, the wait armed."""
-    s[LAST_GAP] = s[THIS_GAP]
-    s[THIS_GAP] = t_crossing - s[TIMER_START]
-    s[TIMER_START] = t_crossing
-    s[CROSSING_TIME] = t_crossing
-    s[CROSSED] = 1.0
-    s[UPDATE_DUE] = 1.0
-    s[CROSSINGS] += 1.0
+    f[Floats.LAST_GAP] = f[Floats.THIS_GAP]
+    f[Floats.THIS_GAP] = t_crossing - f[Floats.TIMER_START]
+    f[Floats.TIMER_START] = t_crossing
+    f[Floats.CROSSING_TIME] = t_crossing
+    n[Ints.CROSSED] = 1
+    n[Ints.UPDATE_DUE] = 1
+    n[Ints.CROSSINGS] += 1
 
 
 @njit(cache=True, inline=INLINE)
-def _force_commutation(params, s, t: float) -> None:
+def _force_commutation(params, f, n, t: float) -> None:
     """No crossing within the timeout: commutate now, back to polling, counting afresh (the
     forced commutation counts as the first crossing)."""
-    s[TIMEOUTS] += 1.0
-    s[POLLING] = 1.0
-    _crossed_at(s, t)
-    s[COMMUTE_NOW] = 1.0
-    s[CROSSINGS] = 1.0
+    n[Ints.TIMEOUTS] += 1
+    n[Ints.POLLING] = 1
+    _crossed_at(f, n, t)
+    n[Ints.COMMUTE_NOW] = 1
+    n[Ints.CROSSINGS] = 1
 
 
 @njit(cache=True, inline=INLINE)
-def _crossed_at(s, t: float) -> None:
+def _crossed_at(f, n, t: float) -> None:
     """A crossing taken at ``t`` without an edge (polling, or a timeout): the interval's running
     mean ``c ← (t + 3c)/4``, the timer started there, the read counts reset."""
-    s[THIS_GAP] = t - s[TIMER_START]
-    s[INTERVAL] = (s[THIS_GAP] + 3.0 * s[INTERVAL]) / 4.0
-    s[TIMER_START] = t
-    s[CROSSING_TIME] = t
-    s[CROSSED] = 1.0
-    s[GOOD_READS] = 0.0
-    s[BAD_READS] = 0.0
+    f[Floats.THIS_GAP] = t - f[Floats.TIMER_START]
+    f[Floats.INTERVAL] = (f[Floats.THIS_GAP] + 3.0 * f[Floats.INTERVAL]) / 4.0
+    f[Floats.TIMER_START] = t
+    f[Floats.CROSSING_TIME] = t
+    n[Ints.CROSSED] = 1
+    n[Ints.GOOD_READS] = 0
+    n[Ints.BAD_READS] = 0
 
 
 @njit(cache=True, inline=INLINE)
-def _commutated(params, s, sector: int, t: float) -> None:
+def _commutated(params, f, n, sector: int, t: float) -> None:
     """The stage drove the next pair: the interval's update after an interrupt-mode crossing,
     the mean interval, the mode, and once per electrical turn the desync watch."""
-    if s[UPDATE_DUE] > 0.0:
-        s[INTERVAL] = (s[INTERVAL] + 0.5 * (s[LAST_GAP] + s[THIS_GAP])) / 2.0
-        s[UPDATE_DUE] = 0.0
-    s[SECTOR] = sector
-    s[CROSSED] = 0.0
-    s[GOOD_READS] = 0.0
+    if n[Ints.UPDATE_DUE] > 0:
+        f[Floats.INTERVAL] = (f[Floats.INTERVAL]
+                              + 0.5 * (f[Floats.LAST_GAP] + f[Floats.THIS_GAP])) / 2.0
+        n[Ints.UPDATE_DUE] = 0
+    n[Ints.SECTOR] = sector
+    n[Ints.CROSSED] = 0
+    n[Ints.GOOD_READS] = 0
     # Made at an instant or within the last period; the timer's own time where it made it.
-    s[COMMUTED_AT] = max(s[COMMUTED_AT], t - params.control_period)
-    s[RING_START + sector - 1] = s[INTERVAL]
-    mean = _mean_interval(s)
-    if (s[POLLING] == 0.0 and params.polling_crossings < 0
+    f[Floats.COMMUTED_AT] = max(f[Floats.COMMUTED_AT], t - params.control_period)
+    f[Floats.INTERVALS + sector - 1] = f[Floats.INTERVAL]
+    mean = _mean_interval(f)
+    if (n[Ints.POLLING] == 0 and params.polling_crossings < 0
             and mean > params.polling_from_interval):
-        s[POLLING] = 1.0
+        n[Ints.POLLING] = 1
     if sector != 1:
         return
-    if (s[CROSSINGS] > params.desync_after_crossings
+    if (n[Ints.CROSSINGS] > params.desync_after_crossings
             and mean < params.desync_below_interval
-            and abs(mean - s[LAST_MEAN]) > params.desync_change * mean):
-        s[DESYNCS] += 1.0
-        s[CROSSINGS] = 0.0
-        s[POLLING] = 1.0
-        s[RESTART] = 1.0
-    s[LAST_MEAN] = mean
+            and abs(mean - f[Floats.LAST_MEAN]) > params.desync_change * mean):
+        n[Ints.DESYNCS] += 1
+        n[Ints.CROSSINGS] = 0
+        n[Ints.POLLING] = 1
+        n[Ints.RESTART] = 1
+    f[Floats.LAST_MEAN] = mean
 
 
 @njit(cache=True, inline=INLINE)
-def _mean_interval(s) -> float:
+def _mean_interval(f) -> float:
     """The mean of the intervals at the last six commutations, s."""
     total = 0.0
     for j in range(RING):
-        total += s[RING_START + j]
+        total += f[Floats.INTERVALS + j]
     return total / RING
 
 
 @njit(cache=True, inline=INLINE)
-def _restart(params, s, t: float) -> None:
+def _restart(params, f, n, t: float) -> None:
     """Stopped: polling, no crossing yet, the interval at the timeout."""
-    s[POLLING] = 1.0
-    s[CROSSINGS] = 0.0
-    s[CROSSED] = 0.0
-    s[GOOD_READS] = 0.0
-    s[BAD_READS] = 0.0
-    s[UPDATE_DUE] = 0.0
-    s[INTERVAL] = params.timeout
-    s[TIMER_START] = t
-    s[CROSSING_TIME] = t
+    n[Ints.POLLING] = 1
+    n[Ints.CROSSINGS] = 0
+    n[Ints.CROSSED] = 0
+    n[Ints.GOOD_READS] = 0
+    n[Ints.BAD_READS] = 0
+    n[Ints.UPDATE_DUE] = 0
+    f[Floats.INTERVAL] = params.timeout
+    f[Floats.TIMER_START] = t
+    f[Floats.CROSSING_TIME] = t
     for j in range(RING):
-        s[RING_START + j] = params.timeout
+        f[Floats.INTERVALS + j] = params.timeout
 
 
 COMPARATOR = register(Part(
