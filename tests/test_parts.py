@@ -60,25 +60,39 @@ def _scenario_file(folder: Path, sections: str = PART_SECTIONS) -> Path:
     return path
 
 
-def _run_in_child(overrides: dict, folder: Path, scenario: str = "paper") -> SimpleNamespace:
-    """A run of ``scenario`` with ``overrides`` in a process of its own: its frame, its
-    summary and the settings."""
+def _runs_in_child(runs: list[tuple[dict, Path, str]]) -> list[SimpleNamespace]:
+    """Runs of ``(overrides, folder, scenario)`` one after the other in one process of its
+    own (its compiles shared): each run's frame, its summary and the settings."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(TOY_PARTS.parent), os.environ.get("PYTHONPATH", "")]))
     # Imported by its name, as a user's module is (run as a script its classes would be
     # __main__'s, which the cache pickles by value).
-    code = (f"import toy_parts; toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r}, "
-            f"{scenario!r})")
+    code = "import toy_parts\n" + "".join(
+        f"toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r}, {scenario!r})\n"
+        for overrides, folder, scenario in runs)
     subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
-    summary = json.loads((folder / "summary.json").read_text())
-    return SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
-                           settings=bldcsim.load_config(scenario, overrides), **summary)
+    return [SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
+                            settings=bldcsim.load_config(scenario, overrides),
+                            **json.loads((folder / "summary.json").read_text()))
+            for overrides, folder, scenario in runs]
+
+
+FIXED_DUTY_RUN = {"control.sensorless": False, "control.commutation": "fixed_duty",
+                  "load.kind": "locked", "simulation.duration": 0.002,
+                  "simulation.log_period": 1e-6}
 
 
 @pytest.fixture(scope="module")
-def toy_run(tmp_path_factory):
+def toy_runs(tmp_path_factory):
+    """The toy law on the toy source, from a scenario file; the toy stage on the paper."""
     folder = tmp_path_factory.mktemp("toy")
-    return _run_in_child(OVERRIDES, folder, str(_scenario_file(folder)))
+    return _runs_in_child([(OVERRIDES, folder / "law", str(_scenario_file(folder))),
+                           (FIXED_DUTY_RUN, folder / "stage", "paper")])
+
+
+@pytest.fixture(scope="module")
+def toy_run(toy_runs):
+    return toy_runs[0]
 
 
 def test_the_toy_parts_are_registered_beside_the_shipped_ones():
@@ -218,10 +232,8 @@ def test_registering_an_incomplete_or_clashing_part_is_refused():
                                           "reset": proportional_reset}))
 
 
-def test_the_engine_switches_at_the_stages_edge_within_the_period(tmp_path):
-    run = _run_in_child({
-        "control.sensorless": False, "control.commutation": "fixed_duty", "load.kind": "locked",
-        "simulation.duration": 0.002, "simulation.log_period": 1e-6}, tmp_path)
+def test_the_engine_switches_at_the_stages_edge_within_the_period(toy_runs):
+    run = toy_runs[1]
     settings, frame = run.settings, run.frame
     substeps = round(settings.control.control_period / settings.simulation.log_period)
     on = (frame.v_a.to_numpy() >= settings.inverter.dc_voltage - 1e-9).reshape(-1, substeps)
@@ -234,10 +246,10 @@ def test_the_engine_switches_at_the_stages_edge_within_the_period(tmp_path):
     assert frame.i_a.max() > 0.01
 
 
-def test_a_process_that_ran_an_outside_part_leaves_the_disk_cache_readable(tmp_path):
-    # The toy run compiled the drive's functions for the toy records; had it saved them, this
-    # process's next run could not read the cache's index (it cannot import the toy module).
-    _run_in_child(OVERRIDES | {"simulation.duration": 0.01}, tmp_path / "toy")
+def test_a_process_that_ran_an_outside_part_leaves_the_disk_cache_readable(toy_runs):
+    # The toy runs compiled the drive's functions for the toy records; had they saved them,
+    # this process's next run could not read the cache's index (it cannot import the toy
+    # module).
     check = ("import bldcsim; bldcsim.simulate(bldcsim.load_config('paper', "
              "{'control.sensorless': False, 'simulation.duration': 0.01}))")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
