@@ -13,6 +13,7 @@ from bldcsim.numba_internals import (
     CHECKED_NUMBA,
     bound,
     is_compiled,
+    load_cached,
     loop_variant,
     without_disk_cache,
 )
@@ -77,3 +78,19 @@ def test_a_function_without_the_disk_cache_writes_nothing_there(tmp_path):
     assert module.kept(1.0) == 2.0 and module.not_kept(1.0) == 3.0
     written = {path.name.split(".")[1].split("-")[0] for path in cache.rglob("*.nbi")}
     assert written == {"kept"}
+
+
+def test_load_cached_takes_what_the_disk_cache_holds_and_compiles_nothing(tmp_path):
+    cache = tmp_path / "cache"
+    first = _module_with_cached_functions(tmp_path, cache)
+    assert not load_cached(first.kept, 1.0)  # nothing cached yet, and nothing compiled
+    assert first.kept.signatures == [] and not list(cache.rglob("*.nbi"))
+    assert first.kept(1.0) == 2.0  # compiled and saved
+    assert load_cached(first.kept, 5.0)  # (in this process already)
+    # A fresh definition, as another process has: loaded from the cache, not compiled.
+    again = _module_with_cached_functions(tmp_path, cache)
+    assert load_cached(again.kept, 1.0)
+    assert again.kept.stats.cache_hits and not again.kept.stats.cache_misses
+    assert len(again.kept.signatures) == 1 and again.kept(2.0) == 3.0
+    assert not load_cached(again.kept, np.int32(1))  # other types: not in the cache
+    assert len(again.kept.signatures) == 1

@@ -52,7 +52,7 @@ from bldcsim.model.sensors import (
     reads_within_period,
     sample_analog,
 )
-from bldcsim.numba_internals import bound, loop_variant
+from bldcsim.numba_internals import bound, load_cached, loop_variant
 from bldcsim.params import (
     ControllerParams,
     ControllerTables,
@@ -326,19 +326,41 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
     (:attr:`bldcsim.control.parts.Part.counts_references`). A combination with a part from
     outside bldcsim compiles without the disk cache (:func:`bldcsim.jit_cache.stop_disk_cache`).
     """
-    parts = [part_of(record) for record in (control.commutation, control.position,
-                                             control.speed_law, control.shaft)]
+    parts = _parts(control)
     if not all(part.builtin for part in parts):
         stop_disk_cache()
-    counting = any(part.counts_references for part in parts)
     args = (plant, load, sensors, control, tables, sim, loop, record, faults)
     combination = " + ".join(part.name for part in parts)
     with quiet_inlining(), compile_notice(f"the drive ({combination})"):
-        run = bound(_COUNTING_LOOP if counting else _LEAN_LOOP, 0, *args)
+        run = bound(_loop_for(parts), 0, *args)
 
     def run_to(stop_step: int) -> int:
         return run(stop_step, *args)
     return run_to
+
+
+def loop_to_compile(plant, load, sensors, control, tables, sim, loop, record, faults) -> bool:
+    """Whether :func:`chunk_runner` would compile the loop for these records: bldcsim's own
+    combination of parts, neither compiled in this process nor held by the disk cache (one it
+    holds is loaded now). A combination with a part from outside bldcsim: False (it compiles
+    in the process that runs it, without the disk cache)."""
+    parts = _parts(control)
+    if not all(part.builtin for part in parts):
+        return False
+    return not load_cached(_loop_for(parts), 0, plant, load, sensors, control, tables, sim,
+                           loop, record, faults)
+
+
+def _parts(control) -> list:
+    """The controller's parts: commutation stage, position source, speed law, shaft."""
+    return [part_of(record) for record in (control.commutation, control.position,
+                                           control.speed_law, control.shaft)]
+
+
+def _loop_for(parts):
+    """The loop variant the parts need: reference counting for a part that may create
+    arrays."""
+    return _COUNTING_LOOP if any(part.counts_references for part in parts) else _LEAN_LOOP
 
 
 @njit(cache=True, inline=INLINE)

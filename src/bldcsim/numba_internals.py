@@ -12,6 +12,9 @@ numba changes its internals between versions; what bldcsim relies on is here, ch
   cache) and with or without numba's reference counting of arrays.
 - :func:`without_disk_cache`: a compiled function that no longer reads or writes the disk
   cache.
+- :func:`load_cached`: a function's specialisation for given argument types taken from the
+  disk cache if it is there, and nothing compiled if it is not (what ``Dispatcher.compile``
+  does on a cache hit), so that a caller can tell what would have to be compiled.
 """
 
 import types
@@ -20,6 +23,7 @@ from typing import Any
 
 from numba import njit, typeof
 from numba.core.caching import NullCache
+from numba.core.compiler_lock import global_compiler_lock
 from numba.core.dispatcher import Dispatcher
 from numba.core.typing.typeof import Purpose
 
@@ -55,3 +59,24 @@ def without_disk_cache(dispatcher: Dispatcher) -> None:
     """From now on, compile ``dispatcher``'s specialisations without the disk cache (what is
     compiled already stays usable): what ``Dispatcher.__init__`` sets without caching."""
     dispatcher._cache = NullCache()
+
+
+def load_cached(function: Any, *example_args: Any) -> bool:
+    """Whether ``function`` is compiled for the types of ``example_args``, in this process or
+    in the disk cache; one the cache holds is loaded (the next :func:`bound` takes it), one it
+    does not is not compiled. Run uncompiled (``NUMBA_DISABLE_JIT=1``): True."""
+    if not isinstance(function, Dispatcher):
+        return True
+    signature = tuple(typeof(arg, Purpose.argument) for arg in example_args)
+    with global_compiler_lock:
+        if function.overloads.get(signature) is not None:
+            return True
+        loaded = function._cache.load_overload(signature, function.targetctx)
+        if loaded is None:
+            return False
+        function._cache_hits[signature] += 1
+        if not loaded.objectmode:
+            function.targetctx.insert_user_function(loaded.entry_point, loaded.fndesc,
+                                                    [loaded.library])
+        function.add_overload(loaded)
+    return True

@@ -32,6 +32,7 @@ from bldcsim.progress import progress_bar
 from bldcsim.results import Result
 from bldcsim.scenarios import settings_to_toml
 from bldcsim.simulation import scenario_timing, simulate
+from bldcsim.tuning.compile_ahead import compile_ahead
 
 PROGRESS_DELAY_S = 2.0  # a progress bar appears only for runs longer than this
 
@@ -62,10 +63,12 @@ def with_controller(settings: Settings, controller: str) -> Settings:
 
 def run_cases(settings: Settings, controllers: Sequence[str], show_progress: bool = True
               ) -> dict[str, Result]:
-    """Simulate the scenario once per speed controller."""
+    """Simulate the scenario once per speed controller (the loops the disk cache lacks
+    compiled first side by side: :func:`bldcsim.tuning.compile_ahead.compile_ahead`)."""
+    cases = {controller: with_controller(settings, controller) for controller in controllers}
+    compile_ahead(list(cases.values()))
     results = {}
-    for controller in controllers:
-        case_settings = with_controller(settings, controller)
+    for controller, case_settings in cases.items():
         with progress_bar(total=case_settings.simulation.duration, unit="sim-s",
                           delay=PROGRESS_DELAY_S, desc=controller, disable=not show_progress,
                           leave=False) as bar:

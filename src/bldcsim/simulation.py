@@ -29,6 +29,7 @@ from bldcsim.engine import (
     ROWS,
     STATUS_OK,
     chunk_runner,
+    loop_to_compile,
     new_loop_state,
 )
 from bldcsim.results import Result
@@ -90,6 +91,31 @@ def _arrays(tree) -> list[np.ndarray]:
     if isinstance(tree, int | float | bool | np.number):
         return []  # (a number cannot change in place)
     raise TypeError(f"a loop state holds a {type(tree).__name__}, which a snapshot cannot save")
+
+
+def needs_compiling(settings: Settings) -> bool:
+    """Whether a run of ``settings`` would compile its loop first (the first run of its
+    combination of bldcsim's own parts; :func:`bldcsim.engine.loop_to_compile`).
+
+    Raises
+    ------
+    ConfigError
+        If the design rules of a part refuse the settings.
+    """
+    plant, sim = plant_params(settings), simulation_params(settings)
+    control = controller_params(settings)
+    loop = new_loop_state(sim, new_controller_state(control), plant.dc_voltage)
+    return loop_to_compile(plant, load_params(settings), sensor_params(settings), control,
+                           controller_tables(settings), sim, loop,
+                           np.zeros((len(COLUMNS), 1)), fault_params(settings))
+
+
+def compile_run(settings: Settings) -> float:
+    """Prepare a run of ``settings``, compiling its loop into the disk cache if it is not
+    there; the seconds it took (for a process that compiles ahead of the run)."""
+    started = time.perf_counter()
+    CompiledRun(settings)
+    return time.perf_counter() - started
 
 
 class CompiledRun:
