@@ -15,7 +15,7 @@ from bldcsim.numba_internals import (
     is_compiled,
     load_cached,
     loop_variant,
-    without_disk_cache,
+    save_only,
 )
 
 
@@ -71,13 +71,18 @@ def _module_with_cached_functions(tmp_path, cache):
     return module
 
 
-def test_a_function_without_the_disk_cache_writes_nothing_there(tmp_path):
+def test_a_function_that_saves_only_some_types_writes_only_those(tmp_path):
     cache = tmp_path / "cache"
     module = _module_with_cached_functions(tmp_path, cache)
-    without_disk_cache(module.not_kept)
-    assert module.kept(1.0) == 2.0 and module.not_kept(1.0) == 3.0
+    save_only(module.not_kept, lambda signature: signature != (numba.float64,))
+    assert module.kept(1.0) == 2.0 and module.not_kept(1.0) == 3.0  # float64: not saved
     written = {path.name.split(".")[1].split("-")[0] for path in cache.rglob("*.nbi")}
     assert written == {"kept"}
+    assert module.not_kept(np.int64(1)) == 3.0  # int64: saved
+    again = _module_with_cached_functions(tmp_path, cache)
+    assert again.not_kept(np.int64(2)) == 4.0 and again.not_kept(2.0) == 4.0
+    assert list(again.not_kept.stats.cache_hits.values()) == [1]  # the int64 one
+    assert list(again.not_kept.stats.cache_misses.values()) == [1]  # the float64 one
 
 
 def test_load_cached_takes_what_the_disk_cache_holds_and_compiles_nothing(tmp_path):

@@ -2,9 +2,9 @@
 
 The toy parts live in ``tests/toy_parts.py``: registering them is all it takes for a scenario to
 choose them (``control.speed_controller``, ``control.position``, ``control.commutation``) and to
-give them settings (``[control.<name>]``). Their runs go in a child process, which compiles
-without the disk cache (a process that runs an outside part does), so that this one keeps its
-cache.
+give them settings (``[control.<name>]``). Their runs go in a child process that imports them
+by name, as a user's script does; what it compiles for them is not saved to the disk cache,
+and the shipped combinations still load from it there.
 """
 
 import json
@@ -60,21 +60,32 @@ def _scenario_file(folder: Path, sections: str = PART_SECTIONS) -> Path:
     return path
 
 
-def _runs_in_child(runs: list[tuple[dict, Path, str]]) -> list[SimpleNamespace]:
+SHIPPED_RUN = ("import bldcsim\nfrom bldcsim import engine\n"
+               "bldcsim.simulate(bldcsim.load_config('paper', {'control.sensorless': False, "
+               "'simulation.duration': 0.01}))\n"
+               "hits = sum(engine._LEAN_LOOP.stats.cache_hits.values())\n"
+               "print('loaded from the cache:', hits)\n")
+"""A run of a combination of shipped parts, which says whether its loop came from the cache."""
+
+
+def _runs_in_child(runs: list[tuple[dict, Path, str]]) -> SimpleNamespace:
     """Runs of ``(overrides, folder, scenario)`` one after the other in one process of its
-    own (its compiles shared): each run's frame, its summary and the settings."""
+    own (its compiles shared), then :data:`SHIPPED_RUN`: each run's frame, its summary and the
+    settings, and what the shipped run printed."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(TOY_PARTS.parent), os.environ.get("PYTHONPATH", "")]))
     # Imported by its name, as a user's module is (run as a script its classes would be
     # __main__'s, which the cache pickles by value).
     code = "import toy_parts\n" + "".join(
         f"toy_parts.main({json.dumps(overrides)!r}, {str(folder)!r}, {scenario!r})\n"
-        for overrides, folder, scenario in runs)
-    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
-    return [SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
-                            settings=bldcsim.load_config(scenario, overrides),
-                            **json.loads((folder / "summary.json").read_text()))
-            for overrides, folder, scenario in runs]
+        for overrides, folder, scenario in runs) + SHIPPED_RUN
+    done = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                          capture_output=True, text=True)
+    return SimpleNamespace(shipped=done.stdout.strip().splitlines()[-1], runs=[
+        SimpleNamespace(frame=pd.read_parquet(folder / "frame.parquet"),
+                        settings=bldcsim.load_config(scenario, overrides),
+                        **json.loads((folder / "summary.json").read_text()))
+        for overrides, folder, scenario in runs])
 
 
 FIXED_DUTY_RUN = {"control.sensorless": False, "control.commutation": "fixed_duty",
@@ -86,13 +97,15 @@ FIXED_DUTY_RUN = {"control.sensorless": False, "control.commutation": "fixed_dut
 def toy_runs(tmp_path_factory):
     """The toy law on the toy source, from a scenario file; the toy stage on the paper."""
     folder = tmp_path_factory.mktemp("toy")
+    # The shipped run once beforehand, so that the disk cache holds its loop.
+    subprocess.run([sys.executable, "-c", SHIPPED_RUN], check=True, capture_output=True)
     return _runs_in_child([(OVERRIDES, folder / "law", str(_scenario_file(folder))),
                            (FIXED_DUTY_RUN, folder / "stage", "paper")])
 
 
 @pytest.fixture(scope="module")
 def toy_run(toy_runs):
-    return toy_runs[0]
+    return toy_runs.runs[0]
 
 
 def test_the_toy_parts_are_registered_beside_the_shipped_ones():
@@ -233,7 +246,7 @@ def test_registering_an_incomplete_or_clashing_part_is_refused():
 
 
 def test_the_engine_switches_at_the_stages_edge_within_the_period(toy_runs):
-    run = toy_runs[1]
+    run = toy_runs.runs[1]
     settings, frame = run.settings, run.frame
     substeps = round(settings.control.control_period / settings.simulation.log_period)
     on = (frame.v_a.to_numpy() >= settings.inverter.dc_voltage - 1e-9).reshape(-1, substeps)
@@ -250,12 +263,29 @@ def test_a_process_that_ran_an_outside_part_leaves_the_disk_cache_readable(toy_r
     # The toy runs compiled the drive's functions for the toy records; had they saved them,
     # this process's next run could not read the cache's index (it cannot import the toy
     # module).
-    check = ("import bldcsim; bldcsim.simulate(bldcsim.load_config('paper', "
-             "{'control.sensorless': False, 'simulation.duration': 0.01}))")
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    done = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True,
-                          text=True)
+    done = subprocess.run([sys.executable, "-c", SHIPPED_RUN], capture_output=True, text=True)
+    assert str(TOY_PARTS.parent) not in os.environ.get("PYTHONPATH", "")  # (no toy parts there)
     assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().endswith("loaded from the cache: 1")
+
+
+def test_a_process_that_ran_an_outside_part_still_loads_the_shipped_ones_from_the_cache(
+        toy_runs):
+    # The toy process's own shipped run after the toy runs: its loop from the disk cache, not
+    # compiled again (only the toy records' specialisations are kept off the disk).
+    assert toy_runs.shipped == "loaded from the cache: 1"
+
+
+def test_only_bldcsims_own_record_types_are_saved_to_the_disk_cache():
+    from numba import typeof
+
+    from bldcsim.jit_cache import own_types_only
+
+    shipped = controller_params(bldcsim.load_config("paper"))
+    toy = controller_params(bldcsim.load_config("paper", OVERRIDES))
+    assert own_types_only((typeof(shipped), typeof(np.zeros(3)), typeof(1.0)))
+    assert not own_types_only((typeof(1.0), typeof(toy)))  # a toy record inside the controller's
+    assert not own_types_only((typeof(ProportionalParams(0.5)),))
 
 
 def test_the_shaft_estimator_follows_the_rls_switch_where_not_given():

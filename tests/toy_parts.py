@@ -3,9 +3,8 @@
 Imported, it registers a proportional speed law, a position source (the encoder read with an
 angle offset) and a commutation stage that modulates within the period, each with settings of
 its own (``[control.proportional]``, ``[control.offset_encoder]``, ``[control.fixed_duty]``);
-``tests/test_parts.py`` runs scenarios that choose them, each in a process of its own (a process
-that runs an outside part compiles without the disk cache) through :func:`main`, which saves
-the result.
+``tests/test_parts.py`` runs scenarios that choose them in a process of its own through
+:func:`main`, which saves the result.
 """
 
 import json

@@ -35,7 +35,7 @@ from bldcsim.control.protection import PROTECTION_NONE, latched_protection, open
 from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.inlining import INLINE
-from bldcsim.jit_cache import compile_notice, quiet_inlining, stop_disk_cache
+from bldcsim.jit_cache import compile_notice, quiet_inlining
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
 from bldcsim.model.dc_link import dc_link_step
@@ -324,11 +324,10 @@ def chunk_runner(plant, load, sensors, control, tables, sim, loop, record, fault
 
     The loop counts references only for a combination with a part that may create arrays
     (:attr:`bldcsim.control.parts.Part.counts_references`). A combination with a part from
-    outside bldcsim compiles without the disk cache (:func:`bldcsim.jit_cache.stop_disk_cache`).
+    outside bldcsim is not saved to the disk cache
+    (:func:`bldcsim.jit_cache.keep_foreign_types_off_disk`).
     """
     parts = _parts(control)
-    if not all(part.builtin for part in parts):
-        stop_disk_cache()
     args = (plant, load, sensors, control, tables, sim, loop, record, faults)
     combination = " + ".join(part.name for part in parts)
     with quiet_inlining(), compile_notice(f"the drive ({combination})"):
@@ -343,7 +342,7 @@ def loop_to_compile(plant, load, sensors, control, tables, sim, loop, record, fa
     """Whether :func:`chunk_runner` would compile the loop for these records: bldcsim's own
     combination of parts, neither compiled in this process nor held by the disk cache (one it
     holds is loaded now). A combination with a part from outside bldcsim: False (it compiles
-    in the process that runs it, without the disk cache)."""
+    in the process that runs it, and is not saved to the disk cache)."""
     parts = _parts(control)
     if not all(part.builtin for part in parts):
         return False

@@ -9,10 +9,11 @@ points numba at that folder only while it defines its own compiled functions
 (:func:`import_compiled_modules`), which keep it; numba's setting for the rest of the process is
 left as it was.
 
-A process that runs a controller part from outside the package stops using the disk cache
-(:func:`stop_disk_cache`): every compiled function the part's record type passes through would
-save its specialisation there, keyed by that type, and a later process that cannot import the
-part's module could then not read the cache's index at all.
+bldcsim's compiled functions save to the disk cache only the specialisations whose argument
+types are bldcsim's own (:func:`keep_foreign_types_off_disk`): one compiled for a controller
+part from outside the package is keyed by that part's record type, and a later process that
+cannot import the part's module could not read the cache's index at all. Those are compiled
+in each process that runs them; everything else still loads from the cache.
 """
 
 import contextlib
@@ -30,7 +31,7 @@ import numba
 from numba.core.errors import NumbaIRAssumptionWarning
 
 from bldcsim.inlining import INLINE
-from bldcsim.numba_internals import is_compiled, without_disk_cache
+from bldcsim.numba_internals import is_compiled, save_only
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 _COMPILED_WORDS = (b"njit", b"overload", b"intrinsic")
@@ -139,14 +140,31 @@ def import_compiled_modules() -> Path:
             importlib.import_module(name)
     finally:
         numba.config.CACHE_DIR = before
+    keep_foreign_types_off_disk()
     return folder
 
 
-def stop_disk_cache() -> None:
-    """From now on, compile bldcsim's functions in this process without reading or writing the
-    disk cache (what is compiled already stays usable)."""
+def keep_foreign_types_off_disk() -> None:
+    """Make each of bldcsim's compiled functions save to the disk cache only the
+    specialisations whose argument types are bldcsim's own or numba's (no record type from
+    another module, at any depth: :func:`own_types_only`)."""
     for name, module in list(sys.modules.items()):
         if name == "bldcsim" or name.startswith("bldcsim."):
             for value in vars(module).values():
                 if is_compiled(value):
-                    without_disk_cache(value)
+                    save_only(value, own_types_only)
+
+
+def own_types_only(signature: tuple) -> bool:
+    """Whether no numba type in ``signature`` (nested in tuples and records too) is a record
+    of a class from outside bldcsim."""
+    pending = list(signature)
+    while pending:
+        numba_type = pending.pop()
+        record = getattr(numba_type, "instance_class", None)
+        if record is not None and not record.__module__.startswith("bldcsim."):
+            return False
+        inner = getattr(numba_type, "types", None)
+        if isinstance(inner, tuple):
+            pending.extend(inner)
+    return True

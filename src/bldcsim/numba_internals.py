@@ -10,8 +10,8 @@ numba changes its internals between versions; what bldcsim relies on is here, ch
   steps one control period at a time.
 - :func:`loop_variant`: one function compiled under another name (its own entry in the disk
   cache) and with or without numba's reference counting of arrays.
-- :func:`without_disk_cache`: a compiled function that no longer reads or writes the disk
-  cache.
+- :func:`save_only`: a compiled function that saves to the disk cache only the
+  specialisations a test accepts (it still loads any the cache holds).
 - :func:`load_cached`: a function's specialisation for given argument types taken from the
   disk cache if it is there, and nothing compiled if it is not (what ``Dispatcher.compile``
   does on a cache hit), so that a caller can tell what would have to be compiled.
@@ -22,7 +22,6 @@ from collections.abc import Callable
 from typing import Any
 
 from numba import njit, typeof
-from numba.core.caching import NullCache
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core.dispatcher import Dispatcher
 from numba.core.typing.typeof import Purpose
@@ -55,10 +54,17 @@ def is_compiled(value: Any) -> bool:
     return isinstance(value, Dispatcher)
 
 
-def without_disk_cache(dispatcher: Dispatcher) -> None:
-    """From now on, compile ``dispatcher``'s specialisations without the disk cache (what is
-    compiled already stays usable): what ``Dispatcher.__init__`` sets without caching."""
-    dispatcher._cache = NullCache()
+def save_only(dispatcher: Dispatcher, keep: Callable[[tuple], bool]) -> None:
+    """From now on, ``dispatcher`` saves a specialisation it compiles to the disk cache only if
+    ``keep(signature)`` (the tuple of the arguments' numba types); loading is unchanged. What
+    ``Dispatcher.compile`` calls after compiling is its cache's ``save_overload``."""
+    cache = dispatcher._cache
+    save = cache.save_overload
+
+    def save_kept(signature, compiled) -> None:
+        if keep(tuple(getattr(signature, "args", signature))):
+            save(signature, compiled)
+    cache.save_overload = save_kept
 
 
 def load_cached(function: Any, *example_args: Any) -> bool:

@@ -17,9 +17,9 @@ compiled (``@njit``) functions of its kind's signature, below. It is made known 
 (:func:`speed_law_step` …, generated from the signatures' table :data:`DISPATCH`), which the
 compiler resolves from the type of the parameter record while it compiles the loop: each
 combination of parts compiles once, is cached, and costs no dispatch at run time (a
-combination with a part from outside the package is not cached on disk:
-:func:`bldcsim.jit_cache.stop_disk_cache`). Run uncompiled (``NUMBA_DISABLE_JIT=1``) they look
-the part up instead.
+combination with a part from outside the package is not saved to the disk cache:
+:func:`bldcsim.jit_cache.keep_foreign_types_off_disk`). Run uncompiled
+(``NUMBA_DISABLE_JIT=1``) they look the part up instead.
 
 Signatures (``signals`` is the drive's signal array, :class:`bldcsim.signals.Signal`, which a
 part may write its own signals into; speeds are mechanical rad/s, angles electrical rad):
