@@ -359,7 +359,8 @@ def test_the_timer_rows_follow_the_pwm_around_the_stages_own_commutation(share, 
     # Duty 0.5: off at 0.25, on again at 0.75 of the period.
     mode, sector, duty = six_step.COMPLEMENTARY, 3, 0.5
     on, later = np.zeros(3, np.int64), np.zeros((3, 3), np.int64)
-    six_step.pwm_period(mode, np.zeros(six_step.STATE_SLOTS), sector, 1.0, duty, 1.0, on, later)
+    six_step.pwm_period(mode, six_step.new_six_step_state(), sector, 1.0, duty, 1.0, on,
+                        later)
     off = later[0].copy()
     timer = new_timer()
     six_step.pwm_rows(mode, timer, sector, 1.0, duty, share)

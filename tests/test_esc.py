@@ -38,7 +38,7 @@ def _run(params, state, periods: int, speed=0.0, current=0.0, theta=SECTOR_1):
     for _ in range(periods):
         esc.esc_step(params, state, theta, speed, _meas(current), 0.0, legs, later,
                      new_timer())
-        duties.append(state[esc.DUTY])
+        duties.append(state.floats[esc.Floats.DUTY])
     return np.array(duties)
 
 
@@ -84,7 +84,7 @@ def test_a_zero_throttle_opens_every_leg_and_the_profile_is_followed_in_time():
     for _ in range(30):
         vector, _, _, first, second, third = esc.esc_step(
             params, state, math.radians(160.0), 0.0, _meas(), 0.0, legs, later, new_timer())
-        seen.append((state[esc.DUTY], vector, tuple(legs)))
+        seen.append((state.floats[esc.Floats.DUTY], vector, tuple(legs)))
     assert [s[0] for s in seen[:10]] == pytest.approx([0.3] * 10)
     assert all(s[0] == 0.0 and s[1] == 0 and s[2] == (0, 0, 0) for s in seen[10:20])
     assert [s[0] for s in seen[20:]] == pytest.approx([0.6] * 10)
@@ -100,7 +100,7 @@ def test_the_start_clamp_holds_the_duty_for_its_commutations():
     for degrees in (220.0, 280.0):  # two sectors on: two commutations, the start is over
         esc.esc_step(params, state, math.radians(degrees), 0.0, _meas(), 0.0, legs, later,
                      new_timer())
-    assert state[esc.COMMUTATIONS] == 2
+    assert state.ints[esc.Ints.COMMUTATIONS] == 2
     assert _run(params, state, 1, theta=math.radians(280.0))[0] == pytest.approx(0.5)
     params, state = _stage_from(_neutral(esc__startup_duty=0.06, esc__startup_duty_max=0.2,
                                          throttle__value=[0.01]))
@@ -119,7 +119,7 @@ def test_the_slew_limits_move_the_duty_at_their_rates():
     low = (duty > 0.06) & (duty < 0.85)
     assert steps[low] == pytest.approx(60.0 * PERIOD)
     params, state = _stage_from(raw)
-    state[esc.DUTY] = 0.5
+    state.floats[esc.Floats.DUTY] = 0.5
     fast = 2.0 * math.pi * 50000.0 / 60.0 / 7.0  # 50 k electrical rpm, mechanical rad/s
     assert np.diff(_run(params, state, 3, speed=fast)) == pytest.approx(150.0 * PERIOD)
 
@@ -144,14 +144,14 @@ def test_the_current_limiter_lowers_the_ceiling_in_proportion_to_the_excess():
     params, state = _stage_from(raw)
     steps = 24 * 20  # 20 updates of 1 ms
     assert _run(params, state, steps, current=20.0) == pytest.approx(0.5)
-    assert state[esc.CEILING] == pytest.approx(1.0 - 20 * 2.0 * 1e-3, rel=1e-9)
+    assert state.floats[esc.Floats.CEILING] == pytest.approx(1.0 - 20 * 2.0 * 1e-3, rel=1e-9)
     params, state = _stage_from(raw)
     _run(params, state, steps, current=100.0)  # 42 A over: the rate's 5e-3 per update
-    assert state[esc.CEILING] == pytest.approx(1.0 - 20 * 5.0 * 1e-3)
+    assert state.floats[esc.Floats.CEILING] == pytest.approx(1.0 - 20 * 5.0 * 1e-3)
     _run(params, state, steps, current=0.0)
-    assert state[esc.CEILING] == pytest.approx(1.0)
+    assert state.floats[esc.Floats.CEILING] == pytest.approx(1.0)
     params, state = _stage_from(raw)  # a ceiling below the duty's target caps the duty
-    state[esc.CEILING] = 0.3
+    state.floats[esc.Floats.CEILING] = 0.3
     assert _run(params, state, 1, current=0.0)[0] == pytest.approx(0.3)
 
 
@@ -161,9 +161,9 @@ def test_the_limiter_filters_its_readings_and_kicks_on_their_rise():
                    esc__current_limit_rate=100.0, throttle__value=[0.5])
     params, state = _stage_from(raw)
     _run(params, state, 24, current=16.0)  # one reading of 8 A, at the limit: no change
-    assert state[esc.CEILING] == pytest.approx(1.0)
+    assert state.floats[esc.Floats.CEILING] == pytest.approx(1.0)
     _run(params, state, 24, current=24.0)  # mean of (8, 12) = 10: error 2 A, up from 0
-    assert state[esc.CEILING] == pytest.approx(1.0 - 0.01 * 2.0)
+    assert state.floats[esc.Floats.CEILING] == pytest.approx(1.0 - 0.01 * 2.0)
 
 
 @pytest.mark.parametrize(("overrides", "message"), [

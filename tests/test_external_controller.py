@@ -12,11 +12,11 @@ from bldcsim.build import controller_params
 from bldcsim.config import ConfigError
 from bldcsim.control.dtc import VECTOR_LEGS, sector_from_angle, switching_vector
 from bldcsim.control.six_step import (
-    AHEAD_SECTOR,
-    AHEAD_SENSE,
     COMPLEMENTARY,
+    Ints,
     commutation_share,
     held_pair,
+    new_six_step_state,
 )
 from bldcsim.control.torque import torque_estimate
 
@@ -103,7 +103,7 @@ class PythonCurrentPI:
     def __init__(self, six):
         self.six = six
         self.integral = 0.0
-        self.ahead = np.zeros(3)  # the six-step stage's record of a commutation ahead
+        self.ahead = new_six_step_state()  # the six-step stage's record of a commutation ahead
 
     def reset(self, info):
         self.integral = 0.0
@@ -121,8 +121,9 @@ class PythonCurrentPI:
         share = 1.0 if ahead else commutation_share(x.theta_e_rad, six.advance_rad, sense,
                                                     speed * six.pole_pairs, six.period)
         if share < 1.0:
-            self.ahead[AHEAD_SECTOR] = sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
-            self.ahead[AHEAD_SENSE] = sense
+            ahead_sector = sector % 6 + 1 if sense > 0.0 else (sector + 4) % 6 + 1
+            self.ahead.ints[Ints.AHEAD_SECTOR] = ahead_sector
+            self.ahead.ints[Ints.AHEAD_SENSE] = int(sense)
         motoring = sense * torque_ref
         if six.mode != COMPLEMENTARY:
             motoring = max(motoring, 0.0)

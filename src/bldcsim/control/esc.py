@@ -46,28 +46,39 @@ from bldcsim.control.floating_phase import next_sector
 from bldcsim.control.motor_model import shape_kind
 from bldcsim.control.parts import Part, register
 from bldcsim.control.six_step import (
-    AHEAD_SECTOR,
     COMPLEMENTARY,
     MODES,
     SECTOR_RAD,
+    SixStepState,
     commutation_share,
     held_pair,
+    new_six_step_state,
     pwm_period,
     pwm_rows,
 )
-from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
+from bldcsim.control.six_step import Ints as SixStepInts
 from bldcsim.control.timer import ARMED, CHAINED, DELAY, disarm
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
+from bldcsim.state_layout import slots
 
 ERPM_TO_RAD_S = 2.0 * math.pi / 60.0  # electrical rpm to electrical rad/s
 
-# Layout of the stage's state array: the six-step stage's slots (its commutation ahead of the
-# source), these, then the current readings' ring buffer.
-(STEPS, THROTTLE_INDEX, DUTY, CEILING, LAST_ERROR, COMMUTATIONS, LAST_SECTOR, BUS_CHARGE,
- BUS_SAMPLES, READING_INDEX, SPEED_KNOWN, STATE_SLOTS) = range(SIX_STEP_SLOTS,
-                                                            SIX_STEP_SLOTS + 12)
+# The stage's state: the six-step stage's (its commutation ahead of the source), the duty
+# chain's real numbers and its counts (int64), and the current readings' ring.
+Floats, FLOAT_SLOTS = slots("Floats", __name__, "DUTY CEILING LAST_ERROR BUS_CHARGE")
+Ints, INT_SLOTS = slots("Ints", __name__, "STEPS THROTTLE_INDEX COMMUTATIONS LAST_SECTOR "
+                        "BUS_SAMPLES READING_INDEX SPEED_KNOWN")
+
+
+class EscState(NamedTuple):
+    """The stage's state (:data:`Floats`, :data:`Ints`)."""
+
+    six_step: SixStepState
+    floats: np.ndarray
+    ints: np.ndarray  # int64
+    readings: np.ndarray  # A, the last current_filter_samples bus-current readings
 
 
 class EscParams(NamedTuple):
@@ -177,11 +188,12 @@ def build_esc(settings: Settings, nominal: MotorSettings) -> EscParams:
     )
 
 
-def new_esc_state(params: EscParams, signals: np.ndarray) -> np.ndarray:
+def new_esc_state(params: EscParams, signals: np.ndarray) -> EscState:
     """At power-up: no period run, the duty 0, the limiter's ceiling at full duty."""
-    state = np.zeros(STATE_SLOTS + params.filter_samples)
-    state[THROTTLE_INDEX] = -1.0
-    state[CEILING] = 1.0
+    state = EscState(new_six_step_state(), np.zeros(FLOAT_SLOTS),
+                     np.zeros(INT_SLOTS, dtype=np.int64), np.zeros(params.filter_samples))
+    state.ints[Ints.THROTTLE_INDEX] = -1
+    state.floats[Floats.CEILING] = 1.0
     return state
 
 
@@ -193,16 +205,16 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
 
     ``torque_ref`` is not used: the throttle law gives none.
     """
-    t = state[STEPS] * params.period
-    state[STEPS] += 1.0
+    t = state.ints[Ints.STEPS] * params.period
+    state.ints[Ints.STEPS] += 1
     throttle = _throttle(params, state, t)
     speed_m = speed if math.isfinite(speed) else 0.0
-    if state[SPEED_KNOWN] > 0.0 and not math.isfinite(speed):
+    if state.ints[Ints.SPEED_KNOWN] > 0 and not math.isfinite(speed):
         # The source lost the rotor and starts again: so does the start, from half the
         # start's least duty.
-        state[COMMUTATIONS] = 0.0
-        state[DUTY] = min(state[DUTY], 0.5 * params.startup_duty)
-    state[SPEED_KNOWN] = 1.0 if math.isfinite(speed) else 0.0
+        state.ints[Ints.COMMUTATIONS] = 0
+        state.floats[Floats.DUTY] = min(state.floats[Floats.DUTY], 0.5 * params.startup_duty)
+    state.ints[Ints.SPEED_KNOWN] = 1 if math.isfinite(speed) else 0.0
     currents = meas.currents
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
@@ -210,22 +222,22 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
         disarm(timer)
         for x in range(3):
             legs_out[x] = 0
-        state[DUTY] = 0.0
-        state[COMMUTATIONS] = 0.0
-        state[LAST_SECTOR] = 0.0
-        state[AHEAD_SECTOR] = 0.0  # no commutation ahead of the source any more
-        state[BUS_CHARGE] = 0.0
-        state[BUS_SAMPLES] = 0.0
+        state.floats[Floats.DUTY] = 0.0
+        state.ints[Ints.COMMUTATIONS] = 0
+        state.ints[Ints.LAST_SECTOR] = 0
+        state.six_step.ints[SixStepInts.AHEAD_SECTOR] = 0  # none ahead of the source
+        state.floats[Floats.BUS_CHARGE] = 0.0
+        state.ints[Ints.BUS_SAMPLES] = 0
         return 0, 0, torque_est, 1.0, 1.0, 1.0
     duty = _duty(params, state, throttle, abs(speed_m))
     advance = params.advance_rad
     if params.auto_advance:
         advance = _auto_advance(params, duty)
-    vector, sector, up, down, ahead = held_pair(state, theta_e, 1.0, advance)
-    if sector != state[LAST_SECTOR]:
-        if state[LAST_SECTOR] != 0.0:
-            state[COMMUTATIONS] += 1.0
-        state[LAST_SECTOR] = sector
+    vector, sector, up, down, ahead = held_pair(state.six_step, theta_e, 1.0, advance)
+    if sector != state.ints[Ints.LAST_SECTOR]:
+        if state.ints[Ints.LAST_SECTOR] != 0:
+            state.ints[Ints.COMMUTATIONS] += 1
+        state.ints[Ints.LAST_SECTOR] = sector
     _limiter(params, state, duty * 0.5 * (currents[up] - currents[down]))
     omega_e = speed_m * params.pole_pairs
     share = 1.0
@@ -235,8 +247,8 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
         # The source waits for a crossing: the timer commutates (30° − advance)/ω after it,
         # from this sector or, chained, from the next one the stage commutates into itself.
         _complete_timer(params, timer, sector, duty, advance, omega_e, share)
-    first, second, third = pwm_period(params.mode, state, sector, 1.0, duty, share, legs_out,
-                                      later_legs_out)
+    first, second, third = pwm_period(params.mode, state.six_step, sector, 1.0, duty, share,
+                                      legs_out, later_legs_out)
     return vector, sector, torque_est, first, second, third
 
 
@@ -260,10 +272,10 @@ def _complete_timer(params, timer, sector: int, duty: float, advance: float,
 def _throttle(params, state, t: float) -> float:
     """The throttle at ``t``: the last value whose time has come (0 before the first)."""
     times = params.throttle_time
-    index = int(state[THROTTLE_INDEX])
+    index = int(state.ints[Ints.THROTTLE_INDEX])
     while index + 1 < times.size and times[index + 1] <= t:
         index += 1
-    state[THROTTLE_INDEX] = index
+    state.ints[Ints.THROTTLE_INDEX] = index
     return params.throttle_value[index] if index >= 0 else 0.0
 
 
@@ -272,15 +284,15 @@ def _duty(params, state, throttle: float, speed: float) -> float:
     """Steps 1-5 of the module docstring: the period's duty in [0, 1]."""
     target = params.min_duty + (1.0 - params.min_duty) * min(
         throttle / params.full_scale_throttle, 1.0)
-    if state[COMMUTATIONS] < params.startup_commutations:
+    if state.ints[Ints.COMMUTATIONS] < params.startup_commutations:
         target = min(max(target, params.startup_duty), params.startup_duty_max)
     if math.isfinite(params.duty_cap_high) and speed < params.duty_cap_high:
         share = (speed - params.duty_cap_low) / (params.duty_cap_high - params.duty_cap_low)
         cap = params.duty_cap_min + (1.0 - params.duty_cap_min) * min(max(share, 0.0), 1.0)
         target = min(target, cap)
-    target = min(target, state[CEILING])
-    last = state[DUTY]
-    if (state[COMMUTATIONS] < params.slew_startup_commutations
+    target = min(target, state.floats[Floats.CEILING])
+    last = state.floats[Floats.DUTY]
+    if (state.ints[Ints.COMMUTATIONS] < params.slew_startup_commutations
             or last < params.slew_startup_duty):
         rate = params.slew_startup
     elif speed < params.slew_high_speed_from:
@@ -290,7 +302,7 @@ def _duty(params, state, throttle: float, speed: float) -> float:
     step = rate * params.period
     duty = min(max(target, last - step), last + step)
     duty = min(max(duty, 0.0), 1.0)
-    state[DUTY] = duty
+    state.floats[Floats.DUTY] = duty
     return duty
 
 
@@ -309,27 +321,27 @@ def _limiter(params, state, bus_current: float) -> None:
     """Accumulate the bus current; every ``limiter_steps`` periods move the ceiling (step 4)."""
     if not math.isfinite(params.current_limit):
         return
-    state[BUS_CHARGE] += bus_current
-    state[BUS_SAMPLES] += 1.0
-    if int(state[STEPS]) % params.limiter_steps != 0:
+    state.floats[Floats.BUS_CHARGE] += bus_current
+    state.ints[Ints.BUS_SAMPLES] += 1
+    if int(state.ints[Ints.STEPS]) % params.limiter_steps != 0:
         return
-    reading = state[BUS_CHARGE] / state[BUS_SAMPLES]
-    state[BUS_CHARGE] = 0.0
-    state[BUS_SAMPLES] = 0.0
-    state[STATE_SLOTS + int(state[READING_INDEX]) % params.filter_samples] = reading
-    state[READING_INDEX] += 1.0
-    count = min(int(state[READING_INDEX]), params.filter_samples)
+    reading = state.floats[Floats.BUS_CHARGE] / state.ints[Ints.BUS_SAMPLES]
+    state.floats[Floats.BUS_CHARGE] = 0.0
+    state.ints[Ints.BUS_SAMPLES] = 0
+    state.readings[int(state.ints[Ints.READING_INDEX]) % params.filter_samples] = reading
+    state.ints[Ints.READING_INDEX] += 1
+    count = min(int(state.ints[Ints.READING_INDEX]), params.filter_samples)
     total = 0.0
     for j in range(count):
-        total += state[STATE_SLOTS + j]
+        total += state.readings[j]
     error = total / count - params.current_limit
     period = params.limiter_steps * params.period
     change = params.current_limit_kp * period * error + params.current_limit_kd * (
-        error - state[LAST_ERROR])
+        error - state.floats[Floats.LAST_ERROR])
     bound = params.current_limit_rate * period
-    state[LAST_ERROR] = error
-    state[CEILING] = min(max(state[CEILING] - min(max(change, -bound), bound),
-                             params.min_duty), 1.0)
+    state.floats[Floats.LAST_ERROR] = error
+    ceiling = state.floats[Floats.CEILING] - min(max(change, -bound), bound)
+    state.floats[Floats.CEILING] = min(max(ceiling, params.min_duty), 1.0)
 
 
 def esc_brakes(params: EscParams) -> bool:

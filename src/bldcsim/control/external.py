@@ -45,11 +45,12 @@ from bldcsim.control.parts import Part, register
 from bldcsim.control.six_step import (
     COMPLEMENTARY,
     SixStepParams,
+    SixStepState,
     build_six_step,
     held_pair,
+    new_six_step_state,
     timed_pwm_period,
 )
-from bldcsim.control.six_step import STATE_SLOTS as SIX_STEP_SLOTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
@@ -174,7 +175,7 @@ def build_external_law(settings: Settings, nominal: MotorSettings) -> ExternalLa
 def new_external_law_state(params: ExternalLawParams, signals: np.ndarray) -> np.ndarray:
     """Tell the controller the run begins; no state of its own."""
     _controller(params.key).reset({"event": "power_up"})
-    return np.zeros(SIX_STEP_SLOTS)
+    return np.zeros(1)
 
 
 def call_speed_law(key: int, inputs: np.ndarray) -> float:
@@ -247,10 +248,11 @@ def build_external_stage(settings: Settings, nominal: MotorSettings) -> External
 
 
 def new_external_stage_state(params: ExternalStageParams | ExternalDutyParams,
-                             signals: np.ndarray) -> np.ndarray:
-    """Tell the controller the run begins; no state of its own."""
+                             signals: np.ndarray) -> SixStepState:
+    """Tell the controller the run begins; the six-step stage's state (the duty stage's
+    commutation ahead of the source)."""
     _controller(params.key).reset({"event": "power_up"})
-    return np.zeros(SIX_STEP_SLOTS)
+    return new_six_step_state()
 
 
 def _commutation_inputs(inputs: np.ndarray) -> CommutationInputs:

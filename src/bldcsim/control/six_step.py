@@ -58,13 +58,15 @@ from bldcsim.control.timer import COMMUTED_SHARE, ROWS, SEGMENTS
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad, wrap_angle
 from bldcsim.inlining import INLINE
+from bldcsim.state_layout import slots
 
 HIGH_SIDE, LOW_SIDE, COMPLEMENTARY = range(3)
 MODES = {"high_side": HIGH_SIDE, "low_side": LOW_SIDE, "complementary": COMPLEMENTARY}
 BANDWIDTH_PWM_SHARE = 1.0 / 20.0  # default ω_c / (2π·f_pwm)
-INTEGRAL, AHEAD_SECTOR, AHEAD_SENSE = range(3)  # the state: the PI's integral (V), the
-# sector commutated into ahead of the position source (0: none) and its sense
-STATE_SLOTS = 3
+# The state: the PI's integral (V); the sector commutated into ahead of the position source
+# (0: none) and its sense (int64).
+Floats, FLOAT_SLOTS = slots("Floats", __name__, "INTEGRAL")
+Ints, INT_SLOTS = slots("Ints", __name__, "AHEAD_SECTOR AHEAD_SENSE")
 CHOP, COMMUTATE = range(2)  # what an edge of a period does
 SECTOR_RAD = math.pi / 3.0
 SECTOR1_START_RAD = 5.0 * math.pi / 6.0  # where sector 1 begins (dtc.sector_from_angle)
@@ -129,9 +131,17 @@ def current_pi_gains(bandwidth: float, motor: MotorSettings) -> tuple[float, flo
     return 2.0 * inductance_s(motor) * bandwidth, 2.0 * motor.resistance * bandwidth
 
 
-def new_six_step_state(params: SixStepParams, signals: np.ndarray) -> np.ndarray:
-    """An empty integrator, no commutation ahead."""
-    return np.zeros(STATE_SLOTS)
+class SixStepState(NamedTuple):
+    """The stage's state (:data:`Floats`, :data:`Ints`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray  # int64
+
+
+def new_six_step_state(params: SixStepParams | None = None,
+                       signals: np.ndarray | None = None) -> SixStepState:
+    """An empty integrator, no commutation ahead (the ESC's and the Python duty stage's too)."""
+    return SixStepState(np.zeros(FLOAT_SLOTS), np.zeros(INT_SLOTS, dtype=np.int64))
 
 
 @njit(cache=True, inline=INLINE)
@@ -212,13 +222,13 @@ def held_pair(state, theta_e: float, sense: float,
         ``ahead``: the sector is the one commutated into ahead of the source.
     """
     vector, sector, up, down = conducting_pair(theta_e, sense, advance_rad)
-    ahead = int(state[AHEAD_SECTOR])
+    ahead = int(state.ints[Ints.AHEAD_SECTOR])
     if ahead == 0:
         return vector, sector, up, down, False
-    if sense == state[AHEAD_SENSE] and ahead == _next_sector(sector, sense):
+    if sense == state.ints[Ints.AHEAD_SENSE] and ahead == _next_sector(sector, sense):
         vector, up, down = sector_pair(ahead, sense)
         return vector, ahead, up, down, True
-    state[AHEAD_SECTOR] = 0.0  # the source has caught up (or the rotor turned back)
+    state.ints[Ints.AHEAD_SECTOR] = 0  # the source has caught up (or the rotor turned back)
     return vector, sector, up, down, False
 
 
@@ -270,8 +280,8 @@ def pwm_period(mode: int, state, sector: int, sense: float, duty: float,
             pwm_on = not pwm_on
         else:
             sector = _next_sector(sector, sense)
-            state[AHEAD_SECTOR] = sector
-            state[AHEAD_SENSE] = sense
+            state.ints[Ints.AHEAD_SECTOR] = sector
+            state.ints[Ints.AHEAD_SENSE] = int(sense)
         _pair_legs(mode, sector, sense, pwm_on, later_legs_out[j])
     return edges
 
@@ -327,10 +337,10 @@ def _duty(params, state, current_ref: float, current: float) -> float:
     """PI on the pair's current; the duty in [0, 1], integrating only while unsaturated or
     while the error drives the output back inside."""
     error = current_ref - current
-    voltage = params.kp * error + state[INTEGRAL]
+    voltage = params.kp * error + state.floats[Floats.INTEGRAL]
     duty = voltage / params.dc_voltage
     if (duty < 1.0 or error < 0.0) and (duty > 0.0 or error > 0.0):
-        state[INTEGRAL] += params.ki * error * params.period
+        state.floats[Floats.INTEGRAL] += params.ki * error * params.period
     return min(max(duty, 0.0), 1.0)
 
 
