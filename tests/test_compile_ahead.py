@@ -60,3 +60,19 @@ def test_two_cases_the_cache_lacks_are_compiled_each_in_a_process_of_its_own(tmp
     pids = {law: int((tmp_path / f"{law}.pid").read_text()) for law in ("pi", "mmras")}
     assert len(set(pids.values())) == 2 and outcome["pid"] not in pids.values()
     assert [line for line in lines if line.startswith("compiling 2 drives in 2 processes")]
+
+
+def test_compiling_ahead_that_fails_leaves_each_case_to_its_run(tmp_path):
+    # The stand-in fails in its process (no folder to write to): a notice, nothing compiled
+    # ahead, no error for the run.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               COMPILE_STUB_FOLDER=str(tmp_path / "missing"),
+               PYTHONPATH=os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]))
+    code = CHILD.replace('one_core = compile_ahead(cases, cores=1, compile_one=note_process)\n',
+                         '').replace('"one_core": one_core, ', '')
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.strip().splitlines()
+    assert json.loads(lines[-1])["both"] == 0
+    assert [line for line in lines if line.startswith("compiling ahead stopped (")]

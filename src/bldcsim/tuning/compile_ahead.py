@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from bldcsim.config import ConfigError, Settings
 from bldcsim.control.parts import controller_parts
 from bldcsim.simulation import compile_run, needs_compiling
-from bldcsim.tuning.execution import available_cores, open_executor
+from bldcsim.tuning.execution import available_cores, error_reason, open_executor
 
 LOG = logging.getLogger("bldcsim")
 
@@ -24,8 +24,9 @@ def compile_ahead(cases: Sequence[Settings], cores: int | None = None,
     """Compile the loops of ``cases`` that the disk cache lacks in parallel processes (at most
     ``cores``, default the cores this process may use), if there are two or more; return how
     many were compiled so. A case whose settings a part's design rules refuse is left to its
-    run, which reports it. ``compile_one`` is what each process does with its case (a
-    module-level function: the processes are spawned)."""
+    run, which reports it; so is every case if compiling ahead fails (a notice says why).
+    ``compile_one`` is what each process does with its case (a module-level function: the
+    processes are spawned)."""
     missing = []
     for settings in cases:
         try:
@@ -40,7 +41,11 @@ def compile_ahead(cases: Sequence[Settings], cores: int | None = None,
     LOG.info("compiling %d drives in %d processes (%s): the first run of these combinations "
              "of parts, typically one to a few minutes; later runs load them from the cache",
              len(missing), workers, combinations)
-    with open_executor(workers) as executor:
-        for _ in executor.run(compile_one, missing):
-            pass
+    try:
+        with open_executor(workers) as executor:
+            for _ in executor.run(compile_one, missing):
+                pass
+    except Exception as error:  # (ahead of time only: each run compiles what is missing)
+        LOG.info("compiling ahead stopped (%s); each case compiles in its run", error_reason(error))
+        return 0
     return len(missing)
