@@ -83,3 +83,19 @@ def test_the_crossing_detector_keeps_its_sector_sense_counts_and_flags_in_intege
     ahead = (theta_e - middle) % (2.0 * np.pi)
     assert 0.0 <= ahead < fp.SECTOR_WIDTH
     assert isinstance(view(state.floats, zc.Floats)["REST_DISTANCE"], float)
+
+
+def test_the_speed_loop_counts_its_samples_and_knows_its_speed_in_integers():
+    import bldcsim
+    from bldcsim.control.speed_loop import Loop, LoopInts
+    from bldcsim.simulation import CompiledRun
+
+    run = CompiledRun(bldcsim.load_config("paper", {"control.sensorless": False,
+                                                    "simulation.duration": 0.01}))
+    loop = run.loop.controller.speed_loop
+    assert loop.ints.dtype == np.int64 and view(loop.ints, LoopInts) == {
+        "SAMPLES": 0, "SPEED_VALID": 0}
+    run.advance(75)  # 1.5 ms: a speed-loop instant (1 ms) passed, the encoder's speed known
+    assert view(loop.ints, LoopInts)["SPEED_VALID"] == 1
+    floats = view(loop.floats, Loop)
+    assert floats["SPEED_REF"] > 0.0 and floats["SPEED_EST"] == floats["SPEED_EST"]  # (no NaN)

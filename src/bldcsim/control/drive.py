@@ -37,10 +37,10 @@ from bldcsim.control.parts import (
 from bldcsim.control.protection import PROTECTION_NONE
 from bldcsim.control.sensorless_period import sensorless_step
 from bldcsim.control.speed_loop import (
-    SPEED_EST,
-    SPEED_LOOP_SLOTS,
-    SPEED_VALID,
-    TORQUE_REF,
+    Loop,
+    LoopInts,
+    SpeedLoopState,
+    new_speed_loop_state,
     report,
     speed_loop_step,
 )
@@ -59,7 +59,7 @@ class ControllerState(NamedTuple):
     commutation: Any  # the commutation stage's state
     position: Any  # the position source's state
     speed_law: Any  # the speed law's state
-    speed_loop: np.ndarray  # see bldcsim.control.speed_loop
+    speed_loop: SpeedLoopState
     shaft: Any  # the shaft estimator's state
     startup: su.StartupState  # the start-up's and the supervisor's
     loss_of_sync: ls.LossOfSyncState
@@ -82,7 +82,7 @@ def new_controller_state(params: ControllerParams) -> ControllerState:
         part_of(params.commutation).new_state(params.commutation, signals),
         part_of(params.position).new_state(params.position, signals),
         part_of(params.speed_law).new_state(params.speed_law, signals),
-        np.zeros(SPEED_LOOP_SLOTS),
+        new_speed_loop_state(),
         part_of(params.shaft).new_state(params.shaft, signals),
         su.new_startup_state(params.startup.detect, first_mode), ls.new_loss_of_sync_state(),
         np.zeros(3, np.int64), np.zeros((MAX_EDGES, 3), np.int64), new_timer(), signals,
@@ -149,28 +149,29 @@ def _sensored_step(k, meas, params, tables, state, legs_out,
     ``OWN_START``, not ``RUNNING``, the torque reference 0, and the speed law starts afresh
     from the speed it then gives."""
     t = k * params.control_period
-    loop, signals = state.speed_loop, state.signals
+    loop_state, signals = state.speed_loop, state.signals
+    loop = loop_state.floats
     estimate = position_estimate(params.position, tables, state.position, k, meas,
                                  state.last_legs, False, RUNNING, 1, signals, state.timer)
-    loop[SPEED_EST] = estimate.speed
+    loop[Loop.SPEED_EST] = estimate.speed
     if starts_itself and not estimate.valid:
-        loop[SPEED_VALID] = 0.0
-        loop[TORQUE_REF] = 0.0
+        loop_state.ints[LoopInts.SPEED_VALID] = 0
+        loop[Loop.TORQUE_REF] = 0.0
     if k % params.speed_steps == 0:
         # The speed loop starts once a speed is known (with the encoder: at the second
         # speed instant), the speed law from that speed.
-        valid = not math.isnan(loop[SPEED_EST])
-        if valid and loop[SPEED_VALID] == 0.0:
-            loop[SPEED_VALID] = 1.0
-            speed_law_reset(params.speed_law, state.speed_law, loop[SPEED_EST], signals)
-        speed_loop_step(t, params, tables, loop, state.speed_law, valid, params.motor.inertia,
+        valid = not math.isnan(loop[Loop.SPEED_EST])
+        if valid and loop_state.ints[LoopInts.SPEED_VALID] == 0:
+            loop_state.ints[LoopInts.SPEED_VALID] = 1
+            speed_law_reset(params.speed_law, state.speed_law, loop[Loop.SPEED_EST], signals)
+        speed_loop_step(t, params, tables, loop_state, state.speed_law, valid, params.motor.inertia,
                         params.motor.damping, 0.0, signals)
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, estimate.theta_e, estimate.speed, meas,
-        loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
+        loop[Loop.TORQUE_REF], legs_out, state.later_legs, state.timer)
     if starts_itself:
         _follow_own_start(state.startup, estimate.valid)
-    report(signals, vector, sector, estimate.theta_e, torque_est, loop,
+    report(signals, vector, sector, estimate.theta_e, torque_est, loop_state,
            state.startup.ints[su.Ints.MODE], PROTECTION_NONE)
     signals[Signal.SPEED_EMF_RPM] = math.nan
     signals[Signal.INERTIA_EST] = math.nan

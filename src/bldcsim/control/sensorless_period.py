@@ -31,9 +31,7 @@ from bldcsim.control.parts import (
 )
 from bldcsim.control.protection import PROTECTION_NONE, open_all_legs
 from bldcsim.control.speed_loop import (
-    SPEED_EST,
-    SPEED_REF,
-    TORQUE_REF,
+    Loop,
     accumulate_for_shaft,
     bounded_shaft_estimates,
     report,
@@ -68,7 +66,8 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     t = k * params.control_period
     tc = params.control_period
     startup = params.startup
-    loop, startup_state, signals = state.speed_loop, state.startup, state.signals
+    loop_state, startup_state, signals = state.speed_loop, state.startup, state.signals
+    loop = loop_state.floats
     sync = state.loss_of_sync
     # The source identifies the machine while the alignment's open-loop pattern drives it.
     aligning = (startup_state.ints[su.Ints.MODE] == ALIGN_FIRST
@@ -88,20 +87,20 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
     first, second, third = 1.0, 1.0, 1.0
     if mode == RUNNING:
         if k % params.speed_steps == 0:
-            speed_loop_step(t, params, tables, loop, state.speed_law, True, inertia, damping, load,
-                            signals)
+            speed_loop_step(t, params, tables, loop_state, state.speed_law, True, inertia,
+                            damping, load, signals)
         vector, sector, torque_est, first, second, third = commutation_step(
             params.commutation, state.commutation, theta_e, estimate.speed, meas,
-            loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
+            loop[Loop.TORQUE_REF], legs_out, state.later_legs, state.timer)
         speed, emf_speed = position_correct(params.position, state.position, estimate,
                                             torque_est, inertia, damping,
                                             startup.handover_speed)
-        loop[SPEED_EST] = speed
-        if (su.demanded_direction(loop[SPEED_REF], startup.handover_speed) != direction
+        loop[Loop.SPEED_EST] = speed
+        if (su.demanded_direction(loop[Loop.SPEED_REF], startup.handover_speed) != direction
                 and abs(speed) < startup.handover_speed):
             _hand_back(params, state)
         elif params.loss_of_sync.enabled:
-            inconsistent = ls.sync_lost(sync, loop[TORQUE_REF], torque_est, speed, emf_speed,
+            inconsistent = ls.sync_lost(sync, loop[Loop.TORQUE_REF], torque_est, speed, emf_speed,
                                         params.torque_limit, startup.handover_speed,
                                         params.loss_of_sync.filter_weight,
                                         params.loss_of_sync.detection_steps)
@@ -119,8 +118,8 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
             vector, sector, torque_est, first, second, third, handover = _go(
                 meas, params, state, estimate, direction, legs_out)
         if k % params.speed_steps == 0:
-            speed_loop_step(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
-                            signals)
+            speed_loop_step(t, params, tables, loop_state, state.speed_law, False, inertia,
+                            damping, load, signals)
         if handover:
             speed = estimate.speed if startup.from_rest else estimate.speed_emf
             if not startup.from_rest:
@@ -160,19 +159,19 @@ def sensorless_step(k, meas, params, tables, state, legs_out) -> tuple[float, fl
         motor = params.motor
         torque_est = torque_estimate(theta_e, meas.currents, motor.ke, motor.shape_kind,
                                      motor.half_ramp_rad)
-        loop[TORQUE_REF] = 0.0
+        loop[Loop.TORQUE_REF] = 0.0
         if k % params.speed_steps == 0:
-            speed_loop_step(t, params, tables, loop, state.speed_law, False, inertia, damping, load,
-                            signals)
+            speed_loop_step(t, params, tables, loop_state, state.speed_law, False, inertia,
+                            damping, load, signals)
     running = mode == RUNNING
-    accumulate_for_shaft(k, params, loop, state.shaft, torque_est, estimate.speed_emf,
+    accumulate_for_shaft(k, params, loop_state, state.shaft, torque_est, estimate.speed_emf,
                          theta_e, estimate.emf, running,
                          running and position_locked(params.position, state.position,
                                                      direction))
     # Identified as of the end of the period (this period's update may have started it), the
     # values the period ran with.
     identified = shaft_estimates(params.shaft, state.shaft)[2]
-    report(signals, vector, sector, theta_e, torque_est, loop, mode, protection)
+    report(signals, vector, sector, theta_e, torque_est, loop_state, mode, protection)
     signals[Signal.SYNC_LOSS] = sync.ints[ls.Ints.CAUSE]
     signals[Signal.INERTIA_EST] = scale * inertia if identified else math.nan
     signals[Signal.DAMPING_EST] = scale * damping if identified else math.nan
@@ -190,14 +189,14 @@ def _go(meas, params, state, estimate, direction, legs_out):
     (vector, sector, torque_est, first_edge, second_edge, third_edge, handover)
     """
     startup = params.startup
-    state.speed_loop[TORQUE_REF] = direction * startup.go_torque
+    state.speed_loop.floats[Loop.TORQUE_REF] = direction * startup.go_torque
     angle, speed_e = su.go_angle(state.startup, direction, startup.go_acceleration,
                                  startup.go_top_speed, params.control_period)
     # The fixed go's sense is the commanded direction's (a speed of ±1 rad/s).
     speed = direction * max(speed_e / params.motor.pole_pairs, 1.0)
     vector, sector, torque_est, first, second, third = commutation_step(
         params.commutation, state.commutation, angle, speed, meas,
-        state.speed_loop[TORQUE_REF], legs_out, state.later_legs, state.timer)
+        state.speed_loop.floats[Loop.TORQUE_REF], legs_out, state.later_legs, state.timer)
     handover = su.ready_to_hand_over(state.startup, estimate.emf, estimate.sense, direction,
                                      startup.handover_emf, startup.handover_hold_steps,
                                      params.control_period)
@@ -214,7 +213,8 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
     -------
     (vector, sector, torque_est, first_edge, second_edge, third_edge, handover)
     """
-    startup, startup_state, loop = params.startup, state.startup, state.speed_loop
+    startup, startup_state = params.startup, state.startup
+    loop = state.speed_loop.floats
     theta_e, speed = estimate.theta_e, estimate.speed
     if startup_state.ints[su.Ints.SOURCE_STARTED] == 0:
         startup_state.ints[su.Ints.SOURCE_STARTED] = 1
@@ -222,9 +222,9 @@ def _from_rest(meas, params, state, estimate, direction, legs_out):
                        su.GO_ANGLE_RAD - direction * su.PARK_OFFSET_RAD + startup.park_shift,
                        0.0)
         theta_e, speed = su.GO_ANGLE_RAD, 0.0  # Θ1 this period
-    loop[TORQUE_REF] = direction * startup.start_torque
+    loop[Loop.TORQUE_REF] = direction * startup.start_torque
     vector, sector, torque_est, first, second, third = commutation_step(
-        params.commutation, state.commutation, theta_e, speed, meas, loop[TORQUE_REF],
+        params.commutation, state.commutation, theta_e, speed, meas, loop[Loop.TORQUE_REF],
         legs_out, state.later_legs, state.timer)
     handover = position_locked(params.position, state.position, direction)
     if position_lost(params.position, state.position):
@@ -244,7 +244,7 @@ def _hand_back(params, state) -> None:
     transition(state.startup.ints, su.Ints.MODE, sv.HANDED_BACK)
     position_stop(params.position, state.position)
     shaft_restart(params.shaft, state.shaft)
-    state.speed_loop[SPEED_EST] = 0.0
+    state.speed_loop.floats[Loop.SPEED_EST] = 0.0
 
 
 @njit(cache=True, inline=INLINE)
@@ -268,7 +268,7 @@ def _lose_sync(params, state, legs_out, cause: int) -> None:
     else:
         transition(state.startup.ints, su.Ints.MODE, sv.SYNC_LOST_FOR_GOOD)
     position_stop(params.position, state.position)
-    state.speed_loop[SPEED_EST] = 0.0
+    state.speed_loop.floats[Loop.SPEED_EST] = 0.0
 
 
 @njit(cache=True, inline=INLINE)
@@ -291,7 +291,7 @@ def _after_coast(params, tables, state, sense: float) -> None:
     speed = sense * speed
     position_catch(params.position, tables, state.position, sense, speed)
     shaft_restart(params.shaft, state.shaft)
-    state.speed_loop[SPEED_EST] = speed
+    state.speed_loop.floats[Loop.SPEED_EST] = speed
     speed_law_reset(params.speed_law, state.speed_law, speed, state.signals)
     ls.restart_detection(state.loss_of_sync)
     transition(state.startup.ints, su.Ints.MODE, sv.CAUGHT)
