@@ -102,12 +102,39 @@ def needs_compiling(settings: Settings) -> bool:
     ConfigError
         If the design rules of a part refuse the settings.
     """
+    return loop_to_compile(*run_records(settings, rows=1))
+
+
+class RunRecords(NamedTuple):
+    """What the compiled loop runs on, in :func:`bldcsim.engine.chunk_runner`'s order."""
+
+    plant: object
+    load: object
+    sensors: object
+    control: object
+    tables: object
+    sim: object
+    loop: object
+    record: np.ndarray
+    faults: object
+
+
+def run_records(settings: Settings, rows: int | None = None) -> RunRecords:
+    """The records of a run of ``settings`` at power-up, its record of ``rows`` samples (all
+    the run logs when None; the types, which the compiled loop is keyed by, are the same).
+
+    Raises
+    ------
+    ConfigError
+        If the design rules of a part refuse the settings.
+    """
     plant, sim = plant_params(settings), simulation_params(settings)
     control = controller_params(settings)
     loop = new_loop_state(sim, new_controller_state(control), plant.dc_voltage)
-    return loop_to_compile(plant, load_params(settings), sensor_params(settings), control,
-                           controller_tables(settings), sim, loop,
-                           np.zeros((len(COLUMNS), 1)), fault_params(settings))
+    return RunRecords(plant, load_params(settings), sensor_params(settings), control,
+                      controller_tables(settings), sim, loop,
+                      np.zeros((len(COLUMNS), sim.rows if rows is None else rows)),
+                      fault_params(settings))
 
 
 def compile_run(settings: Settings) -> float:
@@ -138,21 +165,16 @@ class CompiledRun:
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
-        self.plant = plant_params(settings)
-        self.control, self.tables = controller_params(settings), controller_tables(settings)
-        self.sim = simulation_params(settings)
-        self.faults = fault_params(settings)
-        self.load, self.sensors = load_params(settings), sensor_params(settings)
-        self.loop = new_loop_state(self.sim, new_controller_state(self.control),
-                                   self.plant.dc_voltage)
-        self.record = np.zeros((len(COLUMNS), self.sim.rows))
+        records = run_records(settings)
+        self.plant, self.load, self.sensors = records.plant, records.load, records.sensors
+        self.control, self.tables, self.sim = records.control, records.tables, records.sim
+        self.loop, self.record, self.faults = records.loop, records.record, records.faults
         # The verdict's allowance, from the parts as built (a Python law is asked after its
         # power-up).
         self.settling_s = law_settling_time(self.control, settings)
         self.status = STATUS_OK
         self.wall_time_s = 0.0
-        self._run_to = chunk_runner(self.plant, self.load, self.sensors, self.control,
-                                    self.tables, self.sim, self.loop, self.record, self.faults)
+        self._run_to = chunk_runner(*records)
 
     @property
     def step(self) -> int:

@@ -189,7 +189,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
         # The timer fired on the crossing's edge within the last period (chained: after the
         # stage's own commutation there); if it commutated there too, that is made.
         if timer[CHAINED] > 0.0:
-            _commutated(params, f, n, fp.next_sector(int(n[Ints.SECTOR]), 1.0), t)
+            _commutated(params, f, n, fp.next_sector(n[Ints.SECTOR], 1.0), t)
         _interrupt_crossing(params, f, n, timer[EDGE_AT] + timer[FILTER])
         if timer[DONE] > 0.0:
             f[Floats.COMMUTED_AT] = timer[COMMUTE_AT]
@@ -197,7 +197,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
         if last_legs[0] == 0 and last_legs[1] == 0 and last_legs[2] == 0:
             _restart(params, f, n, t)
     else:
-        if commanded != int(n[Ints.SECTOR]):
+        if commanded != n[Ints.SECTOR]:
             _commutated(params, f, n, commanded, t)
         if n[Ints.CROSSED] == 0:
             _look_for_crossing(params, f, n, meas.position, t)
@@ -218,7 +218,7 @@ def _arm(params, f, n, timer, commanded: int) -> None:
         disarm(timer)
         return
     chained = n[Ints.CROSSED] > 0
-    sector = int(n[Ints.SECTOR])
+    sector = n[Ints.SECTOR]
     edge_from = _edge_from(params, f)
     if chained:
         sector = fp.next_sector(sector, 1.0)
@@ -240,7 +240,7 @@ def _edge_from(params, f) -> float:
 def _estimate(params, f, n, t: float) -> PositionEstimate:
     """The angle: waiting short of the middle, running on from the crossing at ``60°/c``, or in
     the next sector for a commutation now; the speed ``60°/c`` (NaN at a restart)."""
-    sector = int(n[Ints.SECTOR])
+    sector = n[Ints.SECTOR]
     middle = _middle(sector)
     omega_e = fp.SECTOR_WIDTH / f[Floats.INTERVAL]
     if n[Ints.COMMUTE_NOW] > 0:
@@ -263,7 +263,7 @@ def _middle(sector: int) -> float:
 @njit(cache=True, inline=INLINE)
 def _look_for_crossing(params, f, n, reading, t: float) -> None:
     """Polling: count the reads; interrupt: the edge past the blanking and the filter."""
-    sector = int(n[Ints.SECTOR])
+    sector = n[Ints.SECTOR]
     floating = fp.FLOATING_PHASE[sector]
     expected = 1 if fp.CROSSING_SLOPE[sector] > 0.0 else 0
     level = reading.levels[floating]

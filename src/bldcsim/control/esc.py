@@ -214,7 +214,7 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
         # start's least duty.
         state.ints[Ints.COMMUTATIONS] = 0
         state.floats[Floats.DUTY] = min(state.floats[Floats.DUTY], 0.5 * params.startup_duty)
-    state.ints[Ints.SPEED_KNOWN] = 1 if math.isfinite(speed) else 0.0
+    state.ints[Ints.SPEED_KNOWN] = 1 if math.isfinite(speed) else 0
     currents = meas.currents
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
@@ -272,7 +272,7 @@ def _complete_timer(params, timer, sector: int, duty: float, advance: float,
 def _throttle(params, state, t: float) -> float:
     """The throttle at ``t``: the last value whose time has come (0 before the first)."""
     times = params.throttle_time
-    index = int(state.ints[Ints.THROTTLE_INDEX])
+    index = state.ints[Ints.THROTTLE_INDEX]
     while index + 1 < times.size and times[index + 1] <= t:
         index += 1
     state.ints[Ints.THROTTLE_INDEX] = index
@@ -323,14 +323,14 @@ def _limiter(params, state, bus_current: float) -> None:
         return
     state.floats[Floats.BUS_CHARGE] += bus_current
     state.ints[Ints.BUS_SAMPLES] += 1
-    if int(state.ints[Ints.STEPS]) % params.limiter_steps != 0:
+    if state.ints[Ints.STEPS] % params.limiter_steps != 0:
         return
     reading = state.floats[Floats.BUS_CHARGE] / state.ints[Ints.BUS_SAMPLES]
     state.floats[Floats.BUS_CHARGE] = 0.0
     state.ints[Ints.BUS_SAMPLES] = 0
-    state.readings[int(state.ints[Ints.READING_INDEX]) % params.filter_samples] = reading
+    state.readings[state.ints[Ints.READING_INDEX] % params.filter_samples] = reading
     state.ints[Ints.READING_INDEX] += 1
-    count = min(int(state.ints[Ints.READING_INDEX]), params.filter_samples)
+    count = min(state.ints[Ints.READING_INDEX], params.filter_samples)
     total = 0.0
     for j in range(count):
         total += state.readings[j]

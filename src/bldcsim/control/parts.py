@@ -78,7 +78,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from numba.extending import overload
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel
 
 from bldcsim.config import (
     PART_SECTIONS,
@@ -86,7 +86,6 @@ from bldcsim.config import (
     ControlSettings,
     Settings,
     sub_model,
-    validation_error,
 )
 from bldcsim.inlining import INLINE
 
@@ -196,23 +195,20 @@ class Part:
     settings: type[BaseModel] | None = None
 
     def settings_in(self, settings: Settings) -> BaseModel:
-        """This part's settings in the scenario ``settings`` (section ``[control.<name>]``).
+        """This part's settings in the scenario ``settings`` (section ``[control.<name>]``,
+        which the validated settings hold for every part they choose, with the model's
+        defaults where the scenario left it out).
 
         Raises
         ------
-        ConfigError
-            Naming the setting, if the part's settings cannot be had (the section was left out
-            and one of them has no default).
+        ValueError
+            If the part declares no settings, or the scenario does not choose it.
         """
-        if self.settings is None:
-            raise ValueError(f"{self.kind} {self.name!r} declares no settings")
-        section = getattr(settings.control, self.name, None)
-        if section is not None:
-            return section
-        try:
-            return self.settings.model_validate({})
-        except ValidationError as exc:
-            raise validation_error(exc, f"control.{self.name}") from None
+        section = getattr(settings.control, self.name, None) if self.settings else None
+        if section is None:
+            raise ValueError(f"{self.kind} {self.name!r}: no settings of its own in a scenario "
+                             "that does not choose it, or it declares none")
+        return section
 
     @property
     def builtin(self) -> bool:

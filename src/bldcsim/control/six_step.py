@@ -222,7 +222,7 @@ def held_pair(state, theta_e: float, sense: float,
         ``ahead``: the sector is the one commutated into ahead of the source.
     """
     vector, sector, up, down = conducting_pair(theta_e, sense, advance_rad)
-    ahead = int(state.ints[Ints.AHEAD_SECTOR])
+    ahead = state.ints[Ints.AHEAD_SECTOR]
     if ahead == 0:
         return vector, sector, up, down, False
     if sense == state.ints[Ints.AHEAD_SENSE] and ahead == _next_sector(sector, sense):

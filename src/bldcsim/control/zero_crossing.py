@@ -269,7 +269,7 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
         return _idle_estimate(params, tables, f, n, turn, direction, signals)
     sense = n[Ints.SENSE]
     _follow_commanded_sector(f, n, last_legs, sense, t - tc + timer[COMMUTED_SHARE] * tc)
-    sector = int(n[Ints.SECTOR])
+    sector = n[Ints.SECTOR]
     floating = fp.FLOATING_PHASE[sector]
     if params.half_dc:
         # The floating terminal at the on-time's middle against half the link: its EMF, less
@@ -400,12 +400,12 @@ def _follow_commanded_sector(f, n, last_legs, sense: float, applied_at: float) -
     then brings to now) lies before the new sector by the advance and by the share of the
     period before the commutation: it is kept there, not moved to the sector's start."""
     commanded = fp.commanded_sector(last_legs, sense)
-    if commanded == 0 or commanded == int(n[Ints.SECTOR]):
+    if commanded == 0 or commanded == n[Ints.SECTOR]:
         return
     theta_e = (fp.SECTOR1_MIDDLE + (n[Ints.SECTOR] - 1.0) * fp.SECTOR_WIDTH
                + sense * f[Floats.OFFSET])
     offset = fp.offset_from_middle(theta_e, commanded, sense)
-    commutated_on = commanded == fp.next_sector(int(n[Ints.SECTOR]), sense)
+    commutated_on = commanded == fp.next_sector(n[Ints.SECTOR], sense)
     _enter_sector(f, n, commanded, offset, applied_at)
     if commutated_on:
         f[Floats.OFFSET] = min(max(offset, -1.5 * fp.SECTOR_WIDTH), -WAIT_MARGIN)
@@ -513,7 +513,7 @@ def _record_crossing(params, f, n, t_crossing: float, genuine: bool, missed: boo
             speed = min(speed, bound) if missed else max(speed, bound)
         f[Floats.SPEED_AT_CROSSING] = speed
         f[Floats.ACCELERATION] = 0.0
-    n[Ints.INTERVAL_CLEAN] = 1 if clean else 0.0
+    n[Ints.INTERVAL_CLEAN] = 1 if clean else 0
     _count_crossing(f, n, t_crossing, genuine)
 
 
@@ -522,7 +522,7 @@ def _count_crossing(f, n, t_crossing: float, genuine: bool) -> None:
     """The crossing's time and kind, and the streaks."""
     f[Floats.CROSSING_TIME] = t_crossing
     n[Ints.CROSSED] = 1
-    n[Ints.GENUINE] = 1 if genuine else 0.0
+    n[Ints.GENUINE] = 1 if genuine else 0
     if genuine:
         n[Ints.GOOD_STREAK] += 1
         n[Ints.BAD_STREAK] = 0
