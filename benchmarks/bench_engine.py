@@ -33,10 +33,11 @@ from scipy.integrate import solve_ivp
 import bldcsim
 from bldcsim.build import load_params, plant_params
 from bldcsim.control.dtc import VECTOR_LEGS
+from bldcsim.loads import load_torque
 from bldcsim.model.faults import NO_OPEN_PHASES
 from bldcsim.model.inverter import terminal_voltages
 from bldcsim.model.machine import electromagnetic_torque, phase_emf, plant_interval
-from bldcsim.model.mechanics import load_torque, shaft_acceleration
+from bldcsim.model.mechanics import shaft_acceleration
 
 DURATION_S = 1.0
 # The sensored paper drive: at speed in 0.1 s, load step at 0.5 s, steady from 0.7 s.

@@ -19,7 +19,8 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
-from bldcsim.config import Settings
+from bldcsim import loads
+from bldcsim.config import LoadSettings, Settings
 
 TITLE = "Settings reference"
 
@@ -180,6 +181,14 @@ def walk(model: type[BaseModel] = Settings, prefix: str = "") -> Iterator[FieldR
                        bounds=_bounds_of(info), description=description)
         for sub in _models_in(info.annotation):
             yield from walk(sub, path + ("[]." if _is_list(info.annotation) else "."))
+    if model is LoadSettings:  # the sections of the load kinds that take settings of their own
+        for kind in loads.kinds():
+            if kind.settings is not None:
+                path = prefix + kind.name
+                yield FieldRow(path=path, section=prefix.rstrip("."), type="table", unit="",
+                               default="table", bounds="",
+                               description=f"load.kind {kind.name}: its own settings")
+                yield from walk(kind.settings, path + ".")
 
 
 def _cell(text: str) -> str:

@@ -17,8 +17,9 @@ from types import ModuleType
 import pytest
 from pydantic import BaseModel
 
+from bldcsim import loads
 from bldcsim.cli import _parser
-from bldcsim.config import Settings
+from bldcsim.config import LoadSettings, Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -58,6 +59,11 @@ def _schema_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
         is_list = "list[" in str(info.annotation)
         for sub in _submodels(info.annotation):
             paths += _schema_paths(sub, prefix + name + ("[]." if is_list else "."))
+    if model is LoadSettings:  # the load kinds' own sections, by the registry's account
+        for kind in loads.kinds():
+            if kind.settings is not None:
+                paths += [prefix + kind.name, *_schema_paths(kind.settings,
+                                                             prefix + kind.name + ".")]
     return paths
 
 
@@ -69,6 +75,7 @@ def test_the_settings_reference_lists_every_field_of_the_schema():
     listed = re.findall(r"^\| <span id=\"[^\"]*\"></span>\[?`([^`]+)`", page, re.MULTILINE)
     assert sorted(listed) == sorted(paths)
     for path in ("motor.ke", "control.comparator.filter_reads", "faults[].kind",
+                 "load.speed_table.speed_rpm",
                  "motor.datasheet.terminal_resistance", "control.motor.inertia"):
         assert f"`{path}`" in page
 

@@ -5,6 +5,7 @@ import os
 
 import numpy as np
 
+from bldcsim import loads
 from bldcsim.config import ConfigError, MotorSettings, Settings, plant_step, whole_ratio
 from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control.emf_position import angle_table, identity_angle_table
@@ -21,7 +22,6 @@ from bldcsim.model.saturation import SATURATION_KINDS
 from bldcsim.model.sensors import POSITION_SENSORS, HallSensors
 from bldcsim.model.winding import DeltaWinding, StarWinding
 from bldcsim.params import (
-    LOAD_KINDS,
     REFERENCE_KINDS,
     ControllerParams,
     ControllerTables,
@@ -68,7 +68,7 @@ def plant_params(settings: Settings) -> PlantParams:
                               if inv.switch_energy > 0.0 else 0.0),
         dead_time=inv.dead_time,
         current_limit=inv.current_limit or math.inf,
-        shaft_locked=settings.load.kind == "locked",
+        shaft_locked=loads.find(settings.load.kind).locks_shaft,
         dc_capacitance=inv.dc_capacitance or 0.0,
         supply_conductance=1.0 / inv.supply_resistance,
         supply_sinks_current=inv.supply_sinks_current,
@@ -81,19 +81,8 @@ def plant_params(settings: Settings) -> PlantParams:
 
 
 def load_params(settings: Settings) -> LoadParams:
-    """The load torque profile."""
-    ld = settings.load
-    fan_rpm = ld.fan_speed_rpm or settings.motor.rated_speed_rpm
-    return LoadParams(
-        kind=LOAD_KINDS[ld.kind],
-        torque=ld.torque,
-        initial_torque=ld.initial_torque,
-        time=ld.time,
-        ramp_duration=ld.ramp_duration,
-        fan_speed=fan_rpm * RPM_TO_RAD_S,
-        table_time=np.asarray(ld.table_time or [0.0, 1.0], dtype=np.float64),
-        table_torque=np.asarray(ld.table_torque or [0.0, 0.0], dtype=np.float64),
-    )
+    """The load torque profile (:func:`bldcsim.loads.load_params`)."""
+    return loads.load_params(settings.load, settings.motor.rated_speed_rpm)
 
 
 def sensor_params(settings: Settings) -> SensorParams:
@@ -282,7 +271,7 @@ def simulation_params(settings: Settings) -> SimulationParams:
     s, c = settings.simulation, settings.control
     control_steps = int(math.floor(s.duration / c.control_period + 1e-9))
     log_period = recording_period(settings, control_steps * c.control_period)
-    locked = settings.load.kind == "locked"
+    locked = loads.find(settings.load.kind).locks_shaft
     return SimulationParams(
         period=c.control_period,
         intervals=max(1, math.ceil(c.control_period / plant_step(settings) - 1e-9)),

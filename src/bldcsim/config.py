@@ -24,6 +24,7 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
+from bldcsim import loads
 from bldcsim.motors.datasheet import star_equivalent
 
 __all__ = [
@@ -270,13 +271,69 @@ class SensorSettings(_Section):
     seed: int = Field(0, ge=0, description="random seed of the sensor noise")
 
 
-class LoadSettings(_Section):
-    """Load torque; positive torque brakes forward (positive) rotation."""
+PART_SECTIONS: dict[str, type[BaseModel]] = {}
+"""The settings models of the registered parts that declare one, by the parts' name, each
+mounted at ``[control.<name>]``; written by :func:`bldcsim.control.parts.register` only."""
 
-    kind: Literal["none", "constant", "step", "ramp", "fan", "table", "locked"] = Field(
-        "step", description="load profile; fan: torque*(w/w_fan)*|w/w_fan|; locked: a brake "
-        "holds the rotor at standstill (the stall test)"
-    )
+
+def part_settings_model(name: str) -> type[BaseModel] | None:
+    """The settings model of the registered part(s) named ``name``, mounted at
+    ``[control.<name>]``, or None if no part of that name takes settings of its own."""
+    return PART_SECTIONS.get(name)
+
+
+def load_settings_model(name: str) -> type[BaseModel] | None:
+    """The settings model of the load kind named ``name``, mounted at ``[load.<name>]``, or
+    None if no kind of that name takes settings of its own."""
+    return next((kind.settings for kind in loads.kinds() if kind.name == name), None)
+
+
+def _own_sections(data: dict, model: type[BaseModel], prefix: str, chosen: set,
+                  model_of: Any, unknown: str) -> dict:
+    """``data`` with each section beyond ``model``'s fields validated by ``model_of(key)``,
+    and a chosen name's section filled with its model's defaults when left out.
+
+    Raises
+    ------
+    ConfigError
+        For a key beyond the fields that has no model (for a table, ``unknown`` with its
+        ``{key!r}`` says why), or a value its model refuses.
+    """
+    sections = {key: value for key, value in data.items() if key not in model.model_fields}
+    for name in chosen:
+        if isinstance(name, str) and name not in model.model_fields and name not in sections \
+                and model_of(name) is not None:
+            sections[name] = {}
+    for key, value in sections.items():
+        section = model_of(key)
+        if section is None and isinstance(value, dict):
+            raise ConfigError(f"{prefix}.{key}: unknown section: " + unknown.format(key=key))
+        if section is None:
+            raise ConfigError(unknown_setting(f"{prefix}.{key}", key, model))
+        if not isinstance(value, section):
+            if not isinstance(value, dict):
+                raise ConfigError(f"{prefix}.{key}: must be a table (got {show_value(value)})")
+            try:
+                value = section.model_validate(value)
+            except ValidationError as exc:
+                raise validation_error(exc, f"{prefix}.{key}") from None
+        data = {**data, key: value}
+    return data
+
+
+class LoadSettings(_Section):
+    """Load torque; positive torque brakes forward (positive) rotation.
+
+    The kinds are the modules of :mod:`bldcsim.loads`. A kind that takes settings of its own
+    beyond the fields below reads them from ``[load.<kind>]``, validated by its model and
+    filled with its defaults when the scenario leaves it out.
+    """
+
+    model_config = ConfigDict(extra="allow")  # only the chosen kind's own section, see below
+
+    kind: Literal[loads.names()] = Field(  # type: ignore[valid-type]
+        "step", description="load profile; " + "; ".join(
+            f"{kind.name}: {kind.description}" for kind in loads.kinds()))
     torque: float = Field(
         3.0,
         description=(
@@ -294,6 +351,16 @@ class LoadSettings(_Section):
     )
     table_time: list[float] = Field([], description="kind table: breakpoint times [s]")
     table_torque: list[float] = Field([], description="kind table: torque at table_time [N*m]")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_section(cls, data: Any) -> Any:
+        """Validate ``[load.<kind>]`` by the chosen kind's settings model; any other unknown
+        key is refused."""
+        if not isinstance(data, dict):
+            return data
+        return _own_sections(data, cls, "load", {data.get("kind", "step")}, load_settings_model,
+                             "no load kind named {key!r} takes settings of its own")
 
 
 class ReferenceSettings(_Section):
@@ -863,28 +930,9 @@ class ControlSettings(_Section):
             return data
         chosen = {data.get(key) for key in ("commutation", "position", "speed_controller",
                                             "shaft_estimator")}
-        sections = {key: value for key, value in data.items() if key not in cls.model_fields}
-        for name in chosen:
-            if isinstance(name, str) and name not in cls.model_fields and name not in sections \
-                    and part_settings_model(name) is not None:
-                sections[name] = {}
-        for key, value in sections.items():
-            model = part_settings_model(key)
-            if model is None and isinstance(value, dict):
-                raise ConfigError(f"control.{key}: unknown section: no registered part named "
-                                  f"{key!r} takes settings (a part of your own: import its "
-                                  "module first, bldcsim --parts MODULE)")
-            if model is None:
-                raise ConfigError(unknown_setting(f"control.{key}", key, cls))
-            if not isinstance(value, model):
-                if not isinstance(value, dict):
-                    raise ConfigError(f"control.{key}: must be a table (got {show_value(value)})")
-                try:
-                    value = model.model_validate(value)
-                except ValidationError as exc:
-                    raise validation_error(exc, f"control.{key}") from None
-            data = {**data, key: value}
-        return data
+        return _own_sections(data, cls, "control", chosen, part_settings_model,
+                             "no registered part named {key!r} takes settings (a part of your "
+                             "own: import its module first, bldcsim --parts MODULE)")
 
     @model_validator(mode="before")
     @classmethod
@@ -1145,13 +1193,13 @@ class Settings(_Section):
             nominal.inductance,
         )
         load, ref = self.load, self.reference
-        if load.kind == "fan" and load.torque < 0.0:
-            raise ConfigError(
-                f"load.torque: must be >= 0 for a fan load (got {load.torque:g}): a negative one "
-                "drives the rotor the harder the faster it turns, to an infinite speed in a "
-                "finite time")
-        _check_table("load", load.kind, load.table_time, "table_torque", load.table_torque)
-        _check_table("reference", ref.kind, ref.table_time, "table_speed_rpm", ref.table_speed_rpm)
+        kind = loads.find(load.kind)
+        problem = kind.problem(load)
+        if problem is not None:
+            raise ConfigError(problem)
+        _check_table("load", kind.uses_table, load.table_time, "table_torque", load.table_torque)
+        _check_table("reference", ref.kind == "table", ref.table_time, "table_speed_rpm",
+                     ref.table_speed_rpm)
         return self
 
 
@@ -1282,15 +1330,16 @@ def _require(ok: bool, name: str, relation: str, a: float, b: float) -> None:
 
 
 def _check_table(
-    section: str, kind: str, times: list[float], values_name: str, values: list[float]
+    section: str, used: bool, times: list[float], values_name: str, values: list[float]
 ) -> None:
-    """Check a piecewise-linear table: equal lengths, >= 2 points if used, increasing times."""
+    """Check a piecewise-linear table: equal lengths, >= 2 points if ``used`` (its section's
+    kind reads it), increasing times."""
     if len(values) != len(times):
         raise ConfigError(
             f"{section}.{values_name}: must have as many entries as {section}.table_time "
             f"(got {len(values)} vs {len(times)})"
         )
-    if kind == "table" and len(times) < 2:
+    if used and len(times) < 2:
         raise ConfigError(
             f"{section}.table_time: kind 'table' needs at least 2 points (got {len(times)})"
         )
@@ -1299,29 +1348,25 @@ def _check_table(
             f"{section}.table_time: must be strictly increasing (got {show_value(times)})")
 
 
-PART_SECTIONS: dict[str, type[BaseModel]] = {}
-"""The settings models of the registered parts that declare one, by the parts' name, each
-mounted at ``[control.<name>]``; written by :func:`bldcsim.control.parts.register` only."""
-
-
-def part_settings_model(name: str) -> type[BaseModel] | None:
-    """The settings model of the registered part(s) named ``name``, mounted at
-    ``[control.<name>]``, or None if no part of that name takes settings of its own."""
-    return PART_SECTIONS.get(name)
+def _sections_of(model: type[BaseModel]) -> Any:
+    """The function that gives the model of a section of ``model`` beyond its fields (a
+    registered part's under ``[control]``, a load kind's under ``[load]``), or None."""
+    return {ControlSettings: part_settings_model, LoadSettings: load_settings_model}.get(model)
 
 
 def is_setting(model: type[BaseModel], key: str) -> bool:
     """Whether ``key`` is a setting or section of ``model`` (a registered part's section of
-    :class:`ControlSettings` included)."""
-    return key in model.model_fields or (
-        model is ControlSettings and part_settings_model(key) is not None)
+    :class:`ControlSettings` and a load kind's of :class:`LoadSettings` included)."""
+    sections = _sections_of(model)
+    return key in model.model_fields or (sections is not None and sections(key) is not None)
 
 
 def sub_model(model: type[BaseModel], key: str) -> type[BaseModel] | None:
     """Return the section model of field ``key`` of ``model`` (an optional one too, or a
     registered part's section of :class:`ControlSettings`), or None for a plain value."""
     if key not in model.model_fields:
-        return part_settings_model(key) if model is ControlSettings else None
+        sections = _sections_of(model)
+        return sections(key) if sections is not None else None
     annotation = model.model_fields[key].annotation
     for candidate in (annotation, *typing.get_args(annotation)):
         if isinstance(candidate, type) and issubclass(candidate, BaseModel):

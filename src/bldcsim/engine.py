@@ -36,13 +36,13 @@ from bldcsim.control.timer import DONE, commuted_legs, disarm, due
 from bldcsim.emf_shapes import wrap_angle
 from bldcsim.inlining import INLINE
 from bldcsim.jit_cache import compile_notice, quiet_inlining
+from bldcsim.loads import load_torque
 from bldcsim.model.comparator import HELD_SINCE, new_front_end_state
 from bldcsim.model.comparator import LEVEL as FRONT_LEVEL
 from bldcsim.model.dc_link import dc_link_step
 from bldcsim.model.faults import FaultParams, active_faults, faulty_legs, supply_voltage
 from bldcsim.model.inverter import current_limit_reached, limit_crossing_share, switchings
 from bldcsim.model.machine import open_phase_currents, plant_interval, plant_outputs
-from bldcsim.model.mechanics import load_torque
 from bldcsim.model.noise import new_noise_state, seed_noise
 from bldcsim.model.sensors import (
     edge_age_over,

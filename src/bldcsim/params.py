@@ -56,9 +56,9 @@ class PlantParams(NamedTuple):
 
 
 class LoadParams(NamedTuple):
-    """Load torque profile; positive torque brakes forward rotation."""
+    """Load torque profile; positive torque brakes forward rotation (:mod:`bldcsim.loads`)."""
 
-    kind: int  # LOAD_*
+    kind: int  # the kind's code (bldcsim.loads.code)
     torque: float  # N·m
     initial_torque: float  # N·m
     time: float  # s
@@ -66,6 +66,7 @@ class LoadParams(NamedTuple):
     fan_speed: float  # rad/s (mechanical) at which a fan load draws ``torque``
     table_time: np.ndarray
     table_torque: np.ndarray
+    own: tuple  # the kind's record of its own settings ([load.<kind>]); () for none
 
 
 class ComparatorFrontEnd(NamedTuple):
@@ -184,8 +185,5 @@ class SimulationParams(NamedTuple):
     initial_speed_m: float  # rad/s
 
 
-LOAD_NONE, LOAD_CONSTANT, LOAD_STEP, LOAD_RAMP, LOAD_FAN, LOAD_TABLE, LOAD_LOCKED = range(7)
-LOAD_KINDS = {"none": 0, "constant": 1, "step": 2, "ramp": 3, "fan": 4, "table": 5,
-              "locked": 6}
 REFERENCE_STEP, REFERENCE_RAMP, REFERENCE_TABLE = range(3)
 REFERENCE_KINDS = {"step": 0, "ramp": 1, "table": 2}

@@ -1,5 +1,7 @@
 """Time profiles shared by the speed reference and the load: step, ramp, piecewise-linear table."""
 
+from itertools import pairwise
+
 import numpy as np
 from numba import njit
 
@@ -26,7 +28,7 @@ def profile_value(
     interpolated linearly and held constant outside its time range.
     """
     if kind == PROFILE_TABLE:
-        return _interpolate(t, table_time, table_value)
+        return interpolate(t, table_time, table_value)
     if t < start_time:
         return initial
     if kind == PROFILE_RAMP and t < start_time + ramp_duration:
@@ -35,7 +37,7 @@ def profile_value(
 
 
 @njit(cache=True)
-def _interpolate(t: float, times: np.ndarray, values: np.ndarray) -> float:
+def interpolate(t: float, times: np.ndarray, values: np.ndarray) -> float:
     """Piecewise-linear lookup held constant outside the table.
 
     Written out rather than ``np.interp``: merely having ``np.interp`` on the path of the
@@ -51,3 +53,9 @@ def _interpolate(t: float, times: np.ndarray, values: np.ndarray) -> float:
         j += 1
     fraction = (t - times[j - 1]) / (times[j] - times[j - 1])
     return values[j - 1] + fraction * (values[j] - values[j - 1])
+
+
+def sloped_segments(times: list[float], values: list[float]) -> list[tuple[float, float]]:
+    """The segments ``(t0, t1)`` of a piecewise-linear table along which its value changes."""
+    points = list(zip(times, values, strict=True))
+    return [(t0, t1) for (t0, v0), (t1, v1) in pairwise(points) if v0 != v1]

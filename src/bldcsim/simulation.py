@@ -7,6 +7,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from bldcsim import loads
 from bldcsim.analysis.metrics import ScenarioTiming, compute_metrics
 from bldcsim.analysis.observer_metrics import observer_metrics
 from bldcsim.analysis.power_metrics import power_metrics
@@ -56,7 +57,7 @@ def scenario_timing(settings: Settings) -> ScenarioTiming:
         start = ref.table_time[last - 1] if changes else ref.table_time[0]
     else:
         initial, final, start = ref.initial_speed_rpm, ref.speed_rpm, ref.time
-    load_step = load.time if load.kind in ("step", "ramp") else None
+    load_step = loads.find(load.kind).step_time(load)
     if load_step is not None and load_step >= settings.simulation.duration:
         load_step = None
     return ScenarioTiming(

@@ -27,10 +27,10 @@ import warnings
 
 from scipy.optimize import brentq
 
+from bldcsim import loads
 from bldcsim.build import load_params
 from bldcsim.config import Settings, SettingsWarning
 from bldcsim.control.motor_model import RPM_TO_RAD_S, pair_torque_constant
-from bldcsim.model.mechanics import load_torque
 
 WARN_BEYOND = 1.1
 """A reference this many times the reachable speed is warned of before the run."""
@@ -45,7 +45,7 @@ def reachable_speed_rpm(settings: Settings, sense: float, t: float) -> float:
     link's voltage under the load at ``t`` (module docstring); 0 for a locked rotor or a load
     beyond the stall torque."""
     m, inv = settings.motor, settings.inverter
-    if settings.load.kind == "locked":
+    if loads.find(settings.load.kind).locks_shaft:
         return 0.0
     k_m = pair_torque_constant(m)
     loop = 2.0 * (m.resistance + inv.on_resistance) + (
@@ -55,7 +55,7 @@ def reachable_speed_rpm(settings: Settings, sense: float, t: float) -> float:
 
     def shortfall(speed: float) -> float:  # volts needed above the link's to hold ``speed``
         omega = sense * speed
-        torque = (load_torque(t, omega, load) + m.damping * omega
+        torque = (loads.load_torque(t, omega, load) + m.damping * omega
                   + (m.friction_torque * sense if speed > 0.0 else 0.0))
         return k_m * speed + (loop + overlap * speed) * torque * sense / k_m - inv.dc_voltage
 

@@ -40,11 +40,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 import pandas as pd
 
+from bldcsim import loads
 from bldcsim.analysis.reach import reachable_speed_rpm
 from bldcsim.config import FAULT_FIELDS, Settings
 from bldcsim.control.loss_of_sync import SYNC_LOSS_NAMES, SYNC_LOSS_NONE
@@ -57,6 +57,7 @@ from bldcsim.control.protection import (
 )
 from bldcsim.control.supervisor import RUNNING
 from bldcsim.params import ControllerParams
+from bldcsim.profiles import sloped_segments
 
 OK = "ok"
 NOT_TRACKING = "not_tracking"
@@ -210,7 +211,7 @@ def _reference_changes(settings: Settings) -> list[tuple[float, float]]:
     """Intervals ``(a, b)`` in which the reference changes (``a == b`` for a step)."""
     ref = settings.reference
     if ref.kind == "table":
-        return _sloped_segments(ref.table_time, ref.table_speed_rpm)
+        return sloped_segments(ref.table_time, ref.table_speed_rpm)
     if ref.speed_rpm == ref.initial_speed_rpm or ref.time <= 0.0 and ref.kind == "step":
         return []
     return [(ref.time, ref.time + (ref.ramp_duration if ref.kind == "ramp" else 0.0))]
@@ -218,18 +219,7 @@ def _reference_changes(settings: Settings) -> list[tuple[float, float]]:
 
 def _load_changes(settings: Settings) -> list[tuple[float, float]]:
     """Intervals in which the load torque changes (speed-dependent loads do not count)."""
-    load = settings.load
-    if load.kind == "table":
-        return _sloped_segments(load.table_time, load.table_torque)
-    if load.kind in ("step", "ramp") and load.torque != load.initial_torque:
-        return [(load.time, load.time + (load.ramp_duration if load.kind == "ramp" else 0.0))]
-    return []
-
-
-def _sloped_segments(times: list[float], values: list[float]) -> list[tuple[float, float]]:
-    """The segments of a piecewise-linear table along which its value changes."""
-    points = list(zip(times, values, strict=True))
-    return [(t0, t1) for (t0, v0), (t1, v1) in pairwise(points) if v0 != v1]
+    return loads.find(settings.load.kind).changes(settings.load)
 
 
 def _start_failure(t, speed, mode, stretches: list[HeldStretch], settings: Settings) -> str:

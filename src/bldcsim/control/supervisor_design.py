@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from bldcsim import loads
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.ipd import WAIT_MARGIN_STEPS, detection_pulse_steps
@@ -192,18 +193,10 @@ def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: fl
 
 
 def _starting_load(settings: Settings, speed: float) -> float:
-    """The load torque at t = 0 (a fan's at ``speed``, mechanical rad/s), N·m."""
-    ld = settings.load
-    if ld.kind == "constant":
-        return ld.torque
-    if ld.kind == "fan":
-        fan = (ld.fan_speed_rpm or settings.motor.rated_speed_rpm) * RPM_TO_RAD_S
-        return ld.torque * (speed / fan) ** 2
-    if ld.kind in ("step", "ramp"):
-        return ld.torque if ld.kind == "step" and ld.time <= 0.0 else ld.initial_torque
-    if ld.kind == "table":
-        return float(np.interp(0.0, ld.table_time, ld.table_torque))
-    return 0.0
+    """The load torque at t = 0 at the speed ``|speed|`` (mechanical rad/s; a fan's drag
+    brakes the start in either sense), N·m."""
+    load = loads.load_params(settings.load, settings.motor.rated_speed_rpm)
+    return loads.load_torque(0.0, abs(speed), load)
 
 
 def ripple_steps(settings: Settings, nominal: MotorSettings, align_current: float) -> int:

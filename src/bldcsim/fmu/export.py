@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from bldcsim import loads
 from bldcsim.build import check_buildable
 from bldcsim.config import ConfigError, Settings
 from bldcsim.scenarios import settings_to_toml
@@ -80,7 +81,7 @@ def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
         raise ConfigError(f"bldcsim fmu needs pythonfmu, the fmu extra ({error}): "
                           'pip install "bldcsim[fmu]"') from None
     check_buildable(settings)
-    if settings.load.kind == "locked":
+    if loads.find(settings.load.kind).locks_shaft:
         raise ConfigError("load.kind: 'locked' holds the shaft with a brake; an FMU with a "
                           "load torque input needs another kind")
     out = Path(out)

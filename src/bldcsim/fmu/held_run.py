@@ -19,12 +19,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bldcsim import loads
 from bldcsim.analysis.verdict import STATUSES, Verdict, judge
 from bldcsim.config import ConfigError, Settings
 from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
 from bldcsim.engine import PROTECTION, ROWS, STATUS_OK, chunk_runner
-from bldcsim.params import LOAD_TABLE, REFERENCE_TABLE
+from bldcsim.params import REFERENCE_TABLE
 from bldcsim.simulation import CompiledRun, RunSnapshot, _frame
 
 CHANGE_WIDTH_S = 1e-9  # a held value's change, as the judged table shows it: a ramp this long
@@ -62,7 +63,7 @@ class HeldInputRun(CompiledRun):
 
     def __init__(self, settings: Settings, speed_ref_rpm: float = 0.0,
                  load_torque_nm: float = 0.0) -> None:
-        if settings.load.kind == "locked":
+        if loads.find(settings.load.kind).locks_shaft:
             raise ConfigError("load.kind: 'locked' holds the shaft with a brake; a drive with "
                               "a load torque input needs another kind")
         super().__init__(settings)
@@ -72,8 +73,8 @@ class HeldInputRun(CompiledRun):
             reference=self.control.reference._replace(kind=REFERENCE_TABLE))
         self.tables = self.tables._replace(reference_time=np.array([0.0, 1.0]),
                                            reference_speed=self._speed_table)
-        self.load = self.load._replace(kind=LOAD_TABLE, table_time=np.array([0.0, 1.0]),
-                                       table_torque=self._load_table)
+        self.load = self.load._replace(kind=loads.code("table"), table_time=np.array([0.0, 1.0]),
+                                       table_torque=self._load_table, own=())
         self._run_to = chunk_runner(self.plant, self.load, self.sensors, self.control,
                                     self.tables, self.sim, self.loop, self.record, self.faults)
         self._history: dict[str, list[tuple[float, float]]] = {"speed": [], "load": []}

@@ -1,4 +1,5 @@
-"""The shaft and its load (paper eq. 3, signs corrected), with Coulomb friction.
+"""The shaft (paper eq. 3, signs corrected), with Coulomb friction; its load torque is
+:mod:`bldcsim.loads`.
 
 Theory, "The shaft" gives the equations.
 """
@@ -6,53 +7,6 @@ Theory, "The shaft" gives the equations.
 import math
 
 from numba import njit
-
-from bldcsim.params import (
-    LOAD_CONSTANT,
-    LOAD_FAN,
-    LOAD_NONE,
-    LOAD_RAMP,
-    LOAD_STEP,
-    LOAD_TABLE,
-    LoadParams,
-)
-from bldcsim.profiles import PROFILE_RAMP, PROFILE_STEP, PROFILE_TABLE, profile_value
-
-
-@njit(cache=True)
-def load_torque(t: float, omega_m: float, load: LoadParams) -> float:
-    """Load torque ``T_L`` in N·m at time ``t`` and speed ``omega_m`` (rad/s).
-
-    Positive torque brakes forward rotation. A fan load is ``torque·(ω/ω_fan)·|ω/ω_fan|``, so it
-    always opposes motion; the other kinds are active torques that do not depend on speed. A
-    locked shaft is held by its brake in the plant, and has no load torque here.
-    """
-    kind = load.kind
-    if kind == LOAD_NONE:
-        return 0.0
-    if kind == LOAD_CONSTANT:
-        return load.torque
-    if kind == LOAD_FAN:
-        ratio = omega_m / load.fan_speed
-        return load.torque * ratio * abs(ratio)
-    if kind == LOAD_STEP:
-        profile = PROFILE_STEP
-    elif kind == LOAD_RAMP:
-        profile = PROFILE_RAMP
-    elif kind == LOAD_TABLE:
-        profile = PROFILE_TABLE
-    else:
-        return 0.0
-    return profile_value(
-        t,
-        profile,
-        load.initial_torque,
-        load.torque,
-        load.time,
-        load.ramp_duration,
-        load.table_time,
-        load.table_torque,
-    )
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ brakes in both directions.
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from bldcsim import loads
 from bldcsim.config import ConfigError, ControllerMotorSettings, Settings
 from bldcsim.tuning.cases import Case
 from bldcsim.tuning.values import setting_value
@@ -69,7 +70,7 @@ def study_cases(settings: Settings, draws: Sequence[Mapping[str, float]],
 def _signed(settings: Settings, values: Mapping[str, float], direction: str) -> Case:
     """The reference (and an active load) of a case in ``direction``."""
     sign = DIRECTIONS[direction]
-    keys = REFERENCE_KEYS + (() if settings.load.kind == "fan" else LOAD_KEYS)
+    keys = REFERENCE_KEYS + (() if loads.find(settings.load.kind).opposes_motion else LOAD_KEYS)
     signed: Case = {}
     for key in keys:
         value = values.get(key, setting_value(settings, key))
