@@ -111,7 +111,26 @@ def supervisor() -> str:
     return "\n".join(lines)
 
 
+def fault_kinds() -> str:
+    """The fault kinds (:mod:`bldcsim.fault_kinds`) as a Markdown table: each kind, the fields
+    it needs (with their choices) and what happens."""
+    import typing
+
+    from bldcsim import fault_kinds as registry
+    from bldcsim.config import FaultSettings
+
+    def shown(name: str) -> str:
+        choices = typing.get_args(typing.get_args(FaultSettings.model_fields[name].annotation)[0])
+        return f"`{name}`" + (f" ({'/'.join(f'`{c}`' for c in choices)})" if choices else "")
+
+    lines = ["| kind | needs | what happens |", "|---|---|---|"]
+    lines += [f"| `{kind.name}` | {', '.join(shown(name) for name in kind.fields)} | "
+              f"{kind.description} |" for kind in registry.kinds()]
+    return "\n".join(lines)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {"criteria": criteria, "departures": departures,
+                                            "fault_kinds": fault_kinds,
                                             "motor_library": motor_library,
                                             "supervisor": supervisor}
 

@@ -11,7 +11,8 @@ ROOT = Path(bldcsim.__file__).parent
 LAYERS = (
     ("bldcsim.signals", "bldcsim.emf_shapes", "bldcsim.profiles", "bldcsim.params",
      "bldcsim.jit_cache", "bldcsim.numba_internals", "bldcsim.inlining", "bldcsim.files",
-     "bldcsim.progress", "bldcsim.motors", "bldcsim.state_layout", "bldcsim.loads"),
+     "bldcsim.progress", "bldcsim.motors", "bldcsim.state_layout", "bldcsim.loads",
+     "bldcsim.fault_kinds"),
     ("bldcsim.config", "bldcsim.scenarios"),
     ("bldcsim.model", "bldcsim.control", "bldcsim.c"),
     ("bldcsim.engine", "bldcsim.paused_loop", "bldcsim.build"),

@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from bldcsim import loads
+from bldcsim import fault_kinds, loads
 from bldcsim.config import ConfigError, MotorSettings, Settings, plant_step, whole_ratio
 from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control.emf_position import angle_table, identity_angle_table
@@ -212,37 +212,16 @@ def controller_tables(settings: Settings) -> ControllerTables:
     )
 
 
-PHASES = {"a": 0, "b": 1, "c": 2}
 
 
 def fault_params(settings: Settings) -> FaultParams:
-    """The injected faults' activation times and values; where a kind repeats for the same
-    switch, phase or sensor, the earliest entry counts."""
-    f = no_faults()
-    sag = None
+    """The injected faults' activation times and values, each entry written by its kind
+    (:mod:`bldcsim.fault_kinds`) in the order of their times: where a kind repeats for the
+    same switch, phase or sensor, the earliest entry counts."""
+    record = no_faults()
     for fault in sorted(settings.faults, key=lambda entry: entry.time):
-        if fault.kind == "open_switch":
-            index = (PHASES[fault.leg], 0 if fault.switch == "upper" else 1)
-            f.open_switch_time[index] = min(f.open_switch_time[index], fault.time)
-        elif fault.kind == "open_phase":
-            x = PHASES[fault.phase]
-            f.open_phase_time[x] = min(f.open_phase_time[x], fault.time)
-        elif fault.kind == "hall_stuck":
-            j = fault.sensor - 1
-            if fault.time < f.hall_stuck_time[j]:
-                f.hall_stuck_time[j], f.hall_stuck_level[j] = fault.time, fault.level
-        elif fault.kind in ("current_sensor_gain", "current_sensor_offset"):
-            x = PHASES[fault.phase]
-            times, values = ((f.current_gain_time, f.current_gain)
-                             if fault.kind == "current_sensor_gain"
-                             else (f.current_offset_time, f.current_offset))
-            if fault.time < times[x]:
-                times[x], values[x] = fault.time, fault.value
-        elif sag is None:  # dc_voltage_sag
-            sag = fault
-    if sag is None:
-        return f
-    return f._replace(sag_time=sag.time, sag_voltage=sag.voltage, sag_duration=sag.duration)
+        record = fault_kinds.find(fault.kind).write(fault, record)
+    return record
 
 
 def check_buildable(settings: Settings) -> None:

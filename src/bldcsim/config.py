@@ -24,7 +24,7 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
-from bldcsim import loads
+from bldcsim import fault_kinds, loads
 from bldcsim.motors.datasheet import star_equivalent
 
 __all__ = [
@@ -1053,46 +1053,32 @@ class ProtectionSettings(_Section):
     )
 
 
-FAULT_FIELDS: dict[str, tuple[str, ...]] = {
-    "open_switch": ("leg", "switch"),
-    "open_phase": ("phase",),
-    "hall_stuck": ("sensor", "level"),
-    "current_sensor_gain": ("phase", "value"),
-    "current_sensor_offset": ("phase", "value"),
-    "dc_voltage_sag": ("voltage", "duration"),
-}
-"""The fields each fault kind needs (besides ``kind`` and ``time``); no others are allowed."""
-
-
 class FaultSettings(_Section):
-    """One injected fault, from ``time`` on (taken at the next control instant)."""
+    """One injected fault, from ``time`` on (taken at the next control instant). The kinds
+    are the modules of :mod:`bldcsim.fault_kinds`; each needs some of the fields below and
+    takes no other."""
 
-    kind: Literal["open_switch", "open_phase", "hall_stuck", "current_sensor_gain",
-                  "current_sensor_offset", "dc_voltage_sag"] = Field(
-        description="open_switch: a switch that never conducts (its diode still does); "
-        "open_phase: a broken phase lead; hall_stuck: a Hall sensor stuck at a level; "
-        "current_sensor_gain / _offset: a current sensor's gain factor or offset; "
-        "dc_voltage_sag: the supply ramps down to `voltage` over `duration`")
+    kind: Literal[fault_kinds.names()] = Field(  # type: ignore[valid-type]
+        description="; ".join(f"{kind.name}: {kind.description}"
+                              for kind in fault_kinds.kinds()))
     time: float = Field(ge=0, description="when the fault appears [s]")
-    leg: Literal["a", "b", "c"] | None = Field(None, description="open_switch: the leg")
-    switch: Literal["upper", "lower"] | None = Field(None, description="open_switch: which")
-    phase: Literal["a", "b", "c"] | None = Field(
-        None, description="open_phase, current_sensor_*: the phase")
-    sensor: int | None = Field(None, ge=1, le=3, description="hall_stuck: Hall sensor 1, 2, 3")
-    level: int | None = Field(None, ge=0, le=1, description="hall_stuck: the stuck level")
+    leg: Literal["a", "b", "c"] | None = Field(None, description="the inverter's leg")
+    switch: Literal["upper", "lower"] | None = Field(None, description="the leg's switch")
+    phase: Literal["a", "b", "c"] | None = Field(None, description="the phase")
+    sensor: int | None = Field(None, ge=1, le=3, description="the Hall sensor: 1, 2, 3")
+    level: int | None = Field(None, ge=0, le=1, description="the level a sensor reads")
     value: float | None = Field(
-        None, description="current_sensor_gain: the gain factor [-]; current_sensor_offset: "
-        "the offset [A]")
-    voltage: float | None = Field(None, ge=0, description="dc_voltage_sag: final supply [V]")
-    duration: float | None = Field(None, ge=0, description="dc_voltage_sag: ramp time [s]")
+        None, description="a sensor's error: a gain factor [-] or an offset [A], by the kind")
+    voltage: float | None = Field(None, ge=0, description="the supply's final voltage [V]")
+    duration: float | None = Field(None, ge=0, description="a ramp's time [s]")
 
     @model_validator(mode="after")
     def _fields_of_the_kind(self) -> FaultSettings:
-        needed = FAULT_FIELDS[self.kind]
+        needed = fault_kinds.find(self.kind).fields
         for name in needed:
             if getattr(self, name) is None:
                 raise ValueError(f"kind {self.kind!r} needs `{name}`")
-        for name in {f for fields in FAULT_FIELDS.values() for f in fields} - set(needed):
+        for name in set(type(self).model_fields) - set(needed) - {"kind", "time"}:
             if getattr(self, name) is not None:
                 raise ValueError(f"kind {self.kind!r} takes no `{name}` (it takes: "
                                  f"{', '.join(needed)})")

@@ -44,9 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from bldcsim import loads
+from bldcsim import fault_kinds, loads
 from bldcsim.analysis.reach import reachable_speed_rpm
-from bldcsim.config import FAULT_FIELDS, Settings
+from bldcsim.config import Settings
 from bldcsim.control.loss_of_sync import SYNC_LOSS_NAMES, SYNC_LOSS_NONE
 from bldcsim.control.parts import part_of
 from bldcsim.control.protection import (
@@ -125,7 +125,8 @@ def judge(frame: pd.DataFrame, settings: Settings, diverged: bool,
 
 def _fault_text(fault) -> str:
     """A fault entry as a person reads it."""
-    details = ", ".join(f"{name} {getattr(fault, name)}" for name in FAULT_FIELDS[fault.kind])
+    details = ", ".join(f"{name} {getattr(fault, name)}"
+                        for name in fault_kinds.find(fault.kind).fields)
     return f"{fault.kind} ({details}) at {fault.time:g} s"
 
 
