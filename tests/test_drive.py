@@ -18,7 +18,8 @@ CONTROL = Path(bldcsim.__file__).parent / "control"
 ALLOWED_OUTSIDE_CONTROL = {"bldcsim.params", "bldcsim.profiles", "bldcsim.emf_shapes",
                            "bldcsim.signals", "bldcsim.config", "bldcsim.inlining",
                            "bldcsim.c.library", "bldcsim.c.calls", "bldcsim.c.parts",
-                           "bldcsim.state_layout"}
+                           "bldcsim.state_layout",
+                           "bldcsim.loads"}  # the start-up's design reads the scenario's load
 
 
 def test_paper_preset_sensored_pi_meets_its_figures(run_sensored):
