@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from numba import njit
 
+from bldcsim.control import emf_position as ep
 from bldcsim.control import loss_of_sync as ls
+from bldcsim.control import rls
 from bldcsim.control import startup as su
 from bldcsim.control import supervisor as sv
 from bldcsim.state_layout import slots, view
@@ -99,3 +101,26 @@ def test_the_speed_loop_counts_its_samples_and_knows_its_speed_in_integers():
     assert view(loop.ints, LoopInts)["SPEED_VALID"] == 1
     floats = view(loop.floats, Loop)
     assert floats["SPEED_REF"] > 0.0 and floats["SPEED_EST"] == floats["SPEED_EST"]  # (no NaN)
+
+
+def test_the_rls_starts_from_the_nominal_shaft_with_its_counts_in_integers():
+    state = rls.new_rls_state(inertia=0.02, damping=0.004, torque_limit=10.0,
+                              output_noise=2.0, emf_bias=0.5)
+    floats = view(state.floats, rls.Rls)
+    assert floats["THETA"] == pytest.approx([0.2, 50.0, 0.0, 0.0], rel=1e-12)  # B/J, 1/J
+    # The prior covariance: (standard deviation / output noise)² on the diagonal only.
+    covariance = np.array(floats["COVARIANCE"]).reshape(rls.N, rls.N)
+    assert np.diag(covariance) == pytest.approx([0.01, 625.0, 62500.0, 0.0625], rel=1e-12)
+    assert np.count_nonzero(covariance - np.diag(np.diag(covariance))) == 0
+    assert state.ints.dtype == np.int64
+    assert view(state.ints, rls.RlsInts) == {name: 0 for name in (
+        "STARTED", "FROZEN", "SETTLED_STEPS", "LOCKED_STEPS", "RESTARTING", "SCALE_SAMPLES")}
+
+
+def test_the_emf_position_keeps_whether_its_speed_filter_started_in_an_integer():
+    state = ep.new_emf_position_state()
+    ep.rotation_sense(state, 30.0, 1, 20e-6)
+    assert view(state.ints, ep.EmfInts) == {"SPEED_FILTER_STARTED": 1}
+    assert view(state.floats, ep.Emf)["SPEED_FILTERED"] == 30.0
+    ep.restart_rotation_sense(state)
+    assert state.ints[ep.EmfInts.SPEED_FILTER_STARTED] == 0

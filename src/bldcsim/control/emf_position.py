@@ -17,24 +17,34 @@
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bldcsim.emf_shapes import TWO_PI, phase_shapes, wrap_angle
 from bldcsim.signals import clarke
+from bldcsim.state_layout import slots
 
-# Layout of the EMF-position state array.
-TURN_SENSE, E_ALPHA_PREV, E_BETA_PREV, SPEED_FILTER_STARTED, SPEED_FILTERED = range(5)
-EMF_POSITION_STATE_SIZE = 5
+# The EMF-position state: the filtered sense of turning, the last EMF vector and the filtered
+# speed in floats (Emf), whether that filter has started in ints (EmfInts, int64).
+Emf, EMF_FLOAT_SLOTS = slots("Emf", __name__, "TURN_SENSE E_ALPHA_PREV E_BETA_PREV SPEED_FILTERED")
+EmfInts, EMF_INT_SLOTS = slots("EmfInts", __name__, "SPEED_FILTER_STARTED")
+
+
+class EmfPositionState(NamedTuple):
+    """The EMF-position state (:data:`Emf`, :data:`EmfInts`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray
 TURN_SENSE_TIME_CONSTANT_S = 2e-3
 ROTATION_FILTER_TIME_CONSTANT_S = 5e-3
 ANGLE_TABLE_SIZE = 3600
 
 
-def new_emf_position_state() -> np.ndarray:
+def new_emf_position_state() -> EmfPositionState:
     """No turning sense yet."""
-    return np.zeros(EMF_POSITION_STATE_SIZE)
+    return EmfPositionState(np.zeros(EMF_FLOAT_SLOTS), np.zeros(EMF_INT_SLOTS, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -105,28 +115,30 @@ def rotation_sense(state, speed: float, direction: int, period: float) -> float:
     low-passed over :data:`ROTATION_FILTER_TIME_CONSTANT_S`, the commanded ``direction`` while
     that is zero. The filter starts on the first call (at the hand-over, see
     :func:`restart_rotation_sense`)."""
-    if state[SPEED_FILTER_STARTED] == 0.0:
-        state[SPEED_FILTER_STARTED] = 1.0
-        state[SPEED_FILTERED] = speed
+    f = state.floats
+    if state.ints[EmfInts.SPEED_FILTER_STARTED] == 0:
+        state.ints[EmfInts.SPEED_FILTER_STARTED] = 1
+        f[Emf.SPEED_FILTERED] = speed
     weight = min(period / ROTATION_FILTER_TIME_CONSTANT_S, 1.0)
-    state[SPEED_FILTERED] += weight * (speed - state[SPEED_FILTERED])
-    if state[SPEED_FILTERED] == 0.0:
+    f[Emf.SPEED_FILTERED] += weight * (speed - f[Emf.SPEED_FILTERED])
+    if f[Emf.SPEED_FILTERED] == 0.0:
         return 1.0 if direction >= 0 else -1.0
-    return 1.0 if state[SPEED_FILTERED] > 0.0 else -1.0
+    return 1.0 if f[Emf.SPEED_FILTERED] > 0.0 else -1.0
 
 
 @njit(cache=True)
 def restart_rotation_sense(state) -> None:
     """Let :func:`rotation_sense` start its filter afresh at the next call (the next hand-over)."""
-    state[SPEED_FILTER_STARTED] = 0.0
+    state.ints[EmfInts.SPEED_FILTER_STARTED] = 0
 
 
 @njit(cache=True)
 def turn_sense(state, e_alpha: float, e_beta: float, period: float) -> float:
     """Filtered sign of ``ê_prev × ê`` (+1 forward, −1 reverse, 0 unknown)."""
-    cross = state[E_ALPHA_PREV] * e_beta - state[E_BETA_PREV] * e_alpha
-    state[E_ALPHA_PREV] = e_alpha
-    state[E_BETA_PREV] = e_beta
+    f = state.floats
+    cross = f[Emf.E_ALPHA_PREV] * e_beta - f[Emf.E_BETA_PREV] * e_alpha
+    f[Emf.E_ALPHA_PREV] = e_alpha
+    f[Emf.E_BETA_PREV] = e_beta
     weight = min(period / TURN_SENSE_TIME_CONSTANT_S, 1.0)
-    state[TURN_SENSE] += weight * (np.sign(cross) - state[TURN_SENSE])
-    return np.sign(state[TURN_SENSE])
+    f[Emf.TURN_SENSE] += weight * (np.sign(cross) - f[Emf.TURN_SENSE])
+    return np.sign(f[Emf.TURN_SENSE])

@@ -37,10 +37,12 @@ from bldcsim.control.position import encoder_speed_delay, hall_speed_delay
 from bldcsim.control.settling import second_order_settling_time
 from bldcsim.inlining import INLINE
 from bldcsim.signals import Signal
+from bldcsim.state_layout import slots
 
-# Layout of the MMRAS state array.
-THETA1, THETA2, MODEL_SPEED, MODEL_ACCELERATION, REFERENCE_FILTERED, ERROR_FILTERED = range(6)
-MMRAS_STATE_SIZE = 6
+# The MMRAS state array: its gains, the reference model's speed and acceleration, and the
+# filtered reference and error of the adaptation.
+Mmras, MMRAS_STATE_SIZE = slots("Mmras", __name__, "THETA1 THETA2 MODEL_SPEED MODEL_ACCELERATION "
+                                                 "REFERENCE_FILTERED ERROR_FILTERED")
 # The model never asks for more than this share of the torque limit (Theory, "The MMRAS speed law").
 MODEL_TORQUE_SHARE = 0.7
 MODEL_LIMIT_TS = 0.5  # largest ω_n·Ts of the reference model
@@ -160,8 +162,8 @@ def build_mmras(settings: Settings, nominal: MotorSettings) -> MMRASParams:
 def new_mmras_state(params: MMRASParams, signals: np.ndarray) -> np.ndarray:
     """Initial gains, model at rest."""
     state = np.zeros(MMRAS_STATE_SIZE)
-    state[THETA1] = params.theta1_initial
-    state[THETA2] = params.theta2_initial
+    state[Mmras.THETA1] = params.theta1_initial
+    state[Mmras.THETA2] = params.theta2_initial
     _publish(state, signals)
     return state
 
@@ -176,12 +178,12 @@ def start_model(state, speed: float, mm: MMRASParams) -> None:
     through the ~1 rad/s where the normalised θ₁ law is most sensitive (θ₁ went from 0.002 to
     −0.37 N·m·s/rad, enough to brake at the torque limit when 1500 rpm was asked again).
     """
-    state[THETA1] = mm.theta1_initial
-    state[THETA2] = mm.theta2_initial
-    state[MODEL_SPEED] = speed
-    state[MODEL_ACCELERATION] = 0.0
-    state[REFERENCE_FILTERED] = 0.0
-    state[ERROR_FILTERED] = 0.0
+    state[Mmras.THETA1] = mm.theta1_initial
+    state[Mmras.THETA2] = mm.theta2_initial
+    state[Mmras.MODEL_SPEED] = speed
+    state[Mmras.MODEL_ACCELERATION] = 0.0
+    state[Mmras.REFERENCE_FILTERED] = 0.0
+    state[Mmras.ERROR_FILTERED] = 0.0
 
 
 @njit(cache=True)
@@ -189,36 +191,36 @@ def mmras_step(state, speed_ref: float, speed_est: float, load_est: float, inert
                damping: float, torque_min: float, torque_max: float, mm: MMRASParams,
                period: float) -> float:
     """One speed-loop update; returns the torque reference, N·m."""
-    error = speed_est - state[MODEL_SPEED]
-    torque = state[THETA1] * speed_ref - state[THETA2] * error
+    error = speed_est - state[Mmras.MODEL_SPEED]
+    torque = state[Mmras.THETA1] * speed_ref - state[Mmras.THETA2] * error
     if mm.load_feedforward:
         torque += load_est
     saturated = torque > torque_max or torque < torque_min
     torque = min(max(torque, torque_min), torque_max)
     # Sensitivity filter G_f = p/(s + p); p·Ts kept below 1 for the forward Euler step.
-    weight = min((damping + state[THETA2]) / inertia * period, 1.0)
-    state[REFERENCE_FILTERED] += weight * (speed_ref - state[REFERENCE_FILTERED])
-    state[ERROR_FILTERED] += weight * (error - state[ERROR_FILTERED])
+    weight = min((damping + state[Mmras.THETA2]) / inertia * period, 1.0)
+    state[Mmras.REFERENCE_FILTERED] += weight * (speed_ref - state[Mmras.REFERENCE_FILTERED])
+    state[Mmras.ERROR_FILTERED] += weight * (error - state[Mmras.ERROR_FILTERED])
     if not saturated:
-        u_f = state[REFERENCE_FILTERED]
-        state[THETA1] -= period * mm.gamma1 * error * u_f / (1.0 + u_f * u_f)
-        theta2 = state[THETA2] + period * mm.gamma2 * error * state[ERROR_FILTERED]
-        state[THETA2] = min(max(theta2, mm.theta2_min), mm.theta2_max)
+        u_f = state[Mmras.REFERENCE_FILTERED]
+        state[Mmras.THETA1] -= period * mm.gamma1 * error * u_f / (1.0 + u_f * u_f)
+        theta2 = state[Mmras.THETA2] + period * mm.gamma2 * error * state[Mmras.ERROR_FILTERED]
+        state[Mmras.THETA2] = min(max(theta2, mm.theta2_min), mm.theta2_max)
     # Reference model, critically damped unless told otherwise.
     wn = mm.natural_frequency
-    state[MODEL_ACCELERATION] += period * (wn * wn * (speed_ref - state[MODEL_SPEED])
-                                           - 2.0 * mm.damping * wn
-                                           * state[MODEL_ACCELERATION])
-    state[MODEL_SPEED] += period * state[MODEL_ACCELERATION]
+    state[Mmras.MODEL_ACCELERATION] += period * (
+        wn * wn * (speed_ref - state[Mmras.MODEL_SPEED])
+        - 2.0 * mm.damping * wn * state[Mmras.MODEL_ACCELERATION])
+    state[Mmras.MODEL_SPEED] += period * state[Mmras.MODEL_ACCELERATION]
     return torque
 
 
 @njit(cache=True, inline=INLINE)
 def _publish(state, signals) -> None:
     """The model's speed and the gains, for the record."""
-    signals[Signal.SPEED_MODEL_RPM] = state[MODEL_SPEED]
-    signals[Signal.MMRAS_THETA1] = state[THETA1]
-    signals[Signal.MMRAS_THETA2] = state[THETA2]
+    signals[Signal.SPEED_MODEL_RPM] = state[Mmras.MODEL_SPEED]
+    signals[Signal.MMRAS_THETA1] = state[Mmras.THETA1]
+    signals[Signal.MMRAS_THETA2] = state[Mmras.THETA2]
 
 
 @njit(cache=True, inline=INLINE)

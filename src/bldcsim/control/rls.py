@@ -41,6 +41,7 @@ from bldcsim.config import MotorSettings, Settings
 from bldcsim.control.motor_model import rated_emf
 from bldcsim.control.parts import Part, register
 from bldcsim.inlining import INLINE
+from bldcsim.state_layout import slots
 
 OUTPUT_NOISE_SHARE = 0.02  # default output noise, share of the largest acceleration
 WARMUP_TIME_CONSTANTS = 1.0  # filter time constants of data before the first update
@@ -93,31 +94,33 @@ def build_rls(settings: Settings, nominal: MotorSettings) -> RLSParams:
         emf_bias=EMF_BIAS_PRIOR_SHARE * nominal.resistance / nominal.ke**2,
     )
 
-# Layout of the RLS state array.
 N = 4  # parameters: B/J, 1/J, T_L/J, κ
-THETA = 0  # N values
-COVARIANCE = THETA + N  # N×N, row-major
-Y_FILTERED = COVARIANCE + N * N
-PHI_FILTERED = Y_FILTERED + 1  # N values
-SPEED_PREV = PHI_FILTERED + N
-TORQUE_PREV = SPEED_PREV + 1
-STARTED = TORQUE_PREV + 1
-FROZEN = STARTED + 1
-SETTLED_STEPS = FROZEN + 1
-SPEED_ERROR_FILTERED = SETTLED_STEPS + 1
-LOCKED_STEPS = SPEED_ERROR_FILTERED + 1
-RESTARTING = LOCKED_STEPS + 1  # 1 from a hand-back to the start-up until the observer locks
-EMF_SPEED_SUM = RESTARTING + 1  # Σ|EMF speed| over the settled periods of the scale's window
-ANGLE_SPEED_SUM = EMF_SPEED_SUM + 1  # Σ|the angle's speed| over the same periods
-SCALE_SAMPLES = ANGLE_SPEED_SUM + 1  # settled speed periods in the window so far
-P_PHI = SCALE_SAMPLES + 1  # N values: P·φ of the latest full update
-RLS_STATE_SIZE = P_PHI + N
+# The RLS state: θ, its covariance P (N×N, row-major), the filtered output and regressor, the
+# last samples, the settling filter, the EMF scale's sums over the settled periods of its
+# window and P·φ of the latest full update in floats (Rls); its counts of started, settled and
+# locked periods and of the scale's samples, whether J and B are frozen and whether it restarts
+# from a hand-back to the start-up (1 until the observer locks) in ints (RlsInts, int64).
+Rls, RLS_FLOAT_SLOTS = slots(
+    "Rls", __name__, "THETA COVARIANCE Y_FILTERED PHI_FILTERED SPEED_PREV TORQUE_PREV "
+    "SPEED_ERROR_FILTERED EMF_SPEED_SUM ANGLE_SPEED_SUM P_PHI",
+    {"THETA": N, "COVARIANCE": N * N, "PHI_FILTERED": N, "P_PHI": N})
+RlsInts, RLS_INT_SLOTS = slots("RlsInts", __name__, "STARTED FROZEN SETTLED_STEPS LOCKED_STEPS "
+                                                    "RESTARTING SCALE_SAMPLES")
+
+
+class RlsState(NamedTuple):
+    """The RLS state (:data:`Rls`, :data:`RlsInts`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray
+
+
 EMF_SCALE_RANGE = (0.5, 2.0)  # the EMF's scale against the nominal Ke is taken within this
 EMF_SCALE_WINDOW_S = 0.09  # settled time after the freeze the scale is the mean over
 
 
 def new_rls_state(inertia: float, damping: float, torque_limit: float,
-                  output_noise: float, emf_bias: float) -> np.ndarray:
+                  output_noise: float, emf_bias: float) -> RlsState:
     """Start from the controller's nominal J and B, no load, no EMF bias.
 
     RLS with unit weights treats ``P`` as the parameter covariance in units of the output noise
@@ -126,19 +129,20 @@ def new_rls_state(inertia: float, damping: float, torque_limit: float,
     can still be learnt) and of 1/J, the torque limit's T/J for T_L/J, and ``emf_bias``
     (rad/s per N·m) for κ.
     """
-    state = np.zeros(RLS_STATE_SIZE)
-    state[THETA:THETA + N] = (damping / inertia, 1.0 / inertia, 0.0, 0.0)
+    f = np.zeros(RLS_FLOAT_SLOTS)
+    f[Rls.THETA:Rls.THETA + N] = (damping / inertia, 1.0 / inertia, 0.0, 0.0)
     scales = (max(damping / inertia, 0.1), 1.0 / inertia, torque_limit / inertia, emf_bias)
     for j in range(N):
-        state[COVARIANCE + (N + 1) * j] = (scales[j] / output_noise) ** 2
-    return state
+        f[Rls.COVARIANCE + (N + 1) * j] = (scales[j] / output_noise) ** 2
+    return RlsState(f, np.zeros(RLS_INT_SLOTS, dtype=np.int64))
 
 
 @njit(cache=True)
 def rls_estimates(state) -> tuple[float, float, float]:
     """``(Ĵ, B̂, T̂_L)`` from θ."""
-    theta_2 = max(state[THETA + 1], 1e-12)
-    return 1.0 / theta_2, state[THETA] / theta_2, state[THETA + 2] / theta_2
+    f = state.floats
+    theta_2 = max(f[Rls.THETA + 1], 1e-12)
+    return 1.0 / theta_2, f[Rls.THETA] / theta_2, f[Rls.THETA + 2] / theta_2
 
 
 @njit(cache=True)
@@ -148,7 +152,7 @@ def rls_update(state, speed: float, speed_angle: float, torque_mean: float, spee
 
     Parameters
     ----------
-    state : float array
+    state : RlsState
         RLS state, updated in place.
     speed : float
         Mean EMF speed ``|ê|/(Ke_nominal·|f|)`` over the speed period that just ended, rad/s.
@@ -169,40 +173,42 @@ def rls_update(state, speed: float, speed_angle: float, torque_mean: float, spee
         periods to start.
     rls : RLSParams
     """
-    if state[STARTED] == 0.0 or state[RESTARTING] > 0.0:
-        state[LOCKED_STEPS] = state[LOCKED_STEPS] + 1.0 if emf > rls.start_emf and locked else 0.0
-        if state[LOCKED_STEPS] >= rls.lock_steps:
-            state[STARTED] = 1.0
-            state[RESTARTING] = 0.0
-            state[SPEED_PREV] = speed
-            state[TORQUE_PREV] = torque_mean
+    f, c = state.floats, state.ints
+    if c[RlsInts.STARTED] == 0 or c[RlsInts.RESTARTING] > 0:
+        locking = emf > rls.start_emf and locked
+        c[RlsInts.LOCKED_STEPS] = c[RlsInts.LOCKED_STEPS] + 1 if locking else 0
+        if c[RlsInts.LOCKED_STEPS] >= rls.lock_steps:
+            c[RlsInts.STARTED] = 1
+            c[RlsInts.RESTARTING] = 0
+            f[Rls.SPEED_PREV] = speed
+            f[Rls.TORQUE_PREV] = torque_mean
         return
     a = rls.filter_weight
-    if (state[FROZEN] > 0.0 and state[SETTLED_STEPS] >= rls.settle_steps
-            and state[SCALE_SAMPLES] < rls.scale_steps):
-        state[EMF_SPEED_SUM] += abs(speed)
-        state[ANGLE_SPEED_SUM] += abs(speed_angle)
-        state[SCALE_SAMPLES] += 1.0
-    y = (speed - state[SPEED_PREV]) / rls.period
-    phi = (-0.5 * (speed + state[SPEED_PREV]), 0.5 * (torque_mean + state[TORQUE_PREV]), -1.0,
-           (torque_mean - state[TORQUE_PREV]) / rls.period)
-    state[SPEED_PREV] = speed
-    state[TORQUE_PREV] = torque_mean
+    if (c[RlsInts.FROZEN] > 0 and c[RlsInts.SETTLED_STEPS] >= rls.settle_steps
+            and c[RlsInts.SCALE_SAMPLES] < rls.scale_steps):
+        f[Rls.EMF_SPEED_SUM] += abs(speed)
+        f[Rls.ANGLE_SPEED_SUM] += abs(speed_angle)
+        c[RlsInts.SCALE_SAMPLES] += 1
+    y = (speed - f[Rls.SPEED_PREV]) / rls.period
+    phi = (-0.5 * (speed + f[Rls.SPEED_PREV]), 0.5 * (torque_mean + f[Rls.TORQUE_PREV]), -1.0,
+           (torque_mean - f[Rls.TORQUE_PREV]) / rls.period)
+    f[Rls.SPEED_PREV] = speed
+    f[Rls.TORQUE_PREV] = torque_mean
     speed_error = speed_smooth - speed_ref
-    if state[STARTED] == 1.0:  # first pair of samples: start the filters on them
-        state[Y_FILTERED] = y
-        state[PHI_FILTERED:PHI_FILTERED + N] = phi
-        state[SPEED_ERROR_FILTERED] = speed_error
-    state[Y_FILTERED] += a * (y - state[Y_FILTERED])
-    state[SPEED_ERROR_FILTERED] += rls.settle_weight * (speed_error
-                                                         - state[SPEED_ERROR_FILTERED])
+    if c[RlsInts.STARTED] == 1:  # first pair of samples: start the filters on them
+        f[Rls.Y_FILTERED] = y
+        f[Rls.PHI_FILTERED:Rls.PHI_FILTERED + N] = phi
+        f[Rls.SPEED_ERROR_FILTERED] = speed_error
+    f[Rls.Y_FILTERED] += a * (y - f[Rls.Y_FILTERED])
+    f[Rls.SPEED_ERROR_FILTERED] += rls.settle_weight * (speed_error
+                                                         - f[Rls.SPEED_ERROR_FILTERED])
     for j in range(N):
-        state[PHI_FILTERED + j] += a * (phi[j] - state[PHI_FILTERED + j])
-    state[STARTED] += 1.0
-    if state[STARTED] <= rls.warmup_steps:
+        f[Rls.PHI_FILTERED + j] += a * (phi[j] - f[Rls.PHI_FILTERED + j])
+    c[RlsInts.STARTED] += 1
+    if c[RlsInts.STARTED] <= rls.warmup_steps:
         return
     _track_settling(state, speed_ref, rls)
-    if state[FROZEN] == 0.0:
+    if c[RlsInts.FROZEN] == 0:
         _full_update(state, rls.forgetting)
     else:
         _load_update(state, rls.load_random_walk / rls.output_noise**2)
@@ -220,19 +226,21 @@ def emf_scale(state, rls: RLSParams) -> float:
     estimate's lag), so the scale is taken at a settled speed, and held (a later load would
     move it by the resistance's error times the current).
     """
-    if state[SCALE_SAMPLES] < rls.scale_steps or not state[ANGLE_SPEED_SUM] > 0.0:
+    f, c = state.floats, state.ints
+    if c[RlsInts.SCALE_SAMPLES] < rls.scale_steps or not f[Rls.ANGLE_SPEED_SUM] > 0.0:
         return 1.0
     low, high = EMF_SCALE_RANGE
-    return min(max(state[EMF_SPEED_SUM] / state[ANGLE_SPEED_SUM], low), high)
+    return min(max(f[Rls.EMF_SPEED_SUM] / f[Rls.ANGLE_SPEED_SUM], low), high)
 
 
 @njit(cache=True)
 def rls_restart(state) -> None:
     """After a hand-back to the start-up: keep θ, P and the freeze of J and B, and let
     :func:`rls_update` wait for the lock, then start its filters and settling test afresh."""
-    state[RESTARTING] = 1.0
-    state[LOCKED_STEPS] = 0.0
-    state[SETTLED_STEPS] = 0.0
+    c = state.ints
+    c[RlsInts.RESTARTING] = 1
+    c[RlsInts.LOCKED_STEPS] = 0
+    c[RlsInts.SETTLED_STEPS] = 0
 
 
 @njit(cache=True)
@@ -243,56 +251,59 @@ def _track_settling(state, speed_ref: float, rls: RLSParams) -> None:
     the speed estimate's own noise can exceed the band, and a test on single samples would
     then never freeze, leaving J and B free to take up the next load step.
     """
+    f, c = state.floats, state.ints
     band = rls.settle_band * abs(speed_ref)
-    if speed_ref != 0.0 and abs(state[SPEED_ERROR_FILTERED]) <= band:
-        state[SETTLED_STEPS] += 1.0
+    if speed_ref != 0.0 and abs(f[Rls.SPEED_ERROR_FILTERED]) <= band:
+        c[RlsInts.SETTLED_STEPS] += 1
     else:
-        state[SETTLED_STEPS] = 0.0
-    if state[SETTLED_STEPS] >= rls.settle_steps:
-        state[FROZEN] = 1.0
+        c[RlsInts.SETTLED_STEPS] = 0
+    if c[RlsInts.SETTLED_STEPS] >= rls.settle_steps:
+        c[RlsInts.FROZEN] = 1
 
 
 @njit(cache=True)
 def _full_update(state, forgetting: float) -> None:
     """Eqs. (23)–(25) on all the parameters, element by element in the state array (the
     compiled loop allocates no array)."""
-    phi, p_phi = PHI_FILTERED, P_PHI
+    f = state.floats
+    phi, p_phi = Rls.PHI_FILTERED, Rls.P_PHI
     for j in range(N):
         total = 0.0
         for m in range(N):
-            total += state[COVARIANCE + N * j + m] * state[phi + m]
-        state[p_phi + j] = total
+            total += f[Rls.COVARIANCE + N * j + m] * f[phi + m]
+        f[p_phi + j] = total
     denominator = forgetting
-    error = state[Y_FILTERED]
+    error = f[Rls.Y_FILTERED]
     for j in range(N):
-        denominator += state[phi + j] * state[p_phi + j]
-        error -= state[phi + j] * state[THETA + j]
+        denominator += f[phi + j] * f[p_phi + j]
+        error -= f[phi + j] * f[Rls.THETA + j]
     for j in range(N):
-        state[THETA + j] += state[p_phi + j] / denominator * error
+        f[Rls.THETA + j] += f[p_phi + j] / denominator * error
     for j in range(N):
-        gain = state[p_phi + j] / denominator
+        gain = f[p_phi + j] / denominator
         for m in range(N):
-            slot = COVARIANCE + N * j + m
-            state[slot] = (state[slot] - gain * state[p_phi + m]) / forgetting
+            slot = Rls.COVARIANCE + N * j + m
+            f[slot] = (f[slot] - gain * f[p_phi + m]) / forgetting
 
 
 @njit(cache=True)
 def _load_update(state, random_walk: float) -> None:
     """Track T_L/J alone (J, B and κ frozen), its covariance growing as a random walk."""
-    phi_3 = state[PHI_FILTERED + 2]
-    residual = state[Y_FILTERED]
+    f = state.floats
+    phi_3 = f[Rls.PHI_FILTERED + 2]
+    residual = f[Rls.Y_FILTERED]
     for j in range(N):
-        residual -= state[PHI_FILTERED + j] * state[THETA + j]
-    slot = COVARIANCE + (N + 1) * 2
-    p_33 = state[slot] + random_walk
+        residual -= f[Rls.PHI_FILTERED + j] * f[Rls.THETA + j]
+    slot = Rls.COVARIANCE + (N + 1) * 2
+    p_33 = f[slot] + random_walk
     gain = p_33 * phi_3 / (1.0 + phi_3 * p_33 * phi_3)
-    state[THETA + 2] += gain * residual
-    state[slot] = p_33 * (1.0 - gain * phi_3)
-    if not math.isfinite(state[THETA + 2]):
-        state[THETA + 2] = 0.0
+    f[Rls.THETA + 2] += gain * residual
+    f[slot] = p_33 * (1.0 - gain * phi_3)
+    if not math.isfinite(f[Rls.THETA + 2]):
+        f[Rls.THETA + 2] = 0.0
 
 
-def new_rls_part_state(params: RLSParams, signals: np.ndarray) -> np.ndarray:
+def new_rls_part_state(params: RLSParams, signals: np.ndarray) -> RlsState:
     """:func:`new_rls_state` from the nominal shaft."""
     return new_rls_state(params.inertia, params.damping, params.torque_limit,
                          params.output_noise, params.emf_bias)
@@ -310,9 +321,10 @@ def rls_part_update(params, state, speed, speed_angle, torque_mean, speed_ref, s
 def rls_part_estimates(params, state):
     """``(Ĵ, B̂, identified, r)``: the J and B of the drive's model (``J/r``, ``B/r``) once the
     updates have started, and the scale :func:`emf_scale` that makes them the motor's own."""
+    c = state.ints
     inertia, damping, _ = rls_estimates(state)
     scale = emf_scale(state, params)
-    return inertia * scale, damping * scale, state[STARTED] > 0.0, scale
+    return inertia * scale, damping * scale, c[RlsInts.STARTED] > 0, scale
 
 
 @njit(cache=True, inline=INLINE)

@@ -57,7 +57,7 @@ class SMOState(NamedTuple):
     """The source's state arrays, one per component."""
 
     smo: np.ndarray  # bldcsim.control.smo
-    emf_position: np.ndarray  # bldcsim.control.emf_position
+    emf_position: ep.EmfPositionState
     speed_observer: np.ndarray  # bldcsim.control.speed_observer
 
 

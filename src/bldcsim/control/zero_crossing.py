@@ -144,7 +144,7 @@ class ZeroCrossingState(NamedTuple):
 
     floats: np.ndarray  # Floats
     ints: np.ndarray  # Ints, int64
-    emf_position: np.ndarray  # bldcsim.control.emf_position
+    emf_position: ep.EmfPositionState
 
 
 def build_zero_crossing(settings: Settings, nominal: MotorSettings) -> ZeroCrossingParams:
