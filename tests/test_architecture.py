@@ -12,7 +12,7 @@ LAYERS = (
     ("bldcsim.signals", "bldcsim.emf_shapes", "bldcsim.profiles", "bldcsim.params",
      "bldcsim.jit_cache", "bldcsim.numba_internals", "bldcsim.inlining", "bldcsim.files",
      "bldcsim.progress", "bldcsim.motors", "bldcsim.state_layout", "bldcsim.loads",
-     "bldcsim.fault_kinds"),
+     "bldcsim.fault_kinds", "bldcsim.registry"),
     ("bldcsim.config", "bldcsim.scenarios"),
     ("bldcsim.model", "bldcsim.control", "bldcsim.c"),
     ("bldcsim.engine", "bldcsim.paused_loop", "bldcsim.build"),

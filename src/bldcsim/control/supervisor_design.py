@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 
-from bldcsim import loads
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.ipd import WAIT_MARGIN_STEPS, detection_pulse_steps
 from bldcsim.control.motor_model import RPM_TO_RAD_S, rated_emf
 from bldcsim.emf_shapes import half_ramp_rad
+from bldcsim.loads import load_params, load_torque
 from bldcsim.params import LossOfSyncParams, StartupParams
 
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
@@ -195,8 +195,8 @@ def start_acceleration(settings: Settings, nominal: MotorSettings, end_speed: fl
 def _starting_load(settings: Settings, speed: float) -> float:
     """The load torque at t = 0 at the speed ``|speed|`` (mechanical rad/s; a fan's drag
     brakes the start in either sense), N·m."""
-    load = loads.load_params(settings.load, settings.motor.rated_speed_rpm)
-    return loads.load_torque(0.0, abs(speed), load)
+    load = load_params(settings.load, settings.motor.rated_speed_rpm)
+    return load_torque(0.0, abs(speed), load)
 
 
 def ripple_steps(settings: Settings, nominal: MotorSettings, align_current: float) -> int:

@@ -13,6 +13,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from bldcsim.registry import Registry
+
 PHASES = {"a": 0, "b": 1, "c": 2}
 """A phase's (or leg's) letter to its index in the fault record."""
 
@@ -41,40 +43,8 @@ class FaultKind:
     write: Callable[[Any, Any], Any]
 
 
-_KINDS: list[FaultKind] = []
+KINDS: Registry[FaultKind] = Registry("fault kind", "bldcsim.fault_kinds",
+                                      lambda kind: getattr(kind.write, "__module__", ""))
+"""The fault kinds, by their name."""
 
-
-def register(kind: FaultKind) -> FaultKind:
-    """Add a kind (from a module of :mod:`bldcsim.fault_kinds`).
-
-    Raises
-    ------
-    ValueError
-        For a second kind of the same name or a module outside :mod:`bldcsim.fault_kinds`.
-    """
-    module = getattr(kind.write, "__module__", "")
-    if not module.startswith("bldcsim.fault_kinds."):
-        raise ValueError(f"fault kind {kind.name!r}: a fault kind is a module of "
-                         f"bldcsim.fault_kinds (its write is from {module!r})")
-    if any(known.name == kind.name for known in _KINDS):
-        raise ValueError(f"fault kind {kind.name!r}: registered twice")
-    _KINDS.append(kind)
-    return kind
-
-
-def names() -> tuple[str, ...]:
-    """Every kind's name, in the order of registration."""
-    return tuple(kind.name for kind in _KINDS)
-
-
-def find(name: str) -> FaultKind:
-    """The kind called ``name`` (a validated ``kind``)."""
-    for kind in _KINDS:
-        if kind.name == name:
-            return kind
-    raise KeyError(f"no fault kind {name!r} (known: {', '.join(names())})")
-
-
-def kinds() -> tuple[FaultKind, ...]:
-    """The registered kinds, in the order of registration."""
-    return tuple(_KINDS)
+register, names, find, kinds = KINDS.register, KINDS.names, KINDS.find, KINDS.kinds

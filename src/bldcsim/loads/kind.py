@@ -19,6 +19,8 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from bldcsim.registry import Registry
+
 
 def no_changes(load: Any) -> list[tuple[float, float]]:
     """A load that never changes by itself (it may still depend on the speed)."""
@@ -85,7 +87,9 @@ class LoadKind:
     problem: Callable[[Any], str | None] = no_problem
 
 
-_KINDS: list[LoadKind] = []
+KINDS: Registry[LoadKind] = Registry("load kind", "bldcsim.loads",
+                                     lambda kind: getattr(kind.torque, "__module__", ""))
+"""The load kinds, by their name and their code."""
 
 
 def register(kind: LoadKind) -> LoadKind:
@@ -97,39 +101,11 @@ def register(kind: LoadKind) -> LoadKind:
         For a second kind of the same name, a module outside :mod:`bldcsim.loads`, or settings
         without their record and its builder.
     """
-    module = getattr(kind.torque, "__module__", "")
-    if not module.startswith("bldcsim.loads."):
-        raise ValueError(f"load kind {kind.name!r}: a load kind is a module of bldcsim.loads "
-                         f"(its torque is from {module!r}); the compiled loop is cached with the "
-                         "kinds the package registers")
-    if any(known.name == kind.name for known in _KINDS):
-        raise ValueError(f"load kind {kind.name!r}: registered twice")
     if (kind.settings is None) != (kind.record is None) or (kind.record is None) != (
             kind.own is None):
         raise ValueError(f"load kind {kind.name!r}: its settings, its record and `own` go "
                          "together")
-    _KINDS.append(kind)
-    return kind
+    return KINDS.register(kind)
 
 
-def names() -> tuple[str, ...]:
-    """Every kind's name, in the order of their codes."""
-    return tuple(kind.name for kind in _KINDS)
-
-
-def find(name: str) -> LoadKind:
-    """The kind called ``name`` (a validated ``[load] kind``)."""
-    for kind in _KINDS:
-        if kind.name == name:
-            return kind
-    raise KeyError(f"no load kind {name!r} (known: {', '.join(names())})")
-
-
-def code(name: str) -> int:
-    """The kind's code in the loop's record."""
-    return names().index(find(name).name)
-
-
-def kinds() -> tuple[LoadKind, ...]:
-    """The registered kinds, in the order of their codes."""
-    return tuple(_KINDS)
+names, find, code, kinds = KINDS.names, KINDS.find, KINDS.code, KINDS.kinds
