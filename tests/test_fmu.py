@@ -23,7 +23,7 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from bldcsim.analysis.verdict import STATUSES  # noqa: E402
 from bldcsim.cli import main  # noqa: E402
 from bldcsim.fmu.drive_slave import DRIVE_INPUTS, DRIVE_OUTPUTS  # noqa: E402
-from bldcsim.fmu.plant_slave import PLANT_INPUTS, PLANT_OUTPUTS  # noqa: E402
+from bldcsim.fmu.plant_slave import DUTY_INPUTS, PLANT_INPUTS, PLANT_OUTPUTS  # noqa: E402
 from bldcsim.scenarios import load_config  # noqa: E402
 
 COMMUNICATION_STEP_S = 1e-3
@@ -33,15 +33,23 @@ PLANT_WINDOW_S = 0.4  # the alignment, the go and the first 50 ms on the observe
 FINAL_SPEED_TOLERANCE_PCT = 1e-3  # the run's last row is 20 µs before the FMU's last output
 SPEED_RMS_TOLERANCE_PCT = 1e-4
 CURRENT_RMS_TOLERANCE_PCT = 1e-8
+DEAD_TIME_S = 0.5e-6
+PWM_PERIOD_S = 50e-6
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[str, Path]:
     """The paper scenario's drive FMU and plant FMU, written by ``bldcsim fmu``."""
     folder = tmp_path_factory.mktemp("fmu")
-    paths = {"drive": folder / "drive.fmu", "plant": folder / "plant.fmu"}
+    paths = {"drive": folder / "drive.fmu", "plant": folder / "plant.fmu",
+             "plant_duty": folder / "plant_duty.fmu"}
     assert main(["fmu", "paper", "--out", str(paths["drive"])]) == 0
     assert main(["fmu", "paper", "--plant-only", "--out", str(paths["plant"])]) == 0
+    # A rotor too heavy to turn in the test's time, and a dead time (the paper's inverter has
+    # none): the duties' mean voltages, less the dead time's by each current's sign.
+    assert main(["fmu", "paper", "--plant-only", "--plant-inputs", "duties", "--set",
+                 "motor.inertia=1000.0", "--set", f"inverter.dead_time={DEAD_TIME_S}",
+                 "--out", str(paths["plant_duty"])]) == 0
     return paths
 
 
@@ -63,12 +71,13 @@ def _drive_inputs(duration_s: float) -> np.ndarray:
     return signals
 
 
-@pytest.mark.parametrize("kind", ["drive", "plant"])
+@pytest.mark.parametrize("kind", ["drive", "plant", "plant_duty"])
 def test_the_model_descriptions_validate_with_units(fmus, kind):
     description = fmpy.read_model_description(str(fmus[kind]), validate=True)
     assert validate_fmu(str(fmus[kind])) == []
     inputs, outputs = {"drive": (DRIVE_INPUTS, DRIVE_OUTPUTS),
-                       "plant": (PLANT_INPUTS, PLANT_OUTPUTS)}[kind]
+                       "plant": (PLANT_INPUTS, PLANT_OUTPUTS),
+                       "plant_duty": (DUTY_INPUTS, PLANT_OUTPUTS)}[kind]
     declared = {v.name: (v.causality, v.unit) for v in description.modelVariables}
     expected = {v.name: ("input", v.unit or None) for v in inputs}
     expected.update({v.name: ("output", v.unit or None) for v in outputs})
@@ -78,7 +87,7 @@ def test_the_model_descriptions_validate_with_units(fmus, kind):
 
 def test_the_guide_documents_every_variable():
     guide = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "fmu.md").read_text()
-    for variable in DRIVE_INPUTS + DRIVE_OUTPUTS + PLANT_INPUTS + PLANT_OUTPUTS:
+    for variable in DRIVE_INPUTS + DRIVE_OUTPUTS + PLANT_INPUTS + DUTY_INPUTS + PLANT_OUTPUTS:
         assert f"`{variable.name}`" in guide, variable.name
 
 
@@ -177,6 +186,45 @@ def test_the_plant_fmu_reproduces_a_recorded_runs_currents(fmus, run_paper):
     assert result["v_dc"][-1] == pytest.approx(settings.inverter.dc_voltage)
 
 
+def test_the_duty_plant_fmu_applies_the_duties_mean_voltages_less_the_dead_times(fmus):
+    # Legs at 0.52, 0.48, 0.48 of the 300 V link put phase a 8 V above the star point, b and c
+    # 4 V below, at a standstill. Each dead time (the leg open, its diodes carrying the current)
+    # takes the leg to the rail its current flows to: leg a loses DEAD_TIME_S/PWM_PERIOD_S of
+    # its duty, legs b and c gain it, and phase a sees 4 V; its current settles at that over
+    # R = 0.4 ohm (L/R = 32.5 ms), b's and c's at half of it the other way.
+    settings = load_config("paper")
+    share = DEAD_TIME_S / PWM_PERIOD_S
+    duties = (0.52, 0.48, 0.48)
+    effective = (duties[0] - share, duties[1] + share, duties[2] + share)
+    v_a = (effective[0] - sum(effective) / 3.0) * settings.inverter.dc_voltage
+    expected = v_a / settings.motor.resistance
+    signals = np.zeros(2, dtype=[("time", float)] + [(v.name, float) for v in DUTY_INPUTS])
+    signals["time"] = [0.0, 1.0]
+    for phase, duty in zip("abc", duties, strict=True):
+        signals[f"duty_{phase}"] = duty
+    stop_s = 0.3  # 9 time constants
+    result = fmpy.simulate_fmu(str(fmus["plant_duty"]), start_time=0.0, stop_time=stop_s,
+                               step_size=PWM_PERIOD_S, output_interval=PWM_PERIOD_S,
+                               input=signals)
+    last = result[result["time"] > stop_s - 0.01]
+    assert v_a == pytest.approx(4.0, rel=1e-9)  # the dead time takes half of the 8 V
+    assert np.mean(last["i_a"]) == pytest.approx(expected, rel=2e-3)
+    assert np.mean(last["i_b"]) == pytest.approx(-expected / 2, rel=2e-3)
+    assert abs(np.mean(last["speed_rpm"])) < 0.1
+
+
+def test_a_duty_outside_0_to_1_is_refused(fmus):
+    signals = np.zeros(2, dtype=[("time", float)] + [(v.name, float) for v in DUTY_INPUTS])
+    signals["time"] = [0.0, 1e-3]
+    signals["duty_c"] = 1.5
+    messages = []
+    result = fmpy.simulate_fmu(str(fmus["plant_duty"]), stop_time=1e-4, output_interval=2e-5,
+                               input=signals, debug_logging=True,
+                               logger=lambda *args: messages.append(args[-1].decode()))
+    assert result["time"][-1] == 0.0
+    assert any("duty_c: must be in [0, 1] (got 1.5)" in message for message in messages)
+
+
 def test_a_shoot_through_is_refused(fmus):
     signals = np.zeros(2, dtype=[("time", float)] + [(v.name, float) for v in PLANT_INPUTS])
     signals["time"] = [0.0, 1e-3]
@@ -216,6 +264,8 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     _fails(capsys, ["fmu", "paper", "--out", str(tmp_path / "folder.fmu")], "folder")
     _fails(capsys, ["fmu", "paper", "--set", "load.kind=locked", "--out",
                     str(tmp_path / "x.fmu")], "load.kind")
+    _fails(capsys, ["fmu", "paper", "--plant-inputs", "duties", "--out",
+                    str(tmp_path / "x.fmu")], "--plant-only")
     _fails(capsys, ["fmu", "paper", "--set", "motor.inertia=-1", "--out",
                     str(tmp_path / "x.fmu")], "motor.inertia")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "folder.fmu"]

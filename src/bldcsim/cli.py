@@ -1,8 +1,8 @@
 """Command line: ``bldcsim run [SCENARIO] [--out DIR] [--set key=value …] [--controller pi,mmras]``,
 ``bldcsim motor [SCENARIO] [--out DIR] [--points N] [--max-torque NM]``
 (:mod:`bldcsim.characteristic`), ``bldcsim replay CAPTURE --scenario PRESET [--out DIR]``
-(:mod:`bldcsim.bench.replay`), ``bldcsim fmu [SCENARIO] --out FILE.fmu [--plant-only]``
-(:mod:`bldcsim.fmu`), ``bldcsim tune …``, ``bldcsim sweep …`` and
+(:mod:`bldcsim.bench.replay`), ``bldcsim fmu [SCENARIO] --out FILE.fmu [--plant-only
+[--plant-inputs duties]]`` (:mod:`bldcsim.fmu`), ``bldcsim tune …``, ``bldcsim sweep …`` and
 ``bldcsim robustness …`` (see :mod:`bldcsim.tuning.commands`); ``bldcsim --parts MODULE …``
 imports a module of the user's that registers parts first.
 
@@ -75,8 +75,11 @@ def _parser() -> argparse.ArgumentParser:
     fmu.add_argument("--out", type=Path, required=True, metavar="FILE.fmu",
                      help="the FMU file to write (an existing one is replaced)")
     fmu.add_argument("--plant-only", action="store_true",
-                     help="the plant alone: gate signals and load torque in, currents, "
-                     "terminal voltages, speed, angle and torque out")
+                     help="the plant alone: gate signals (or leg duties) and load torque in, "
+                     "currents, terminal voltages, speed, angle and torque out")
+    fmu.add_argument("--plant-inputs", choices=("gates", "duties"), default="gates",
+                     help="what drives the plant FMU's legs: the six gate signals (default) or "
+                     "three leg duties, each communication step a centre-aligned PWM period")
     fmu.add_argument("--set", dest="overrides", action="append", default=[],
                      metavar="KEY=VALUE", help="override a setting by its dotted path")
     fmu.set_defaults(handler=_fmu)
@@ -175,7 +178,8 @@ def _fmu(args: argparse.Namespace) -> int:
     from bldcsim.fmu import export_fmu
 
     settings = load_config(args.scenario, parse_set_options(args.overrides))
-    path = export_fmu(settings, args.out, plant_only=args.plant_only)
+    path = export_fmu(settings, args.out, plant_only=args.plant_only,
+                      plant_inputs=args.plant_inputs)
     print(f"fmu: {path}")
     return 0
 

@@ -28,13 +28,17 @@ SCENARIO_RESOURCE = "scenario.toml"
 """The file in the FMU's resources that holds its scenario."""
 
 MODELS = {
-    False: ("BldcsimDrive", "bldcsim.fmu.drive_slave", "DriveSlave"),
-    True: ("BldcsimPlant", "bldcsim.fmu.plant_slave", "PlantSlave"),
+    "drive": ("BldcsimDrive", "bldcsim.fmu.drive_slave", "DriveSlave"),
+    "gates": ("BldcsimPlant", "bldcsim.fmu.plant_slave", "PlantSlave"),
+    "duties": ("BldcsimPlantDuty", "bldcsim.fmu.plant_slave", "DutyPlantSlave"),
 }
-"""By ``plant_only``: the FMU's model name, and the module and class of its slave."""
-CAPABILITIES = {False: {"canGetAndSetFMUstate": True}, True: {}}
-"""By ``plant_only``: the FMI capabilities the slave has beyond pythonfmu's defaults (the drive
-saves and restores its whole run: FMI ``getFMUstate`` / ``setFMUstate``)."""
+"""By what the FMU is (the drive, or the plant driven by gate signals or leg duties): its model
+name, and the module and class of its slave."""
+PLANT_INPUTS = ("gates", "duties")
+"""What drives a plant FMU's legs."""
+CAPABILITIES = {"drive": {"canGetAndSetFMUstate": True}, "gates": {}, "duties": {}}
+"""The FMI capabilities each slave has beyond pythonfmu's defaults (the drive saves and
+restores its whole run: FMI ``getFMUstate`` / ``setFMUstate``)."""
 
 SCRIPT = '''"""{model} FMU of the bldcsim scenario '{scenario}' (bldcsim {version}).
 
@@ -52,7 +56,8 @@ class {model}({base}):
 '''
 
 
-def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
+def export_fmu(settings: Settings, out: Path, plant_only: bool = False,
+               plant_inputs: str = "gates") -> Path:
     """Write the drive of ``settings`` (or with ``plant_only`` its plant alone) as an FMU.
 
     Parameters
@@ -62,7 +67,10 @@ def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
     out : Path
         The FMU file to write (``.fmu``); an existing file is replaced.
     plant_only : bool
-        The plant alone (gate signals in) instead of the whole drive.
+        The plant alone instead of the whole drive.
+    plant_inputs : str
+        What drives the plant's legs: ``"gates"`` (the six gate signals) or ``"duties"`` (three
+        leg duties, each communication step a PWM period).
 
     Returns
     -------
@@ -80,13 +88,19 @@ def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
     except ImportError as error:
         raise ConfigError(f"bldcsim fmu needs pythonfmu, the fmu extra ({error}): "
                           'pip install "bldcsim[fmu]"') from None
+    if plant_inputs not in PLANT_INPUTS:
+        raise ConfigError(f"--plant-inputs {plant_inputs!r}: not one of "
+                          f"{', '.join(PLANT_INPUTS)}")
+    if plant_inputs != "gates" and not plant_only:
+        raise ConfigError("--plant-inputs: a plant FMU's inputs; give --plant-only too")
     check_buildable(settings)
     if loads.find(settings.load.kind).locks_shaft:
         raise ConfigError("load.kind: 'locked' holds the shaft with a brake; an FMU with a "
                           "load torque input needs another kind")
     out = Path(out)
     partial = _partial_file(out)
-    model, module, base = MODELS[plant_only]
+    what = plant_inputs if plant_only else "drive"
+    model, module, base = MODELS[what]
     try:
         with tempfile.TemporaryDirectory(prefix="bldcsim-fmu-") as folder:
             script = Path(folder) / f"{model.lower()}.py"
@@ -97,7 +111,7 @@ def export_fmu(settings: Settings, out: Path, plant_only: bool = False) -> Path:
             scenario.write_text(settings_to_toml(settings), encoding="utf-8")
             try:
                 FmuBuilder.build_FMU(script, dest=partial, project_files=[scenario],
-                                     **CAPABILITIES[plant_only])
+                                     **CAPABILITIES[what])
             finally:  # pythonfmu leaves the script's folder on the path and its module loaded
                 while folder in sys.path:
                     sys.path.remove(folder)
