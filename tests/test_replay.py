@@ -51,8 +51,11 @@ def test_the_1404_sweep_replay_meets_the_real_steady_speeds(tmp_path, capsys):
 
 def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tmp_path,
                                                                               capsys):
-    # The preset's ke, damping and drag are fitted on this sweep (its speeds and currents);
-    # the 0.05 level runs in the real ESC's polling mode, the 0.85-0.95 ones on its 8 A limiter.
+    # The preset's ke, damping and drag are fitted on this sweep (its speeds and currents).
+    # Left out: the 0.85-0.95 levels, on the real ESC's 8 A limiter, and 0.05 (18 % slow; at a
+    # 5 % duty the dead time's share of the voltage turns on the sign of the current's ripple
+    # at each turn-on, which the motor's inductance sets: Halls read the same speed, so the
+    # real ESC's polling there is not the cause).
     summary = _replay(DATA / "VIMDRONES_NANO_2216" / "sweep1.jsonl.gz",
                       "am32_vimdrones_nano_2216", tmp_path / "out", capsys)
     errors = {row["throttle"]: row["error_pct"] for row in summary["steady"]}
