@@ -359,7 +359,8 @@ class LoadSettings(_Section):
         key is refused."""
         if not isinstance(data, dict):
             return data
-        return _own_sections(data, cls, "load", {data.get("kind", "step")}, load_settings_model,
+        chosen = {data.get("kind", cls.model_fields["kind"].default)}
+        return _own_sections(data, cls, "load", chosen, load_settings_model,
                              "no load kind named {key!r} takes settings of its own")
 
 
