@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import bldcsim
@@ -10,10 +11,12 @@ from bldcsim.analysis.verdict import (
     SETTLE_MARGIN_S,
     HeldStretch,
     held_stretches,
+    judge,
     law_settling_time,
 )
 from bldcsim.build import check_buildable, controller_params, simulation_params
 from bldcsim.config import ConfigError
+from bldcsim.control.supervisor import RUNNING
 from bldcsim.signals import COLUMNS
 
 
@@ -187,3 +190,48 @@ def test_an_over_current_trip_latches_and_opens_the_legs(run_paper):
     later = frame[frame.t > tripped + 0.1]
     assert later[["i_a", "i_b", "i_c"]].abs().to_numpy().max() < 1e-6  # nothing conducts
     assert (frame.protection.iloc[-1]) == 1
+
+
+def _throttled(speeds_rpm, times_s, throttle_time, throttle_value):
+    """A throttle drive's settings and a record of the given true speeds."""
+    settings = bldcsim.load_config("am32_vimdrones_nano_2216", {
+        "throttle.time": throttle_time, "throttle.value": throttle_value,
+        "simulation.duration": float(times_s[-1]) + 1e-3})
+    frame = pd.DataFrame({column: np.zeros(len(times_s)) for column in COLUMNS})
+    frame["t"], frame["speed_rpm"] = times_s, speeds_rpm
+    frame["mode"] = RUNNING
+    return settings, frame
+
+
+@pytest.mark.parametrize(("speeds", "status", "reason"), [
+    (lambda t: 900.0 * (t > 0.3), "ok", ""),
+    (lambda t: -122.0 * (t > 0.3), "start_failed",
+     "the rotor turned the wrong way: -122.0 rpm on average from t = 1.05 s to 2 s, where the "
+     "drive turns it forward (from t = 0.1 s)"),
+    (lambda t: 0.0 * t, "start_failed", "the rotor never turned the way the drive turns it"),
+    (lambda t: np.where(t < 2.0, 900.0, -300.0), "not_tracking",
+     "the rotor turned the wrong way: -300.0 rpm on average from t = 2.5 s to 3 s"),
+])
+def test_a_throttle_drive_is_judged_on_the_sense_it_drives(speeds, status, reason):
+    # The throttle commands no speed, so no stretch is judged on its speed; an ESC drives
+    # forward, and the second half of each held level above 0 must turn the rotor so.
+    t = np.arange(0.0, 3.0, 1e-3)
+    settings, frame = _throttled(speeds(t), t, [0.1, 2.0], [0.2, 0.3])
+    verdict = judge(frame, settings, diverged=False, settling_s=0.0)
+    assert verdict.status == status
+    assert verdict.reason.startswith(reason)
+
+
+def test_a_throttle_level_of_zero_commands_no_sense():
+    t = np.arange(0.0, 3.0, 1e-3)
+    settings, frame = _throttled(np.where(t < 2.0, 900.0, -30.0), t, [0.1, 2.0], [0.2, 0.0])
+    assert judge(frame, settings, diverged=False, settling_s=0.0).status == "ok"
+
+
+def test_a_locked_rotor_under_throttle_never_turned():
+    result = bldcsim.simulate(bldcsim.load_config("am32_vimdrones_1404", {
+        "load.kind": "locked", "throttle.time": [0.0], "throttle.value": [0.2],
+        "simulation.duration": 0.3}))
+    assert np.all(result.frame.speed_rpm == 0.0)
+    assert result.status == "start_failed"
+    assert result.reason.startswith("the rotor never turned the way the drive turns it")

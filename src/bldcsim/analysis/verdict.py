@@ -11,14 +11,22 @@ beside the controller's view, never from what the controller believes. In order 
     The rotor never reached half of the first non-zero held reference in its sense (half of the
     speed the motor can reach there, where the reference is beyond it:
     :mod:`bldcsim.analysis.reach`), or a sensorless start-up never handed over to the observer,
-    or the start-up supervision gave up.
+    or the start-up supervision gave up; for a speed law that commands a sense of rotation
+    instead of a speed (a throttle, which drives forward), the rotor turned that way in none of
+    its held commands (below), or the wrong way before it ever did.
 ``not_tracking``
     In some held stretch of the reference (below), after its settling allowance, the real speed
     left the band ``±verdict.speed_tolerance_pct`` % of the reference (the reason names the
     reachable speed where the reference lies beyond it); or the run ends before the allowance
-    of its last stretch is over, so that nothing says the drive got there.
+    of its last stretch is over, so that nothing says the drive got there; or, under a speed law
+    that commands a sense, the rotor turned against it in a held command after it had turned
+    its way.
 ``ok``
     None of the above. With injected faults the reason says the drive rode through them.
+
+A sense is judged over the second half of each held command (of a throttle: each level above
+0): the rotor's mean speed there turns the commanded way, or the wrong way, when it exceeds
+:data:`SENSE_SHARE` of the rated speed.
 
 Held stretches are the intervals in which neither the speed reference nor the load changes
 (ramps and sloped table segments are changes, not stretches). A stretch with a zero reference is
@@ -48,7 +56,7 @@ from bldcsim import fault_kinds, loads
 from bldcsim.analysis.reach import reachable_speed_rpm
 from bldcsim.config import Settings
 from bldcsim.control.loss_of_sync import SYNC_LOSS_NAMES, SYNC_LOSS_NONE
-from bldcsim.control.parts import part_of
+from bldcsim.control.parts import controller_parts, find, part_of
 from bldcsim.control.protection import (
     PROTECTION_LOSS_OF_SYNC,
     PROTECTION_NAMES,
@@ -58,6 +66,10 @@ from bldcsim.control.protection import (
 from bldcsim.control.supervisor import RUNNING
 from bldcsim.params import ControllerParams
 from bldcsim.profiles import sloped_segments
+
+SENSE_SHARE = 0.005
+"""The share of the rated speed beyond which a rotor's mean speed turns it one way (below it:
+at rest, for the judgement of a commanded sense)."""
 
 OK = "ok"
 NOT_TRACKING = "not_tracking"
@@ -163,7 +175,38 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool,
     failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches, settings)
     if failed_start:
         return Verdict(START_FAILED, failed_start)
+    wrong_sense = _sense_failure(t, speed, settings)
+    if wrong_sense is not None:
+        return wrong_sense
     return _tracking(t, speed, frame, settings, stretches, settling_s)
+
+
+def _sense_failure(t, speed, settings: Settings) -> Verdict | None:
+    """For a speed law that commands a sense (module documentation): whether the rotor turned
+    that way over the second half of each held command; None if it did, or the law commands
+    a speed."""
+    law = find("speed_law", controller_parts(settings)["speed_law"])
+    if law.commanded_sense is None:
+        return None
+    threshold = SENSE_SHARE * settings.motor.rated_speed_rpm
+    turned = False
+    for start, stop, sense in law.commanded_sense(settings):
+        window = (t >= 0.5 * (start + stop)) & (t < stop)
+        if not np.any(window):
+            continue
+        mean = float(np.mean(sense * speed[window]))
+        if mean < -threshold:
+            way = "forward" if sense > 0.0 else "backward"
+            what = (f"the rotor turned the wrong way: {sense * mean:+.1f} rpm on average from "
+                    f"t = {0.5 * (start + stop):.4g} s to {stop:.4g} s, where the drive turns it "
+                    f"{way} (from t = {start:.4g} s)")
+            return Verdict(NOT_TRACKING if turned else START_FAILED, what)
+        turned = turned or mean > threshold
+    if turned:
+        return None
+    return Verdict(START_FAILED, "the rotor never turned the way the drive turns it: its mean "
+                   "speed over the second half of each held command stayed within "
+                   f"±{threshold:.3g} rpm")
 
 
 def _sync_cause(frame: pd.DataFrame, code: int) -> str:

@@ -397,9 +397,19 @@ def throttle_settling_time(params: ThrottleParams, inertia: float, damping: floa
     return 0.0
 
 
+def forward_while_throttled(settings: Settings) -> list[tuple[float, float, float]]:
+    """The throttle's held levels above 0, ``(start, stop, +1)`` each (s): an ESC drives
+    forward only, whatever its throttle."""
+    times, values = settings.throttle.time, settings.throttle.value
+    ends = [*times[1:], settings.simulation.duration]
+    return [(start, min(stop, settings.simulation.duration), 1.0)
+            for start, stop, value in zip(times, ends, values, strict=True)
+            if value > 0.0 and start < min(stop, settings.simulation.duration)]
+
+
 THROTTLE = register(Part(
     kind="speed_law", name="throttle", params_type=ThrottleParams, build=build_throttle,
     new_state=new_throttle_state,
     functions={"step": throttle_law_step, "reset": throttle_law_reset},
-    settling_time=throttle_settling_time,
+    settling_time=throttle_settling_time, commanded_sense=forward_while_throttled,
 ))

@@ -175,6 +175,10 @@ class Part:
         ``build`` reads them with :meth:`settings_in`. Parts of one name share the section, so
         they declare the same model; a shipped part declares the model of its section in
         :class:`~bldcsim.config.ControlSettings` (``control.pi`` …).
+    commanded_sense : callable, optional
+        For a speed law that commands a sense of rotation rather than a speed (a throttle):
+        ``commanded_sense(settings) -> [(start, stop, sense), …]``, the intervals (s) in which
+        it drives the rotor in ``sense`` (±1); the verdict checks that the rotor turns so.
     """
 
     kind: str
@@ -193,6 +197,7 @@ class Part:
     timed_commutation: bool = False
     compare_on: tuple[str, ...] = ()
     settings: type[BaseModel] | None = None
+    commanded_sense: Callable[..., list[tuple[float, float, float]]] | None = None
 
     def settings_in(self, settings: Settings) -> BaseModel:
         """This part's settings in the scenario ``settings`` (section ``[control.<name>]``,
