@@ -209,6 +209,9 @@ def _throttled(speeds_rpm, times_s, throttle_time, throttle_value):
      "the rotor turned the wrong way: -122.0 rpm on average from t = 1.05 s to 2 s, where the "
      "drive turns it forward (from t = 0.1 s)"),
     (lambda t: 0.0 * t, "start_failed", "the rotor never turned the way the drive turns it"),
+    # The guide's threshold: 0.5 % of the rated speed (the Nano's 7000 rpm: 35 rpm).
+    (lambda t: 34.9 * (t > 0.3), "start_failed", "the rotor never turned"),
+    (lambda t: 35.1 * (t > 0.3), "ok", ""),
     (lambda t: np.where(t < 2.0, 900.0, -300.0), "not_tracking",
      "the rotor turned the wrong way: -300.0 rpm on average from t = 2.5 s to 3 s"),
 ])
