@@ -33,7 +33,7 @@ import bldcsim
 from bldcsim.build import controller_params
 from bldcsim.cli import main
 from bldcsim.config import ConfigError
-from bldcsim.control.parts import Part, names, register
+from bldcsim.control.parts import Part, PartRegistry, find, names, register
 from bldcsim.scenarios import settings_to_toml
 
 TOY_PARTS = Path(toy_parts.__file__)
@@ -391,3 +391,14 @@ def test_the_generated_dispatch_calls_the_parts_function_compiled_and_not():
 
     assert compiled_lost(sensor.position, np.zeros(1)) == 0
     assert [name for name in parts.DISPATCH if not callable(getattr(parts, name))] == []
+
+
+def test_a_registry_of_its_own_holds_its_parts_only():
+    mine = PartRegistry()
+    pi = find("speed_law", "pi")
+    assert mine.register(pi) is pi
+    assert mine.names("speed_law") == ["pi"] and mine.registered("position") == []
+    with pytest.raises(ConfigError, match=r"^control\.speed_controller: unknown speed law "
+                                          r"'mmras' \(known: pi\)$"):
+        mine.find("speed_law", "mmras")
+    assert {"pi", "mmras", "throttle"} <= set(names("speed_law"))  # the default keeps its own

@@ -235,59 +235,110 @@ REQUIRED = {
 SENSORLESS_REQUIRED = ("correct", "start", "stop", "catch", "locked")
 STARTUPS = ("go", "from_rest")
 
-_BY_NAME: dict[tuple[str, str], Part] = {}
-_BY_TYPE: dict[type, Part] = {}
+class PartRegistry:
+    """Parts known by their kind and name, and by their parameter record's type.
 
+    :data:`PARTS` is the one the drive is composed from: bldcsim's shipped parts, and any
+    registered since (the module functions :func:`register`, :func:`find` … are its methods).
+    Another registry holds parts of its own and nothing else; only the default's parts'
+    settings are sections of the scenario (``sections``).
 
-def register(part: Part) -> Part:
-    """Make a part known by its kind and name; return it.
-
-    Raises
-    ------
-    ValueError
-        If the kind is unknown, a function of its signature is missing, or the name or the
-        parameter record is already taken by another part (a part defined again, by the
-        same name with a record of the same name and module, replaces its first definition).
+    Parameters
+    ----------
+    sections : dict, optional
+        Where a registered part's settings model is recorded by its name
+        (:data:`bldcsim.config.PART_SECTIONS` for the default).
     """
-    if part.startup not in STARTUPS:
-        raise ValueError(f"{part.kind} {part.name!r}: startup {part.startup!r} is not one of "
-                         f"{', '.join(STARTUPS)}")
-    if part.kind not in KINDS:
-        raise ValueError(f"unknown kind of part {part.kind!r} (one of {', '.join(KINDS)})")
-    needed = REQUIRED[part.kind] + (SENSORLESS_REQUIRED if part.sensorless else ())
-    missing = [name for name in needed if name not in part.functions]
-    if missing:
-        raise ValueError(f"{part.kind} {part.name!r} lacks {', '.join(missing)}")
-    if part.settings is not None:
-        _check_section(part)
-    if part.compare_on and not (part.kind == "position" and part.sensorless):
-        raise ValueError(f"{part.kind} {part.name!r}: only a sensorless position source is "
-                         "compared (compare_on)")
-    for key, table in (((part.kind, part.name), _BY_NAME), (part.params_type, _BY_TYPE)):
-        known = table.get(key)
-        if known is not None and not _same_definition(known, part):
-            raise ValueError(f"{part.kind} {part.name!r}: {key!r} is already registered")
-    _BY_NAME[(part.kind, part.name)] = part
-    _BY_TYPE[part.params_type] = part
-    if part.settings is not None:
-        PART_SECTIONS[part.name] = part.settings
-    return part
 
+    def __init__(self, sections: dict[str, type[BaseModel]] | None = None) -> None:
+        self._by_name: dict[tuple[str, str], Part] = {}
+        self._by_type: dict[type, Part] = {}
+        self._sections = sections
 
-def _check_section(part: Part) -> None:
-    """A part's settings model may take the section ``[control.<name>]``: not one of bldcsim's
-    own settings (unless it is that section's model) nor another model's of the same name."""
-    if not (isinstance(part.settings, type) and issubclass(part.settings, BaseModel)):
-        raise ValueError(f"{part.kind} {part.name!r}: settings must be a pydantic model class")
-    if part.name in ControlSettings.model_fields \
-            and sub_model(ControlSettings, part.name) is not part.settings:
-        raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} is one of bldcsim's "
-                         "own settings; name the part otherwise")
-    for (kind, name), known in _BY_NAME.items():
-        if name == part.name and kind != part.kind and known.settings is not None \
-                and known.settings is not part.settings:
-            raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} already holds the "
-                             f"settings of the {KIND_NAMES[kind]} {name!r}, another model")
+    def register(self, part: Part) -> Part:
+        """Make a part known by its kind and name; return it.
+
+        Raises
+        ------
+        ValueError
+            If the kind is unknown, a function of its signature is missing, or the name or the
+            parameter record is already taken by another part (a part defined again, by the
+            same name with a record of the same name and module, replaces its first
+            definition).
+        """
+        if part.startup not in STARTUPS:
+            raise ValueError(f"{part.kind} {part.name!r}: startup {part.startup!r} is not one "
+                             f"of {', '.join(STARTUPS)}")
+        if part.kind not in KINDS:
+            raise ValueError(f"unknown kind of part {part.kind!r} (one of {', '.join(KINDS)})")
+        needed = REQUIRED[part.kind] + (SENSORLESS_REQUIRED if part.sensorless else ())
+        missing = [name for name in needed if name not in part.functions]
+        if missing:
+            raise ValueError(f"{part.kind} {part.name!r} lacks {', '.join(missing)}")
+        if part.settings is not None:
+            self._check_section(part)
+        if part.compare_on and not (part.kind == "position" and part.sensorless):
+            raise ValueError(f"{part.kind} {part.name!r}: only a sensorless position source is "
+                             "compared (compare_on)")
+        for key, table in (((part.kind, part.name), self._by_name),
+                           (part.params_type, self._by_type)):
+            known = table.get(key)
+            if known is not None and not _same_definition(known, part):
+                raise ValueError(f"{part.kind} {part.name!r}: {key!r} is already registered")
+        self._by_name[(part.kind, part.name)] = part
+        self._by_type[part.params_type] = part
+        if part.settings is not None and self._sections is not None:
+            self._sections[part.name] = part.settings
+        return part
+
+    def _check_section(self, part: Part) -> None:
+        """A part's settings model may take the section ``[control.<name>]``: not one of
+        bldcsim's own settings (unless it is that section's model) nor another model's of the
+        same name."""
+        if not (isinstance(part.settings, type) and issubclass(part.settings, BaseModel)):
+            raise ValueError(f"{part.kind} {part.name!r}: settings must be a pydantic model "
+                             "class")
+        if part.name in ControlSettings.model_fields \
+                and sub_model(ControlSettings, part.name) is not part.settings:
+            raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} is one of "
+                             "bldcsim's own settings; name the part otherwise")
+        for (kind, name), known in self._by_name.items():
+            if name == part.name and kind != part.kind and known.settings is not None \
+                    and known.settings is not part.settings:
+                raise ValueError(f"{part.kind} {part.name!r}: control.{part.name} already "
+                                 f"holds the settings of the {KIND_NAMES[kind]} {name!r}, "
+                                 "another model")
+
+    def find(self, kind: str, name: str) -> Part:
+        """The part of ``kind`` registered as ``name``.
+
+        Raises
+        ------
+        ConfigError
+            Naming the setting and the known parts, if there is none.
+        """
+        part = self._by_name.get((kind, name))
+        if part is None:
+            raise ConfigError(f"{KINDS[kind]}: unknown {KIND_NAMES[kind]} {name!r} (known: "
+                              f"{', '.join(self.names(kind))})")
+        return part
+
+    def names(self, kind: str) -> list[str]:
+        """The registered parts of ``kind``."""
+        return sorted(n for k, n in self._by_name if k == kind)
+
+    def registered(self, kind: str) -> list[Part]:
+        """The registered parts of ``kind``, in the order they were registered."""
+        return [part for (k, _), part in self._by_name.items() if k == kind]
+
+    def part_of(self, params) -> Part:
+        """The part whose parameter record ``params`` is."""
+        return self._by_type[type(params)]
+
+    def part_of_record_type(self, numba_type) -> Part | None:
+        """At compile time: the part whose parameter record has the numba type
+        ``numba_type``."""
+        return self._by_type.get(getattr(numba_type, "instance_class", None))
 
 
 def _same_definition(known: Part, part: Part) -> bool:
@@ -297,19 +348,10 @@ def _same_definition(known: Part, part: Part) -> bool:
     return where(known) == where(part)
 
 
-def find(kind: str, name: str) -> Part:
-    """The part of ``kind`` registered as ``name``.
-
-    Raises
-    ------
-    ConfigError
-        Naming the setting and the known parts, if there is none.
-    """
-    part = _BY_NAME.get((kind, name))
-    if part is None:
-        known = ", ".join(sorted(n for k, n in _BY_NAME if k == kind))
-        raise ConfigError(f"{KINDS[kind]}: unknown {KIND_NAMES[kind]} {name!r} (known: {known})")
-    return part
+PARTS = PartRegistry(PART_SECTIONS)
+"""The registry the drive is composed from."""
+register, find, names, registered = PARTS.register, PARTS.find, PARTS.names, PARTS.registered
+part_of, part_of_record_type = PARTS.part_of, PARTS.part_of_record_type
 
 
 def controller_parts(settings: Settings) -> dict[str, str]:
@@ -323,26 +365,6 @@ def controller_parts(settings: Settings) -> dict[str, str]:
     shaft = c.shaft_estimator or ("rls" if settings.observer.rls.enabled else "none")
     return {"commutation": c.commutation, "position": position,
             "speed_law": c.speed_controller, "shaft": shaft}
-
-
-def names(kind: str) -> list[str]:
-    """The registered parts of ``kind``."""
-    return sorted(n for k, n in _BY_NAME if k == kind)
-
-
-def registered(kind: str) -> list[Part]:
-    """The registered parts of ``kind``, in the order they were registered."""
-    return [part for (k, _), part in _BY_NAME.items() if k == kind]
-
-
-def part_of(params) -> Part:
-    """The part whose parameter record ``params`` is."""
-    return _BY_TYPE[type(params)]
-
-
-def part_of_record_type(numba_type) -> Part | None:
-    """At compile time: the part whose parameter record has the numba type ``numba_type``."""
-    return _BY_TYPE.get(getattr(numba_type, "instance_class", None))
 
 
 def _compiled(numba_type, function: str):
