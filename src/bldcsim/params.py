@@ -3,7 +3,8 @@
 These are plain ``NamedTuple`` s of floats, ints and arrays, all SI, so that numba compiles them
 and the loop reads like the equations of (Theory, "The machine") and of the drive (Theory,
 "Direct torque control"). :mod:`bldcsim.build` turns validated :class:`~bldcsim.config.Settings`
-into them; nothing else in the package builds them.
+into them (the load's record through its kind, :func:`bldcsim.loads.load_params`); nothing else
+in the package builds them.
 
 The controller's records hold scalars only and its arrays are kept apart in
 :class:`ControllerTables`: compiled code reference-counts every array in a record each time the
