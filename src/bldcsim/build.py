@@ -10,7 +10,6 @@ from bldcsim.config import ConfigError, MotorSettings, Settings, plant_step, who
 from bldcsim.control import catalog  # noqa: F401  registers the parts bldcsim ships
 from bldcsim.control.emf_position import angle_table, identity_angle_table
 from bldcsim.control.motor_model import (
-    RPM_TO_RAD_S,
     inductance_s,
     shape_kind,
 )
@@ -32,7 +31,7 @@ from bldcsim.params import (
     SensorParams,
     SimulationParams,
 )
-from bldcsim.signals import COLUMNS
+from bldcsim.signals import COLUMNS, RPM_TO_RAD_S
 
 
 def motor_params(motor: MotorSettings) -> MotorParams:

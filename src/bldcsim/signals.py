@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 RAD_S_TO_RPM = 30.0 / math.pi
+RPM_TO_RAD_S = math.pi / 30.0
 INV_SQRT3 = 1.0 / math.sqrt(3.0)
 
 class EncoderReading(NamedTuple):

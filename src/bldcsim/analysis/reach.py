@@ -30,7 +30,8 @@ from scipy.optimize import brentq
 from bldcsim import loads
 from bldcsim.build import load_params
 from bldcsim.config import Settings, SettingsWarning
-from bldcsim.control.motor_model import RPM_TO_RAD_S, pair_torque_constant
+from bldcsim.control.motor_model import pair_torque_constant
+from bldcsim.signals import RPM_TO_RAD_S
 
 WARN_BEYOND = 1.1
 """A reference this many times the reachable speed is warned of before the run."""

@@ -66,6 +66,7 @@ from bldcsim.control.protection import (
 from bldcsim.control.supervisor import RUNNING
 from bldcsim.params import ControllerParams
 from bldcsim.profiles import sloped_segments
+from bldcsim.signals import RPM_TO_RAD_S
 
 SENSE_SHARE = 0.005
 """The share of the rated speed beyond which a rotor's mean speed turns it one way (below it:
@@ -83,7 +84,6 @@ SETTLE_MARGIN_S = 0.02
 START_SHARE = 0.5
 """A start succeeded once the real speed reached this share of the reference in its sense."""
 
-RPM_TO_RAD_S = math.pi / 30.0
 
 
 @dataclass(frozen=True)

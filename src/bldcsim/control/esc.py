@@ -401,10 +401,10 @@ def forward_while_throttled(settings: Settings) -> list[tuple[float, float, floa
     """The throttle's held levels above 0, ``(start, stop, +1)`` each (s): an ESC drives
     forward only, whatever its throttle."""
     times, values = settings.throttle.time, settings.throttle.value
-    ends = [*times[1:], settings.simulation.duration]
-    return [(start, min(stop, settings.simulation.duration), 1.0)
-            for start, stop, value in zip(times, ends, values, strict=True)
-            if value > 0.0 and start < min(stop, settings.simulation.duration)]
+    end = settings.simulation.duration
+    stops = [min(stop, end) for stop in [*times[1:], end]]
+    return [(start, stop, 1.0) for start, stop, value in zip(times, stops, values, strict=True)
+            if value > 0.0 and start < stop]
 
 
 THROTTLE = register(Part(

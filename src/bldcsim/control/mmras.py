@@ -31,12 +31,11 @@ import numpy as np
 from numba import njit
 
 from bldcsim.config import ConfigError, MMRASSettings, MotorSettings, Settings
-from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.parts import Part, register
 from bldcsim.control.position import encoder_speed_delay, hall_speed_delay
 from bldcsim.control.settling import second_order_settling_time
 from bldcsim.inlining import INLINE
-from bldcsim.signals import Signal
+from bldcsim.signals import RPM_TO_RAD_S, Signal
 from bldcsim.state_layout import slots
 
 # The MMRAS state array: its gains, the reference model's speed and acceleration, and the

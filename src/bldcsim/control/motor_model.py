@@ -12,8 +12,7 @@ import numpy as np
 from bldcsim.config import MotorSettings
 from bldcsim.control.emf_position import unit_emf_magnitude
 from bldcsim.emf_shapes import half_ramp_rad, pair_constant, shape_code
-
-RPM_TO_RAD_S = math.pi / 30.0
+from bldcsim.signals import RPM_TO_RAD_S
 
 
 def shape_kind(motor: MotorSettings) -> int:

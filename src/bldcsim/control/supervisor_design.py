@@ -16,10 +16,11 @@ import numpy as np
 from bldcsim.config import ConfigError, MotorSettings, Settings
 from bldcsim.control import loss_of_sync as ls
 from bldcsim.control.ipd import WAIT_MARGIN_STEPS, detection_pulse_steps
-from bldcsim.control.motor_model import RPM_TO_RAD_S, rated_emf
+from bldcsim.control.motor_model import rated_emf
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.loads import load_params, load_torque
 from bldcsim.params import LossOfSyncParams, StartupParams
+from bldcsim.signals import RPM_TO_RAD_S
 
 ALIGN_CURRENT_SHARE = 0.75  # alignment current, share of the torque limit's current
 ALIGN_SETTLING = 2.5  # alignment time in time constants of the rotor's slowest mode

@@ -22,10 +22,10 @@ import numpy as np
 from bldcsim import loads
 from bldcsim.analysis.verdict import STATUSES, Verdict, judge
 from bldcsim.config import ConfigError, Settings
-from bldcsim.control.motor_model import RPM_TO_RAD_S
 from bldcsim.control.protection import PROTECTION_NONE, PROTECTION_STARTUP
 from bldcsim.engine import PROTECTION, ROWS, STATUS_OK, chunk_runner
 from bldcsim.params import REFERENCE_TABLE
+from bldcsim.signals import RPM_TO_RAD_S
 from bldcsim.simulation import CompiledRun, RunSnapshot, _frame
 
 CHANGE_WIDTH_S = 1e-9  # a held value's change, as the judged table shows it: a ramp this long

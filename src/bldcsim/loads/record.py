@@ -1,14 +1,12 @@
 """The loop's load record (:class:`~bldcsim.params.LoadParams`) from the ``[load]`` settings."""
 
-import math
 from typing import Any
 
 import numpy as np
 
 from bldcsim.loads.kind import code, find
 from bldcsim.params import LoadParams
-
-RPM_TO_RAD_S = math.pi / 30.0
+from bldcsim.signals import RPM_TO_RAD_S
 
 
 def load_params(load: Any, rated_speed_rpm: float) -> LoadParams:

@@ -4,7 +4,6 @@
 zero at a standstill below its first (a torque at rest would turn a resting shaft: a breakaway
 torque is the motor's Coulomb friction, ``motor.friction_torque``)."""
 
-import math
 from itertools import pairwise
 from typing import NamedTuple, Self
 
@@ -14,8 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from bldcsim.loads.kind import LoadKind, register
 from bldcsim.profiles import interpolate
-
-RPM_TO_RAD_S = math.pi / 30.0
+from bldcsim.signals import RPM_TO_RAD_S
 
 
 class SpeedTableSettings(BaseModel):
