@@ -149,15 +149,18 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     close = {"final_speed_rpm": 0.02, "overshoot_pct": 0.005, "load_dip_pct": 0.01,
              "rise_time_s": 1e-4, "settling_time_s": 1e-3, "switching_frequency_hz": 20.0,
              "emf_rms_error_pct": 0.05, "inertia_error_pct": 1e-9,
-             "speed_est_peak_error_rpm": 0.1, "load_torque_settle_s": 5e-3}
+             "load_torque_settle_s": 5e-3}
     # (The EMF error's RMS from 330 samples instead of 7500 differs by 0.5 % of it. T̂_L's
     # error at a commutation 16 ms after the load step peaks at 0.144 N·m against the 0.15 N·m
     # band: a sample taken on that peak or not moves the settle time by the 4 ms to it.)
     for name, tolerance in close.items():
         assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
-    # A peak-to-peak of samples sees fewer extremes: 6 % less at 22–24 times fewer samples.
+    # A peak-to-peak or a peak of samples sees fewer extremes: the ripple 6 % less at 22–24
+    # times fewer samples; the speed estimate's peak error (MMRAS) 0.8 % less at 29 times.
     assert sparse.metrics["torque_ripple_pp_nm"] == pytest.approx(
         full.metrics["torque_ripple_pp_nm"], rel=0.1)
+    assert sparse.metrics["speed_est_peak_error_rpm"] == pytest.approx(
+        full.metrics["speed_est_peak_error_rpm"], rel=0.02)
 
 
 def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):

@@ -843,6 +843,25 @@ class ComparatorSettings(_Section):
         10, ge=0, description="the loss of synchronism is watched once more than this many "
         "crossings have passed since the (re)start"
     )
+    stuck_timeouts: list[int] | None = Field(
+        None, min_length=2, max_length=2, description="the stuck-rotor cut-out: more forced "
+        "commutations (timeouts) than [below stuck_throttle, at and above it] since the count "
+        "last started again cut the drive (every leg open) until the throttle returns to 0; "
+        "None: no cut-out"
+    )
+    stuck_throttle: float = Field(
+        0.0, ge=0, le=1, description="the throttle below which stuck_timeouts[0] applies "
+        "[share]"
+    )
+    stuck_clear_crossings: list[int] = Field(
+        [1000, 1000], min_length=2, max_length=2, description="the count of timeouts starts "
+        "again after more crossings than [below stuck_clear_throttle, at and above it] since "
+        "the last timeout or restart, and at a throttle of 0"
+    )
+    stuck_clear_throttle: float = Field(
+        0.0, ge=0, le=1, description="the throttle below which stuck_clear_crossings[0] "
+        "applies [share]"
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> ComparatorSettings:
@@ -853,6 +872,10 @@ class ComparatorSettings(_Section):
         if min(self.filter_reads) < 0:
             raise ConfigError(f"control.comparator.filter_reads: must be >= 0 (got "
                               f"{self.filter_reads})")
+        for name in ("stuck_timeouts", "stuck_clear_crossings"):
+            counts = getattr(self, name)
+            if counts is not None and min(counts) < 0:
+                raise ConfigError(f"control.comparator.{name}: must be >= 0 (got {counts})")
         if (self.polling_from_interval is not None
                 and self.polling_from_interval < self.polling_until_interval):
             raise ConfigError(

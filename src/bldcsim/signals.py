@@ -133,6 +133,8 @@ class Signal(IntEnum):
     SYNC_LOSS = 45  # drive: what made the sensorless drive last see the synchronism lost, a
     # code of bldcsim.control.loss_of_sync.SYNC_LOSS_NAMES (0 until it has; NaN for a drive
     # without that supervision: a sensored one, the ESC's comparator source, see DESYNCS)
+    CUT_OUTS = 46  # drive: the stuck-rotor cut-outs the position source has made so far (the
+    # comparator source's; NaN for a source without)
 
 
 COLUMNS = tuple(signal.name.lower() for signal in Signal)

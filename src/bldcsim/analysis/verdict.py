@@ -6,7 +6,10 @@ beside the controller's view, never from what the controller believes. In order 
 ``diverged``
     The simulation stopped early: a state became non-finite or the speed estimate ran away.
 ``tripped``
-    One of the drive's own protections latched (``protection`` column), named with its time.
+    One of the drive's own protections latched (``protection`` column), named with its time; or
+    the ESC's stuck-rotor protection cut the drive (``cut_outs`` column, the comparator source's
+    cut-out after repeated timeouts), named with its time and the rotor's mean speed over the
+    :data:`BEFORE_CUT_S` before it.
 ``start_failed``
     The rotor never reached half of the first non-zero held reference in its sense (half of the
     speed the motor can reach there, where the reference is beyond it:
@@ -71,6 +74,9 @@ from bldcsim.signals import RPM_TO_RAD_S
 SENSE_SHARE = 0.005
 """The share of the rated speed beyond which a rotor's mean speed turns it one way (below it:
 at rest, for the judgement of a commanded sense)."""
+
+BEFORE_CUT_S = 0.1
+"""How long before a stuck-rotor cut-out the verdict's reason gives the rotor's mean speed, s."""
 
 OK = "ok"
 NOT_TRACKING = "not_tracking"
@@ -170,6 +176,9 @@ def _judge(frame: pd.DataFrame, settings: Settings, diverged: bool,
         status = START_FAILED if code == PROTECTION_STARTUP else TRIPPED
         return Verdict(status, f"{what} at t = {t[tripped[0]]:.4g} s{_sync_cause(frame, code)}")
     speed = frame["speed_rpm"].to_numpy(dtype=float)
+    cut_out = _cut_out(t, speed, frame)
+    if cut_out is not None:
+        return Verdict(TRIPPED, cut_out)
     end_s = settings.simulation.duration
     stretches = held_stretches(settings, end_s)
     failed_start = _start_failure(t, speed, frame["mode"].to_numpy(), stretches, settings)
@@ -207,6 +216,22 @@ def _sense_failure(t, speed, settings: Settings) -> Verdict | None:
     return Verdict(START_FAILED, "the rotor never turned the way the drive turns it: its mean "
                    "speed over the second half of each held command stayed within "
                    f"±{threshold:.3g} rpm")
+
+
+def _cut_out(t, speed, frame: pd.DataFrame) -> str | None:
+    """For a drive whose position source cut it (the ``cut_outs`` column), when it first did
+    and how the rotor turned before; None if it never did."""
+    if "cut_outs" not in frame:
+        return None
+    cuts = np.flatnonzero(frame["cut_outs"].to_numpy(dtype=float) > 0.0)
+    if not cuts.size:
+        return None
+    at = float(t[cuts[0]])
+    before = (t >= at - BEFORE_CUT_S) & (t < at)
+    turning = (f"; the rotor turned at {float(np.mean(speed[before])):+.1f} rpm on average "
+               f"over the {BEFORE_CUT_S:g} s before" if np.any(before) else "")
+    return (f"the stuck-rotor cut-out (control.comparator.stuck_timeouts: too many forced "
+            f"commutations without a crossing) cut the drive at t = {at:.4g} s{turning}")
 
 
 def _sync_cause(frame: pd.DataFrame, code: int) -> str:

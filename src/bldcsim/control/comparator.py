@@ -38,13 +38,22 @@ six-step ESC does. It keeps the firmware's *commutation interval* ``c``, one sec
   crossings and a mean interval below ``desync_below_interval``, a mean interval changed by
   more than ``desync_change`` of itself since the last turn is a desync: counted (the
   ``desyncs`` signal), the drive back to polling, the crossings counted from 0, and the speed
-  reported unknown (NaN) for that control instant, which the ESC stage takes as a restart.
+  reported unknown (NaN) for that control instant, which the ESC stage takes as a restart;
+- **stuck-rotor cut-out** (with ``stuck_timeouts``): more forced commutations since the count
+  last started again than ``stuck_timeouts[0]`` at a throttle below ``stuck_throttle``,
+  ``stuck_timeouts[1]`` at and above it, cut the drive: the source sets the timer's
+  ``CUT_OUT``, the ESC stage opens every leg, and so it stays until the throttle is 0 (counted:
+  the ``cut_outs`` signal). The count starts again at a throttle of 0 and after more
+  crossings since the last timeout or restart than ``stuck_clear_crossings[0]`` below
+  ``stuck_clear_throttle``, ``stuck_clear_crossings[1]`` at and above it. The source reads the
+  throttle itself (:mod:`bldcsim.control.throttle_input`), as the firmware's main loop reads
+  its input.
 
 The mean interval is the mean of the intervals ``c`` held at the last six commutations. The
 sector is the one whose pair the stage drove at the end of the last period, so a commutation
 the stage made within it is seen at the next control instant. The source turns forward only, as
 the ESC does. Left out of the firmware's behaviour: the longer filter during the first 100
-crossings, the stuck-rotor cut-out after repeated timeouts.
+crossings.
 """
 
 import math
@@ -56,10 +65,12 @@ from numba import njit
 from bldcsim.config import ComparatorSettings, ConfigError, MotorSettings, Settings
 from bldcsim.control import floating_phase as fp
 from bldcsim.control.parts import Part, PositionEstimate, register
+from bldcsim.control.throttle_input import throttle_at
 from bldcsim.control.timer import (
     ARMED,
     CHAINED,
     COMMUTE_AT,
+    CUT_OUT,
     DONE,
     EDGE_AT,
     FILTER,
@@ -84,7 +95,7 @@ CROSSING_TIME TIMER_START INTERVAL LAST_GAP THIS_GAP LAST_MEAN COMMUTED_AT INTER
 """, {"INTERVALS": RING})
 Ints, INT_SLOTS = slots("Ints", __name__, """
 SECTOR CROSSED UPDATE_DUE CROSSINGS POLLING GOOD_READS BAD_READS TIMEOUTS DESYNCS RESTART
-COMMUTE_NOW
+COMMUTE_NOW THROTTLE_INDEX STUCK_TIMEOUTS CUT_OUT CUT_OUTS
 """)
 
 
@@ -117,6 +128,14 @@ class ComparatorParams(NamedTuple):
     desync_change: float  # share (inf: not watched)
     desync_below_interval: float  # s
     desync_after_crossings: int
+    throttle_time: np.ndarray  # s, [throttle] time
+    throttle_value: np.ndarray  # share, [throttle] value
+    stuck_timeouts_low: int  # (−1: no cut-out)
+    stuck_timeouts_high: int
+    stuck_throttle: float  # share
+    stuck_clear_low: int
+    stuck_clear_high: int
+    stuck_clear_throttle: float  # share
 
 
 def build_comparator(settings: Settings, nominal: MotorSettings) -> ComparatorParams:
@@ -135,6 +154,7 @@ def build_comparator(settings: Settings, nominal: MotorSettings) -> ComparatorPa
             f"control.position: the comparator source is the ESC's; set control.commutation = "
             f"'esc' (got {c.commutation!r})")
     cmp = c.comparator
+    stuck = cmp.stuck_timeouts or [-1, -1]
     return ComparatorParams(
         pole_pairs=nominal.poles // 2, control_period=c.control_period,
         blanking=cmp.blanking,
@@ -154,6 +174,13 @@ def build_comparator(settings: Settings, nominal: MotorSettings) -> ComparatorPa
         desync_change=math.inf if cmp.desync_change is None else cmp.desync_change,
         desync_below_interval=cmp.desync_below_interval,
         desync_after_crossings=cmp.desync_after_crossings,
+        throttle_time=np.array(settings.throttle.time, dtype=np.float64),
+        throttle_value=np.array(settings.throttle.value, dtype=np.float64),
+        stuck_timeouts_low=stuck[0], stuck_timeouts_high=stuck[1],
+        stuck_throttle=cmp.stuck_throttle,
+        stuck_clear_low=cmp.stuck_clear_crossings[0],
+        stuck_clear_high=cmp.stuck_clear_crossings[1],
+        stuck_clear_throttle=cmp.stuck_clear_throttle,
     )
 
 
@@ -171,7 +198,9 @@ def new_comparator_state(params: ComparatorParams, signals: np.ndarray) -> Compa
     state.ints[Ints.SECTOR] = 1
     _restart(params, state.floats, state.ints, 0.0)
     state.floats[Floats.LAST_MEAN] = params.timeout
+    state.ints[Ints.THROTTLE_INDEX] = -1
     signals[Signal.DESYNCS] = 0.0
+    signals[Signal.CUT_OUTS] = 0.0
     return state
 
 
@@ -185,6 +214,9 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     n[Ints.RESTART] = 0
     n[Ints.COMMUTE_NOW] = 0
     commanded = fp.commanded_sector(last_legs, 1.0)
+    index, throttle = throttle_at(params.throttle_time, params.throttle_value,
+                                  n[Ints.THROTTLE_INDEX], t)
+    n[Ints.THROTTLE_INDEX] = index
     if timer[ARMED] > 0.0 and timer[FIRED] > 0.0:
         # The timer fired on the crossing's edge within the last period (chained: after the
         # stage's own commutation there); if it commutated there too, that is made.
@@ -203,9 +235,32 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
             _look_for_crossing(params, f, n, meas.position, t)
         if n[Ints.CROSSED] == 0 and t - f[Floats.TIMER_START] > params.timeout:
             _force_commutation(params, f, n, t)
+    _stuck_rotor(params, n, throttle)
+    timer[CUT_OUT] = float(n[Ints.CUT_OUT])
     _arm(params, f, n, timer, commanded)
     signals[Signal.DESYNCS] = n[Ints.DESYNCS]
+    signals[Signal.CUT_OUTS] = n[Ints.CUT_OUTS]
     return _estimate(params, f, n, t)
+
+
+@njit(cache=True, inline=INLINE)
+def _stuck_rotor(params, n, throttle: float) -> None:
+    """The stuck-rotor cut-out (module docstring): the count of timeouts started again, then
+    the cut if it is over its limit; a throttle of 0 lets the drive on again."""
+    if params.stuck_timeouts_high < 0:
+        return
+    clear = (params.stuck_clear_low if throttle < params.stuck_clear_throttle
+             else params.stuck_clear_high)
+    if throttle <= 0.0 or n[Ints.CROSSINGS] > clear:
+        n[Ints.STUCK_TIMEOUTS] = 0
+    if throttle <= 0.0:
+        n[Ints.CUT_OUT] = 0
+        return
+    limit = (params.stuck_timeouts_low if throttle < params.stuck_throttle
+             else params.stuck_timeouts_high)
+    if n[Ints.CUT_OUT] == 0 and n[Ints.STUCK_TIMEOUTS] > limit:
+        n[Ints.CUT_OUT] = 1
+        n[Ints.CUT_OUTS] += 1
 
 
 @njit(cache=True, inline=INLINE)
@@ -329,6 +384,7 @@ def _force_commutation(params, f, n, t: float) -> None:
     """No crossing within the timeout: commutate now, back to polling, counting afresh (the
     forced commutation counts as the first crossing)."""
     n[Ints.TIMEOUTS] += 1
+    n[Ints.STUCK_TIMEOUTS] += 1
     n[Ints.POLLING] = 1
     _crossed_at(f, n, t)
     n[Ints.COMMUTE_NOW] = 1

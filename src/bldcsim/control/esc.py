@@ -29,7 +29,9 @@ throttle's time. It runs on its comparator front end (``control.position = "comp
 :mod:`bldcsim.control.comparator`), whose timer the stage's prediction of the commutation
 follows, or on a position sensor. A source whose speed turns unknown (NaN) after it was known
 has lost the rotor and starts again (the comparator's desync): the start's count of
-commutations begins again and the duty falls to at most half ``startup_duty``.
+commutations begins again and the duty falls to at most half ``startup_duty``. A source that
+cuts the drive (the comparator's stuck-rotor cut-out, :data:`bldcsim.control.timer.CUT_OUT`)
+opens every leg, as a throttle of 0 does, until it lets the drive on again.
 
 The parameter record holds the throttle profile's two arrays: the drive's own parts run with
 numba's reference counting off, so arrays in a record cost nothing per period.
@@ -57,7 +59,8 @@ from bldcsim.control.six_step import (
     pwm_rows,
 )
 from bldcsim.control.six_step import Ints as SixStepInts
-from bldcsim.control.timer import ARMED, CHAINED, DELAY, disarm
+from bldcsim.control.throttle_input import throttle_at
+from bldcsim.control.timer import ARMED, CHAINED, CUT_OUT, DELAY, disarm
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
 from bldcsim.inlining import INLINE
@@ -207,7 +210,9 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     """
     t = state.ints[Ints.STEPS] * params.period
     state.ints[Ints.STEPS] += 1
-    throttle = _throttle(params, state, t)
+    index, throttle = throttle_at(params.throttle_time, params.throttle_value,
+                                  state.ints[Ints.THROTTLE_INDEX], t)
+    state.ints[Ints.THROTTLE_INDEX] = index
     speed_m = speed if math.isfinite(speed) else 0.0
     if state.ints[Ints.SPEED_KNOWN] > 0 and not math.isfinite(speed):
         # The source lost the rotor and starts again: so does the start, from half the
@@ -218,7 +223,9 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     currents = meas.currents
     torque_est = torque_estimate(theta_e, currents, params.ke, params.shape_kind,
                                  params.half_ramp_rad)
-    if throttle <= 0.0:  # stopped: every leg open, the start begins again
+    if throttle <= 0.0 or timer[CUT_OUT] > 0.0:
+        # Stopped, or cut out by the source's stuck-rotor protection: every leg open, the
+        # start begins again.
         disarm(timer)
         for x in range(3):
             legs_out[x] = 0
@@ -266,17 +273,6 @@ def _complete_timer(params, timer, sector: int, duty: float, advance: float,
     if timer[CHAINED] > 0.0:
         after = next_sector(after, 1.0)
     pwm_rows(params.mode, timer, after, 1.0, duty, share)
-
-
-@njit(cache=True, inline=INLINE)
-def _throttle(params, state, t: float) -> float:
-    """The throttle at ``t``: the last value whose time has come (0 before the first)."""
-    times = params.throttle_time
-    index = state.ints[Ints.THROTTLE_INDEX]
-    while index + 1 < times.size and times[index + 1] <= t:
-        index += 1
-    state.ints[Ints.THROTTLE_INDEX] = index
-    return params.throttle_value[index] if index >= 0 else 0.0
 
 
 @njit(cache=True, inline=INLINE)

@@ -35,6 +35,10 @@ did not commutate), from which the source takes the commutation's time at the ne
 A stage that senses the position itself (the C stage, :mod:`bldcsim.control.c_commutation`)
 leaves its estimate there for the ``c`` position source to report at the next instant
 (``SENSED_ANGLE``, electrical rad; ``SENSED_SPEED``, mechanical rad/s; NaN: none yet).
+
+A source that cuts the drive (the comparator's stuck-rotor cut-out,
+:mod:`bldcsim.control.comparator`) sets ``CUT_OUT`` (1.0) for as long as the cut lasts; the ESC
+stage then opens every leg.
 """
 
 import math
@@ -45,7 +49,7 @@ from numba import njit
 from bldcsim.inlining import INLINE
 
 (ARMED, PHASE, LEVEL, FROM, FILTER, DELAY, DONE, EDGE_AT, FIRED, COMMUTE_AT, RINGS, CHAINED,
- COMMUTED_SHARE, SENSED_ANGLE, SENSED_SPEED, ROWS) = range(16)
+ COMMUTED_SHARE, SENSED_ANGLE, SENSED_SPEED, CUT_OUT, ROWS) = range(17)
 SEGMENTS = 4  # the period's segments: before its first PWM edge and after each of three
 TIMER_SLOTS = ROWS + 3 * SEGMENTS
 
