@@ -47,6 +47,7 @@ def test_the_1404_sweep_replay_meets_the_real_steady_speeds(tmp_path, capsys):
     assert sorted(errors) == pytest.approx([0.05 * k for k in range(1, 11)])
     assert max(abs(error) for error in errors.values()) < 2.1, errors  # measured 1.97 %
     assert summary["desyncs"] == {"real": 0, "sim": 0}
+    assert summary["cut_outs"] == {"sim": 0}
 
 
 def test_the_nano_sweep_replay_meets_the_real_steady_speeds_below_the_limiter(tmp_path,
@@ -77,6 +78,21 @@ def test_a_throttle_profile_without_speeds_is_replayed_as_a_prediction(tmp_path,
     low, high = (row["sim_rpm"] for row in summary["steady"])
     assert 1.8 < high / low < 2.2  # the speed about in proportion to the duty
     assert summary["bus_peak_v"]["real"] is None
+
+
+def test_a_replay_names_the_simulated_esc_s_stuck_rotor_cut_outs(tmp_path, capsys):
+    # A locked rotor under the 1404's ESC (a comparator's 10 mV hysteresis deciding the level
+    # at the virtual neutral, which a locked rotor's floating phase sits at): cut out once per
+    # throttle-on, after more than 10 timeouts.
+    profile = tmp_path / "profile.csv"
+    profile.write_text("t,throttle\n0.05,0.3\n0.5,0.0\n0.6,0.3\n1.0,0.0\n")
+    out = tmp_path / "out"
+    options = [option for value in ("load.kind=locked", "control.comparator.hysteresis=0.01")
+               for option in ("--set", value)]
+    assert main(["replay", str(profile), "--scenario", "am32_vimdrones_1404", "--out",
+                 str(out), *options]) == 0
+    assert "stuck-rotor cut-outs, sim: 2" in capsys.readouterr().out
+    assert json.loads((out / "replay.json").read_text())["cut_outs"] == {"sim": 2}
 
 
 def test_a_replay_keeps_the_settings_it_simulated(tmp_path, capsys):

@@ -133,7 +133,7 @@ def test_on_the_slope_of_the_law_the_power_balance_converges_at_first_order(run_
     residuals, results = [], []
     for step in (1e-6, 0.5e-6):
         result = run_sensored(simulation__duration=0.2, simulation__step=step,
-                              simulation__log_period=step, simulation__max_record_mb=150.0,
+                              simulation__log_period=step, simulation__max_record_mb=200.0,
                               load__time=0.1, **SATURATED)
         energy_in, energy_out = _power_balance(result.frame, 0.12, 0.2, step, _saturated_energy)
         residuals.append(abs(energy_in - energy_out) / energy_in)

@@ -82,7 +82,8 @@ def telemetry(frame: pd.DataFrame, times: np.ndarray, poles: int) -> pd.DataFram
     """What the ESC would report of the simulated run at ``times``: the rpm as its telemetry
     quantises it (``floor(e_rpm/100)·100/(P/2)``, whole hundreds of electrical rpm), the bus
     voltage through its 1 kHz ``7/8`` filter, the bus current as simulated, and the drive's own
-    count of desyncs (the last logged before each time; NaN for a drive that keeps none)."""
+    counts of desyncs and stuck-rotor cut-outs (the last logged before each time; NaN for a
+    drive that keeps none)."""
     t = frame["t"].to_numpy()
     grid = np.arange(0.0, t[-1] + VOLTAGE_FILTER_PERIOD_S, VOLTAGE_FILTER_PERIOD_S)
     v_grid = np.interp(grid, t, frame["v_dc"].to_numpy())
@@ -90,14 +91,15 @@ def telemetry(frame: pd.DataFrame, times: np.ndarray, poles: int) -> pd.DataFram
     v_filtered, _ = lfilter([a], [1.0, -VOLTAGE_FILTER_KEEP], v_grid,
                             zi=[VOLTAGE_FILTER_KEEP * v_grid[0]])
     pairs = poles // 2
+    last = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)
     erpm = np.interp(times, t, frame["speed_rpm"].to_numpy()) * pairs
     return pd.DataFrame({
         "t": times,
         "rpm": np.floor(erpm / 100.0) * 100.0 / pairs,
         "v_bus": np.interp(times, grid, v_filtered),
         "i_bus": np.interp(times, t, frame["i_dc"].to_numpy()),
-        "desyncs": frame["desyncs"].to_numpy()[
-            np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)],
+        "desyncs": frame["desyncs"].to_numpy()[last],
+        "cut_outs": frame["cut_outs"].to_numpy()[last],
     })
 
 
@@ -124,8 +126,9 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
         ``square``: per delta and direction ``delta``, ``direction``, ``real_ms``, ``sim_ms``;
         ``bus_peak_v``: ``real``, ``sim``; ``desyncs``: ``real`` (the ESC's own count over the
         capture), ``sim`` (the simulated ESC's own count over the same times; None for a drive
-        on Hall sensors, which keeps none). A capture without measurements has None for every
-        ``real``.
+        on Hall sensors, which keeps none); ``cut_outs``: ``sim``, the simulated ESC's
+        stuck-rotor cut-outs (None on Hall sensors; a capture does not report its own). A
+        capture without measurements has None for every ``real``.
     """
     commands, end = capture.commands, capture.end_time_s
     mid = capture.square_mid if capture.square_mid is not None else square_mid(commands)
@@ -158,7 +161,8 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
     sim_peak = float(simulated["v_bus"].max()) if len(simulated) else math.nan
     return {"steady": steady, "square": square,
             "bus_peak_v": {"real": real_peak, "sim": sim_peak},
-            "desyncs": {"real": real_desyncs, "sim": _count(simulated["desyncs"])}}
+            "desyncs": {"real": real_desyncs, "sim": _count(simulated["desyncs"])},
+            "cut_outs": {"sim": _count(simulated["cut_outs"])}}
 
 
 def _count(cumulative: pd.Series) -> int | None:

@@ -76,4 +76,8 @@ def replay_table(summary: dict) -> str:
     lines.append(f"bus peak [V]: real {number(peak['real'], 2)}, sim {number(peak['sim'], 2)}")
     lines.append(f"desyncs: real {number(desyncs['real'])}, sim "
                  f"{'not modelled' if desyncs['sim'] is None else desyncs['sim']}")
+    cut_outs = summary["cut_outs"]["sim"]
+    if cut_outs:
+        lines.append(f"stuck-rotor cut-outs, sim: {cut_outs} (the drive stayed off until the "
+                     "throttle returned to 0)")
     return "\n".join(lines)
