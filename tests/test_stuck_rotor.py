@@ -154,3 +154,28 @@ def test_the_nano_turning_the_wrong_way_at_a_low_throttle_is_cut_out():
     assert result.status == "tripped"
     mean_before = np.mean(speed[(t >= cut_at - 0.1) & (t < cut_at)])
     assert f"{mean_before:+.1f} rpm" in result.reason and not math.isnan(mean_before)
+
+
+@pytest.mark.parametrize("throttle", [0.05, 0.10])
+def test_every_nano_start_goes_forward_or_is_cut_out(throttle):
+    # The firmware's start (a pair driven, forced on by timeouts, polling crossings commutated
+    # at once) goes the way the rotor's angle at rest sends it: from 24 electrical angles the
+    # Nano started backwards from 5 at 0.05 and from 1 at 0.10 (measured), forwards from the
+    # rest. Each start that went backwards must be cut out by the drive itself within the run.
+    backwards = 0
+    for k in range(24):
+        settings = bldcsim.load_config(NANO, {
+            "simulation.initial_angle_deg": k * 360.0 / 7 / 24,  # 7 pole pairs
+            "throttle.time": [0.1], "throttle.value": [throttle],
+            "simulation.duration": 3.0, "simulation.log_period": 1e-3})
+        result = bldcsim.simulate(settings)
+        frame = result.frame
+        speed = frame.speed_rpm.to_numpy()
+        t = frame.t.to_numpy()
+        if result.status == "ok":
+            assert np.mean(speed[t > 2.5]) > 300.0 * throttle / 0.05, k
+            continue
+        backwards += 1
+        assert result.status == "tripped" and "stuck-rotor cut-out" in result.reason, k
+        assert np.min(speed) < -100.0 and abs(speed[-1]) < 1.0, k  # backwards, then stopped
+    assert 1 <= backwards <= 8  # measured 5 (0.05) and 1 (0.10)
