@@ -65,7 +65,7 @@ from numba import njit
 from bldcsim.config import ComparatorSettings, ConfigError, MotorSettings, Settings
 from bldcsim.control import floating_phase as fp
 from bldcsim.control.parts import Part, PositionEstimate, register
-from bldcsim.control.throttle_input import throttle_at
+from bldcsim.control.throttle_input import held_throttle
 from bldcsim.control.timer import (
     ARMED,
     CHAINED,
@@ -214,8 +214,8 @@ def estimate(params, tables, state, k, meas, last_legs, aligning, mode, directio
     n[Ints.RESTART] = 0
     n[Ints.COMMUTE_NOW] = 0
     commanded = fp.commanded_sector(last_legs, 1.0)
-    index, throttle = throttle_at(params.throttle_time, params.throttle_value,
-                                  n[Ints.THROTTLE_INDEX], t)
+    index, throttle = held_throttle(params.throttle_time, params.throttle_value,
+                                    n[Ints.THROTTLE_INDEX], t)
     n[Ints.THROTTLE_INDEX] = index
     if timer[ARMED] > 0.0 and timer[FIRED] > 0.0:
         # The timer fired on the crossing's edge within the last period (chained: after the

@@ -59,7 +59,7 @@ from bldcsim.control.six_step import (
     pwm_rows,
 )
 from bldcsim.control.six_step import Ints as SixStepInts
-from bldcsim.control.throttle_input import throttle_at
+from bldcsim.control.throttle_input import held_throttle
 from bldcsim.control.timer import ARMED, CHAINED, CUT_OUT, DELAY, disarm
 from bldcsim.control.torque import torque_estimate
 from bldcsim.emf_shapes import half_ramp_rad
@@ -210,8 +210,8 @@ def esc_step(params, state, theta_e, speed, meas, torque_ref, legs_out, later_le
     """
     t = state.ints[Ints.STEPS] * params.period
     state.ints[Ints.STEPS] += 1
-    index, throttle = throttle_at(params.throttle_time, params.throttle_value,
-                                  state.ints[Ints.THROTTLE_INDEX], t)
+    index, throttle = held_throttle(params.throttle_time, params.throttle_value,
+                                    state.ints[Ints.THROTTLE_INDEX], t)
     state.ints[Ints.THROTTLE_INDEX] = index
     speed_m = speed if math.isfinite(speed) else 0.0
     if state.ints[Ints.SPEED_KNOWN] > 0 and not math.isfinite(speed):

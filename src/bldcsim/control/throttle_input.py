@@ -7,7 +7,7 @@ from bldcsim.inlining import INLINE
 
 
 @njit(cache=True, inline=INLINE)
-def throttle_at(times, values, index: int, t: float) -> tuple[int, float]:
+def held_throttle(times, values, index: int, t: float) -> tuple[int, float]:
     """The throttle at ``t`` (s) and the index of its level, searching on from ``index`` (the
     last one found, −1 before the first): time only runs forward.
 
