@@ -10,7 +10,7 @@ from pathlib import Path
 
 SCRATCH = Path(tempfile.gettempdir()) / "bldcsim-gallery"
 
-FIGURE_EXAMPLES = {"inductance_mismatch", "pwm_modes", "timing_advance"}
+FIGURE_EXAMPLES = {"esc_starts", "inductance_mismatch", "pwm_modes", "timing_advance"}
 """Examples whose one argument is the PNG they write."""
 
 ARGUMENTS: dict[str, list[str]] = {"random_agent": ["1"]}

@@ -1,0 +1,1 @@
+../../examples/esc_starts.py
