@@ -33,7 +33,8 @@ def _toy_simulate(settings):
     current = drag * omega**2 / (2.0 * ke)
     frame = pd.DataFrame({"t": t, "speed_rpm": omega * 30.0 / math.pi,
                           "v_dc": np.full_like(t, V_BUS), "i_dc": current,
-                          "desyncs": np.full_like(t, np.nan)})
+                          "desyncs": np.full_like(t, np.nan),
+                          "cut_outs": np.full_like(t, np.nan)})
     return SimpleNamespace(frame=frame)
 
 
