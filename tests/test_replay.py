@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from bldcsim.bench.capture import read_capture
+from bldcsim.bench.replay import compare
 from bldcsim.cli import main
 from bldcsim.scenarios import load_config
 
@@ -103,3 +105,12 @@ def test_a_replay_keeps_the_settings_it_simulated(tmp_path, capsys):
     saved = load_config(str(out / "config.toml"))
     assert saved.motor.damping == 1.5e-7  # the override
     assert saved.throttle.time == [0.05, 0.3] and saved.throttle.value == [0.2, 0.0]
+
+
+def test_another_simulator_s_log_compares_without_a_count_of_cut_outs():
+    # AM32's own simulator's log, compared as the simulation (the rigs' benchmark does so):
+    # its telemetry has no cut-outs to count.
+    log = read_capture(DATA / "VIMDRONES_L431" / "sitl_square_v2.jsonl.gz")
+    summary = compare(log, log.status)
+    assert summary["cut_outs"] == {"sim": None}
+    assert summary["square"] and summary["bus_peak_v"]["sim"] > 12.0

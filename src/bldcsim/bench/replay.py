@@ -127,8 +127,9 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
         ``bus_peak_v``: ``real``, ``sim``; ``desyncs``: ``real`` (the ESC's own count over the
         capture), ``sim`` (the simulated ESC's own count over the same times; None for a drive
         on Hall sensors, which keeps none); ``cut_outs``: ``sim``, the simulated ESC's
-        stuck-rotor cut-outs (None on Hall sensors; a capture does not report its own). A
-        capture without measurements has None for every ``real``.
+        stuck-rotor cut-outs (None on Hall sensors, and for a telemetry that does not count
+        them, such as another simulator's log compared in its place; a capture does not report
+        its own). A capture without measurements has None for every ``real``.
     """
     commands, end = capture.commands, capture.end_time_s
     mid = capture.square_mid if capture.square_mid is not None else square_mid(commands)
@@ -162,7 +163,8 @@ def compare(capture: Capture, simulated: pd.DataFrame) -> dict:
     return {"steady": steady, "square": square,
             "bus_peak_v": {"real": real_peak, "sim": sim_peak},
             "desyncs": {"real": real_desyncs, "sim": _count(simulated["desyncs"])},
-            "cut_outs": {"sim": _count(simulated["cut_outs"])}}
+            "cut_outs": {"sim": (_count(simulated["cut_outs"]) if "cut_outs" in simulated
+                                 else None)}}
 
 
 def _count(cumulative: pd.Series) -> int | None:
