@@ -355,9 +355,8 @@ ESC = register(Part(
 # --- the throttle law ----------------------------------------------------------------------
 
 class ThrottleParams(NamedTuple):
-    """The throttle law has nothing to set: the ESC stage reads the throttle itself."""
-
-    commutation_is_esc: bool
+    """The throttle law has nothing to set: the ESC stage reads the throttle itself (a record
+    without fields, which the compiler tells from the other laws' by its type)."""
 
 
 def build_throttle(settings: Settings, nominal: MotorSettings) -> ThrottleParams:
@@ -366,7 +365,7 @@ def build_throttle(settings: Settings, nominal: MotorSettings) -> ThrottleParams
         raise ConfigError(f"control.speed_controller: 'throttle' drives the ESC stage; set "
                           f"control.commutation = 'esc' (got "
                           f"{settings.control.commutation!r})")
-    return ThrottleParams(True)
+    return ThrottleParams()
 
 
 def new_throttle_state(params: ThrottleParams, signals: np.ndarray) -> np.ndarray:
