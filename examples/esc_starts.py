@@ -31,10 +31,9 @@ ON_S = 0.1  # the throttle's step from 0
 RUN_S = 3.0  # long enough for a cut-out below an input of 150 (100 timeouts of 22.5 ms)
 
 
-def start(preset: str, throttle: float, electrical_deg: float):
+def start(preset: str, pole_pairs: int, throttle: float, electrical_deg: float):
     """One start from rest: the result of the run."""
-    base = bldcsim.load_config(preset)
-    mechanical_deg = electrical_deg / (base.motor.poles // 2)
+    mechanical_deg = electrical_deg / pole_pairs
     return bldcsim.simulate(bldcsim.load_config(preset, {
         "simulation.initial_angle_deg": mechanical_deg, "throttle.time": [ON_S],
         "throttle.value": [throttle], "simulation.duration": RUN_S,
@@ -53,10 +52,11 @@ def outcome(result) -> str:
 def main(out: Path, presets: list[str], throttles: list[float]) -> None:
     figure, axes = plt.subplots(1, len(presets), figsize=(5 * len(presets), 4), squeeze=False)
     for axis, preset in zip(axes[0], presets, strict=True):
+        pole_pairs = bldcsim.load_config(preset).motor.poles // 2
         for throttle in throttles:
             counts: dict[str, int] = {}
             for k in range(ANGLES):
-                result = start(preset, throttle, 360.0 * k / ANGLES)
+                result = start(preset, pole_pairs, throttle, 360.0 * k / ANGLES)
                 what = outcome(result)
                 counts[what] = counts.get(what, 0) + 1
                 if throttle == min(throttles):

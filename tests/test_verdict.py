@@ -156,11 +156,11 @@ def test_a_sparser_record_gives_the_same_metrics(run_paper, controller):
     for name, tolerance in close.items():
         assert sparse.metrics[name] == pytest.approx(full.metrics[name], abs=tolerance), name
     # A peak-to-peak or a peak of samples sees fewer extremes: the ripple 6 % less at 22–24
-    # times fewer samples; the speed estimate's peak error (MMRAS) 0.8 % less at 29 times.
+    # times fewer samples; the speed estimate's peak error (MMRAS) 0.85 % less at 29 times.
     assert sparse.metrics["torque_ripple_pp_nm"] == pytest.approx(
         full.metrics["torque_ripple_pp_nm"], rel=0.1)
     assert sparse.metrics["speed_est_peak_error_rpm"] == pytest.approx(
-        full.metrics["speed_est_peak_error_rpm"], rel=0.02)
+        full.metrics["speed_est_peak_error_rpm"], rel=0.01)
 
 
 def test_the_locked_shaft_stays_at_rest_and_the_start_fails(run_paper):

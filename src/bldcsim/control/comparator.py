@@ -249,13 +249,14 @@ def _stuck_rotor(params, n, throttle: float) -> None:
     the cut if it is over its limit; a throttle of 0 lets the drive on again."""
     if params.stuck_timeouts_high < 0:
         return
-    clear = (params.stuck_clear_low if throttle < params.stuck_clear_throttle
-             else params.stuck_clear_high)
-    if throttle <= 0.0 or n[Ints.CROSSINGS] > clear:
-        n[Ints.STUCK_TIMEOUTS] = 0
     if throttle <= 0.0:
+        n[Ints.STUCK_TIMEOUTS] = 0
         n[Ints.CUT_OUT] = 0
         return
+    clear = (params.stuck_clear_low if throttle < params.stuck_clear_throttle
+             else params.stuck_clear_high)
+    if n[Ints.CROSSINGS] > clear:
+        n[Ints.STUCK_TIMEOUTS] = 0
     limit = (params.stuck_timeouts_low if throttle < params.stuck_throttle
              else params.stuck_timeouts_high)
     if n[Ints.CUT_OUT] == 0 and n[Ints.STUCK_TIMEOUTS] > limit:
